@@ -1,0 +1,35 @@
+"""evstereo: intensity-event stereo matching trained without ground-truth disparity.
+
+Conventions (see ``DESIGN.md`` in the docs): left = intensity camera, right = event camera;
+disparity is non-negative pixels with ``x_r = x_l - d``; events are a structure of arrays
+(:class:`evstereo.events.Events`); images are float32 in [0, 1].
+"""
+
+from evstereo.errors import (
+    CalibrationError,
+    ConfigError,
+    EmptyWindowError,
+    EventsError,
+    EvStereoError,
+    FormatError,
+    MissingDependencyError,
+    ShapeError,
+    TrainingError,
+    UnknownFormatError,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CalibrationError",
+    "ConfigError",
+    "EmptyWindowError",
+    "EvStereoError",
+    "EventsError",
+    "FormatError",
+    "MissingDependencyError",
+    "ShapeError",
+    "TrainingError",
+    "UnknownFormatError",
+    "__version__",
+]

@@ -1,0 +1,42 @@
+"""The ``evstereo`` command: thin wrappers that parse, call one library function, and report.
+
+Each command group lives in its own module and registers itself on :data:`app` when imported
+below. :func:`main` is callable from tests and returns the exit code.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+import typer
+
+# Command modules register on `app` when imported; keep this list sorted.
+from evstereo.cli import demo as _demo  # noqa: E402, F401
+from evstereo.cli.app import app
+from evstereo.errors import EvStereoError
+
+USER_ERROR_EXIT_CODE = 2
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI with ``argv`` (default ``sys.argv[1:]``) and return the exit code.
+
+    A user error (an :class:`~evstereo.errors.EvStereoError` or a usage mistake) prints one
+    line on stderr, without a traceback, and returns 2.
+    """
+    args = list(sys.argv[1:] if argv is None else argv)
+    try:
+        app(args=args, prog_name="evstereo", standalone_mode=True)
+    except SystemExit as exc:  # typer exits on success, --help and usage errors (code 2)
+        code = exc.code
+        return code if isinstance(code, int) else (0 if code is None else 1)
+    except EvStereoError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        return USER_ERROR_EXIT_CODE
+    return 0
+
+
+def run() -> None:
+    """Console-script entry point."""
+    sys.exit(main())

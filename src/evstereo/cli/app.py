@@ -1,0 +1,39 @@
+"""The typer application that every command module registers on."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from evstereo import __version__
+
+app = typer.Typer(
+    name="evstereo",
+    help="Intensity-event stereo: read recordings, simulate, train without labels, predict "
+    "disparity, align events to the intensity camera.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+eval_app = typer.Typer(help="Evaluate models against ground truth.", no_args_is_help=True)
+app.add_typer(eval_app, name="eval")
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"evstereo {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_print_version, is_eager=True, help="Print the version."
+        ),
+    ] = False,
+) -> None:
+    """evstereo command line."""

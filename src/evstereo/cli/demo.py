@@ -1,0 +1,1 @@
+"""``evstereo demo``: placeholder replaced below."""

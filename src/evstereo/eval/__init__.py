@@ -1,0 +1,1 @@
+"""evstereo.eval."""
