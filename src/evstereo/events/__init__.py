@@ -1,5 +1,32 @@
 """Events: the container, file readers and writers, representations and warps."""
 
 from evstereo.events.container import STRUCTURED_DTYPE, Events
+from evstereo.events.representations import (
+    CountImage,
+    EventFrame,
+    VoxelGrid,
+    to_count_image,
+    to_event_frame,
+    to_voxel_grid,
+    to_voxel_grid_torch,
+    to_voxel_grid_torch_batched,
+    voxel_grid_from_arrays,
+)
+from evstereo.events.warp import SubpixelEvents, warp_by_disparity, warp_by_disparity_subpixel
 
-__all__ = ["STRUCTURED_DTYPE", "Events"]
+__all__ = [
+    "STRUCTURED_DTYPE",
+    "CountImage",
+    "EventFrame",
+    "Events",
+    "SubpixelEvents",
+    "VoxelGrid",
+    "to_count_image",
+    "to_event_frame",
+    "to_voxel_grid",
+    "to_voxel_grid_torch",
+    "to_voxel_grid_torch_batched",
+    "voxel_grid_from_arrays",
+    "warp_by_disparity",
+    "warp_by_disparity_subpixel",
+]
