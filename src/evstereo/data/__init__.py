@@ -1,1 +1,3 @@
 """evstereo.data."""
+
+from evstereo.data.synthetic import SyntheticStereo, collate  # noqa: F401
