@@ -1,0 +1,429 @@
+"""A per-pixel event camera simulator on log intensity (the model of ESIM and v2e).
+
+Each pixel keeps a reference level of log intensity. Between two frames its (filtered) log
+intensity is taken to change linearly in time; every time the difference to the reference
+reaches the pixel's ON threshold (upwards) or OFF threshold (downwards) an event fires, at the
+linearly interpolated time, and the reference moves by one threshold. Several events fire when a
+change spans several thresholds. On top: per-pixel threshold mismatch, a refractory period, leak
+events, shot noise and an intensity-dependent low-pass filter (see :class:`SimulatorConfig`).
+
+Choices (documented in ``docs/simulator.md``):
+
+- Log: v2e's ``lin_log``, ``L = ln(255 I)`` above the knee (20/255), a line through zero below.
+- Refractory: an event within ``refractory_us`` of the pixel's last *emitted* event is dropped;
+  the reference still moves by the threshold (the pixel's memory follows the signal).
+- Leak: the reference drifts down by ``leak_rate * C_on`` per second (ON events on a static
+  scene); each pixel starts at a random phase so leak events are not synchronised.
+- Shot noise: Poisson events at uniform random times, pixels and polarities; they neither move
+  the reference nor obey the refractory period.
+
+Vectorised over pixels: the no-crossing path is a few float32 operations over the frame; only
+pixels that cross (``np.flatnonzero``) are visited, their k events generated with
+``np.repeat``; the refractory check loops over the event rank within a pixel (a handful of
+rounds), never over pixels.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from evstereo.errors import EventsError, ShapeError
+from evstereo.events.container import Events, _trusted
+from evstereo.sim.presets import SimulatorConfig, preset_config
+
+_NEVER_US = np.iinfo(np.int64).min // 4
+_REBASE_LEAK_S = 1.0
+_WIDEN = 4e-6  # relative widening of the intensity bounds, well above float32 rounding
+
+
+def lin_log(intensity: np.ndarray, knee: float = 20.0 / 255.0) -> np.ndarray:
+    """v2e's log response: ``ln(255 I)`` for ``I >= knee``, ``I ln(255 knee) / knee`` below.
+
+    Args:
+        intensity: linear intensity in [0, 1], any shape, float.
+        knee: intensity below which the response is linear (0..1 scale, above 1/255).
+
+    Returns:
+        float32 array of the input's shape (log units: natural log of 0..255 levels).
+
+    Examples:
+        >>> [round(float(v), 4) for v in lin_log(np.array([0.0, 10 / 255, 20 / 255, 1.0]))]
+        [0.0, 1.4979, 2.9957, 5.5413]
+    """
+    x = np.asarray(intensity, dtype=np.float32)
+    slope = np.float32(math.log(255.0 * knee) / knee)
+    return np.where(x >= knee, np.log(np.maximum(x, knee) * np.float32(255.0)), x * slope)
+
+
+class EventSimulator:
+    """Events from a sequence of intensity frames; batch (:meth:`simulate`) or streaming.
+
+    Args:
+        config: the model's parameters.
+        height: sensor rows ``H``.
+        width: sensor columns ``W``.
+        seed: seeds the per-pixel thresholds and leak rates (drawn here) and the noise stream
+            (restarted at every :meth:`reset`, so the same seed gives the same bytes).
+
+    Examples:
+        >>> sim = EventSimulator.from_preset("clean", 2, 3, seed=0)
+        >>> frames = np.linspace(0.2, 0.8, 4, dtype=np.float32)[:, None, None] * np.ones((4, 2, 3))
+        >>> ev = sim.simulate(frames, np.array([0, 1000, 2000, 3000]))
+        >>> ev.sensor_size, bool(np.all(ev.p == 1))
+        ((2, 3), True)
+    """
+
+    def __init__(self, config: SimulatorConfig, height: int, width: int, seed: int = 0) -> None:
+        if int(height) <= 0 or int(width) <= 0 or height > 65535 or width > 65535:
+            raise ShapeError(f"sensor size must be in 1..65535, got {height}x{width}")
+        self.config = config
+        self.height, self.width, self.seed = int(height), int(width), int(seed)
+        params_seq, self._noise_seq = np.random.SeedSequence(self.seed).spawn(2)
+        rng = np.random.default_rng(params_seq)
+        n = self.height * self.width
+        c = config
+        self._c_on = np.maximum(rng.normal(c.threshold_on, c.threshold_sigma, n), c.min_threshold)
+        self._c_off = np.maximum(rng.normal(c.threshold_off, c.threshold_sigma, n), c.min_threshold)
+        self._c_on = self._c_on.astype(np.float32)
+        self._c_off = self._c_off.astype(np.float32)
+        self._neg_c_off = -self._c_off
+        leak = c.leak_rate_hz * (1.0 + c.leak_jitter_fraction * rng.standard_normal(n))
+        # drift of the reference, log units per second
+        self._leak_slope = (np.maximum(leak, 0.0) * self._c_on).astype(np.float32)
+        self._has_leak = c.leak_rate_hz > 0
+        # without filter and leak a pixel's state is a fixed intensity interval: fast path
+        self._bounded = not self._has_leak and c.cutoff_hz == 0
+        self._knee = np.float32(c.log_knee)
+        self._log_slope = np.float32(math.log(255.0 * c.log_knee) / c.log_knee)
+        self._empty = Events.empty(self.height, self.width)
+        self._row, self._col = (
+            a.reshape(-1).astype(np.uint16) for a in np.indices((self.height, self.width))
+        )
+        self._started = False
+
+    @classmethod
+    def from_preset(
+        cls, name: str, height: int, width: int, seed: int = 0, **overrides: object
+    ) -> EventSimulator:
+        """A simulator with the settings of preset ``name`` (``clean``, ``noisy``,
+        ``v2e_default``), fields replaced by ``overrides``.
+
+        Raises:
+            ConfigError: unknown preset or override.
+        """
+        return cls(preset_config(name, **overrides), height, width, seed)
+
+    @property
+    def thresholds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-pixel ``(C_on, C_off)``, each float32 ``(H, W)`` (copies)."""
+        shape = (self.height, self.width)
+        return self._c_on.reshape(shape).copy(), self._c_off.reshape(shape).copy()
+
+    # --- streaming ---------------------------------------------------------------------
+
+    def reset(self, first_frame: np.ndarray, t_us: int) -> None:
+        """Start a stream at ``first_frame`` (``(H, W)`` float, linear intensity in [0, 1])
+        taken at ``t_us`` microseconds; the references start at its log intensity.
+
+        Raises:
+            ShapeError: wrong shape or dtype, NaN, or values outside [0, 1].
+        """
+        frame = self._check_frame(first_frame, "first_frame")
+        self._rng = np.random.default_rng(self._noise_seq)
+        x = frame.reshape(-1)
+        self._log = self._shifted_log(x)
+        self._ref = self._log.copy()
+        if self._has_leak:  # random phase: each pixel is somewhere inside its leak cycle
+            self._ref -= self._rng.random(self._ref.size, dtype=np.float32) * self._c_on
+        if self._bounded:
+            self._x_prev = x.copy()
+            self._hi = np.empty_like(x)
+            self._lo = np.empty_like(x)
+            self._update_bounds(slice(None))
+        self._last_us = np.full(self._ref.size, _NEVER_US, dtype=np.int64)
+        self._leak_s = 0.0
+        self._t_us = int(t_us)
+        self._started = True
+
+    def step(self, frame: np.ndarray, t_us: int) -> Events:
+        """Advance the stream to ``frame`` (``(H, W)`` float in [0, 1]) at ``t_us``.
+
+        Returns:
+            the events in ``(t_prev, t_us]`` (timestamps rounded to whole microseconds, a
+            crossing at the interval's very start may round to ``t_prev``), sorted by time.
+
+        Raises:
+            EventsError: :meth:`reset` was not called or ``t_us`` does not increase.
+            ShapeError: wrong shape or dtype, NaN, or values outside [0, 1].
+        """
+        if not self._started:
+            raise EventsError("call reset(first_frame, t_us) before step(frame, t_us)")
+        frame = self._check_frame(frame, "frame")
+        if int(t_us) <= self._t_us:
+            raise EventsError(f"frame times must increase: got t_us={int(t_us)} after {self._t_us}")
+        return self._step(frame.reshape(-1), int(t_us))
+
+    # --- batch -------------------------------------------------------------------------
+
+    def simulate(self, frames: np.ndarray, times_us: np.ndarray) -> Events:
+        """Events of a whole sequence: :meth:`reset` on the first frame, :meth:`step` on the
+        rest (so the output equals the streaming form's, byte for byte).
+
+        Args:
+            frames: ``(T, H, W)`` float, linear intensity in [0, 1].
+            times_us: ``(T,)`` integer microseconds, strictly increasing.
+
+        Returns:
+            Events sorted by time on the ``H`` x ``W`` sensor.
+
+        Raises:
+            ShapeError: shapes disagree, wrong dtype, NaN, or values outside [0, 1].
+            EventsError: times not integers or not strictly increasing.
+        """
+        frames = np.asarray(frames)
+        if frames.ndim != 3 or frames.shape[1:] != (self.height, self.width):
+            raise ShapeError(
+                f"frames must have shape (T, {self.height}, {self.width}), got {frames.shape}"
+            )
+        times = _check_times(times_us, len(frames))
+        self._check_values(frames, "frames")
+        if frames.dtype != np.float32:
+            frames = frames.astype(np.float32)
+        self.reset(frames[0], int(times[0]))
+        parts = [self._step(frames[i].reshape(-1), int(times[i])) for i in range(1, len(frames))]
+        parts = [p for p in parts if len(p)]
+        if not parts:
+            return self._empty
+        return _trusted(
+            *(np.concatenate([getattr(p, f) for p in parts]) for f in "xytp"),
+            self.height,
+            self.width,
+        )
+
+    # --- internals -----------------------------------------------------------------------
+
+    def _shifted_log(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """``lin_log(x) + ln(knee)`` in float32: the same response up to a constant, which
+        cancels in every difference, with one operation less."""
+        out = np.maximum(x, self._knee, out=out)
+        np.log(out, out=out)
+        low = np.minimum(x, self._knee)
+        low *= self._log_slope
+        out += low
+        return out
+
+    def _bound(self, level: np.ndarray, widen: float) -> np.ndarray:
+        """The intensity whose :meth:`_shifted_log` is ``level``, times ``1 + widen``.
+
+        The inverse of the (concave) response is the larger of its two pieces' extensions:
+        ``exp(level - s k)`` above the knee and the line ``(level - ln k) / s`` below it.
+        """
+        knee, slope = float(self._knee), float(self._log_slope)
+        above = level - np.float32(slope * knee - math.log1p(widen))
+        np.exp(above, out=above)
+        below = level - np.float32(math.log(knee))
+        below *= np.float32((1.0 + widen) / slope)
+        return np.maximum(above, below, out=above)
+
+    def _update_bounds(self, idx: np.ndarray | slice) -> None:
+        """Intensity bounds of the pixels ``idx``: outside ``(lo, hi)`` a pixel may cross.
+        Widened by a relative :data:`_WIDEN` so rounding never hides a crossing (candidates are then
+        checked exactly in the log domain)."""
+        ref = self._ref[idx]
+        self._hi[idx] = self._bound(ref + self._c_on[idx], -_WIDEN)
+        self._lo[idx] = self._bound(ref - self._c_off[idx], _WIDEN)
+
+    def _step(self, x: np.ndarray, t_us: int) -> Events:
+        t0, dt_us = self._t_us, t_us - self._t_us
+        if self._bounded:
+            idx, ref, d0, d1 = self._candidates_bounded(x)
+        else:
+            idx, ref, d0, d1 = self._candidates_log(x, dt_us * 1e-6)
+        signal = self._crossings(idx, ref, d0, d1, t0, dt_us) if idx.size else None
+        noise = self._shot_noise(t0, dt_us) if self.config.shot_noise_rate_hz > 0 else None
+        self._t_us = t_us
+        parts = [p for p in (signal, noise) if p is not None and len(p[0])]
+        if not parts:
+            return self._empty
+        if len(parts) == 1:
+            pix, off, pol = parts[0]
+        else:
+            pix, off, pol = (np.concatenate([a[i] for a in parts]) for i in range(3))
+        key = off.astype(np.uint16) if dt_us < 65536 else off  # uint16: radix sort
+        order = np.argsort(key, kind="stable")
+        pix = pix[order]
+        return _trusted(
+            self._col[pix],
+            self._row[pix],
+            off[order] + t0,
+            pol[order],
+            self.height,
+            self.width,
+        )
+
+    def _candidates_bounded(self, x: np.ndarray) -> tuple[np.ndarray, ...]:
+        """No filter, no leak: compare intensities with the per-pixel bounds (two float32
+        comparisons per pixel), then take logs of the candidates only."""
+        cross = x >= self._hi
+        cross |= x <= self._lo
+        idx = np.flatnonzero(cross)
+        ref = self._ref[idx]
+        d1 = self._shifted_log(x[idx]) - ref
+        d0 = self._shifted_log(self._x_prev[idx]) - ref
+        np.copyto(self._x_prev, x)
+        return idx, ref, d0, d1  # a candidate inside its thresholds gets count 0, dropped later
+
+    def _candidates_log(self, x: np.ndarray, dt_s: float) -> tuple[np.ndarray, ...]:
+        """General path: log of every pixel, the low-pass filter, the leak drift."""
+        c = self.config
+        log_new = self._shifted_log(x)
+        if c.cutoff_hz > 0:  # first-order low-pass, rate scaled by intensity (v2e)
+            gain = np.float32(2.0 * math.pi * c.cutoff_hz * dt_s / 275.0)
+            eps = x * np.float32(255.0 * gain)
+            eps += np.float32(20.0 * gain)
+            np.minimum(eps, np.float32(1.0), out=eps)
+            log_new -= self._log
+            log_new *= eps
+            log_new += self._log
+        diff = log_new - self._ref  # (H*W,) difference to the reference at the frame's time
+        leak_old = self._leak_s
+        if self._has_leak:
+            self._leak_s += dt_s
+            diff += self._leak_slope * np.float32(self._leak_s)
+        cross = diff >= self._c_on
+        cross |= diff <= self._neg_c_off
+        idx = np.flatnonzero(cross)
+        d1 = diff[idx]
+        ref = self._ref[idx]
+        d0 = self._log[idx] - ref
+        if self._has_leak:
+            d0 += self._leak_slope[idx] * np.float32(leak_old)
+            if self._leak_s > _REBASE_LEAK_S:  # fold the drift into the reference
+                self._ref -= self._leak_slope * np.float32(self._leak_s)
+                ref = self._ref[idx]
+                self._leak_s = 0.0
+        self._log = log_new
+        return idx, ref, d0, d1
+
+    def _crossings(
+        self, idx: np.ndarray, ref: np.ndarray, d0: np.ndarray, d1: np.ndarray, t0: int, dt_us: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Events of the crossing pixels ``idx`` (flat indices) with references ``ref``, whose
+        difference to the reference went from ``d0`` to ``d1`` (float32) over the interval:
+        pixel, offset in µs from ``t0``, polarity. Moves their references (and bounds, last
+        event times)."""
+        up = d1 > 0
+        c_on, neg_c_off = self._c_on[idx], self._neg_c_off[idx]
+        step = np.where(up, c_on, neg_c_off)
+        count_f = np.floor(d1 / step)  # number of thresholds crossed (0 for a bound
+        # candidate that does not cross), float32
+        ref = ref + count_f * step
+        self._ref[idx] = ref
+        if self._bounded:
+            self._hi[idx] = self._bound(ref + c_on, -_WIDEN)
+            self._lo[idx] = self._bound(ref + neg_c_off, _WIDEN)
+        # event k of a pixel at t0 + dt (k * step - d0) / (d1 - d0), k = 1..count
+        per_unit = np.float32(dt_us) / np.maximum(d1 - d0, np.float32(1e-12))
+        pol_px = up.view(np.int8) * np.int8(2) - np.int8(1)
+        if count_f.max() <= 1:  # at most one event per pixel: the common case
+            pix, pol = idx, pol_px
+            off = (step - d0) * per_unit
+            if not count_f.all():
+                real = count_f > 0
+                pix, pol, off = pix[real], pol[real], off[real]
+            count = first = None
+        else:
+            count = count_f.astype(np.int64)
+            total = int(count.sum())
+            owner = np.repeat(np.arange(idx.size), count)
+            first = np.cumsum(count) - count
+            rank = np.arange(1, total + 1, dtype=np.float32) - first[owner]
+            pix, pol = idx[owner], pol_px[owner]
+            off = rank * (step * per_unit)[owner] - (d0 * per_unit)[owner]
+        np.rint(off, out=off)
+        off = np.clip(off, 0, dt_us, out=off).astype(np.int64)
+        if self.config.refractory_us > 0:
+            if first is None:
+                keep = self._refractory(pix, None, None, off + t0)
+            else:
+                keep = self._refractory(idx, count, first, off + t0)
+            pix, off, pol = pix[keep], off[keep], pol[keep]
+        return pix, off, pol
+
+    def _refractory(
+        self, idx: np.ndarray, count: np.ndarray | None, first: np.ndarray | None, t: np.ndarray
+    ) -> np.ndarray:
+        """Boolean mask of the events that respect the refractory period; updates the last
+        event time of each pixel. Loops over the event rank within a pixel, not over pixels."""
+        period = self.config.refractory_us
+        last = self._last_us[idx]
+        if first is None:  # one event per pixel
+            keep = t - last >= period
+            last[keep] = t[keep]
+        else:
+            keep = np.zeros(len(t), dtype=bool)
+            active = np.arange(idx.size)
+            for rank in range(int(count.max())):
+                active = active[count[active] > rank]
+                ev = first[active] + rank
+                ok = t[ev] - last[active] >= period
+                keep[ev[ok]] = True
+                last[active[ok]] = t[ev[ok]]
+        self._last_us[idx] = last
+        return keep
+
+    def _shot_noise(self, t0: int, dt_us: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Poisson shot noise over all pixels in ``(t0, t0 + dt_us]``: a Poisson total count,
+        then uniform pixels, times and polarities (the superposition of per-pixel processes)."""
+        rng = self._rng
+        n_px = self.height * self.width
+        total = int(rng.poisson(self.config.shot_noise_rate_hz * n_px * dt_us * 1e-6))
+        pix = rng.integers(0, n_px, total)
+        off = rng.integers(1, dt_us + 1, total)
+        pol = (rng.integers(0, 2, total) * 2 - 1).astype(np.int8)
+        return pix, off, pol
+
+    def _check_frame(self, frame: np.ndarray, name: str) -> np.ndarray:
+        frame = np.asarray(frame)
+        if frame.shape != (self.height, self.width):
+            raise ShapeError(
+                f"{name} must have shape ({self.height}, {self.width}), got {frame.shape}"
+            )
+        self._check_values(frame, name)
+        return frame.astype(np.float32, copy=False)
+
+    @staticmethod
+    def _check_values(frames: np.ndarray, name: str) -> None:
+        if frames.dtype.kind != "f":
+            raise ShapeError(
+                f"{name} must be float linear intensity in [0, 1], got dtype {frames.dtype}"
+                + (" (divide 8-bit images by 255)" if frames.dtype == np.uint8 else "")
+            )
+        if frames.size == 0:
+            raise ShapeError(f"{name} is empty (shape {frames.shape})")
+        low, high = frames.min(), frames.max()
+        if not (low >= 0 and high <= 1):  # also false for NaN
+            if np.isnan(frames).any():
+                raise ShapeError(f"{name} holds NaN values")
+            raise ShapeError(f"{name} must lie in [0, 1], got values in [{low}, {high}]")
+
+
+def _check_times(times_us: np.ndarray, n_frames: int) -> np.ndarray:
+    times = np.asarray(times_us)
+    if times.shape != (n_frames,):
+        raise ShapeError(f"times_us must have shape ({n_frames},), got {times.shape}")
+    if times.dtype.kind not in "iu":
+        raise EventsError(
+            f"times_us must be integer microseconds, got dtype {times.dtype}; from seconds "
+            "use np.round(t_s * 1e6).astype(np.int64)"
+        )
+    times = times.astype(np.int64)
+    if n_frames > 1 and np.any(np.diff(times) <= 0):
+        bad = int(np.argmax(np.diff(times) <= 0))
+        raise EventsError(
+            f"times_us must increase strictly: times_us[{bad}]={times[bad]} >= "
+            f"times_us[{bad + 1}]={times[bad + 1]}"
+        )
+    return times
