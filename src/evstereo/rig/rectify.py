@@ -1,0 +1,466 @@
+"""Rectifying a frame camera and an event camera onto one rectified pair.
+
+The two cameras may have different resolutions, fields of view and distortion models. Both
+rectified views share one size ``(H, W)`` and one intrinsic matrix ``K``, so a point at depth
+``Z`` (in the rectified left frame) is at ``x_r = x_l - d`` with ``d = f * B / Z >= 0`` and
+``y_r = y_l`` (the conventions of ``DESIGN.md``).
+
+Two kinds of map, named by their direction:
+
+- :func:`image_backward_map`: for each *rectified* pixel, the *raw* position to sample it from
+  (what ``cv2.remap`` needs; used for images by :func:`rectify_image`).
+- :func:`event_forward_map`: for each *raw* sensor pixel, its *rectified* position (a lookup
+  table like DSEC's ``rectify_map.h5``; used for events by :func:`rectify_events`).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from evstereo.errors import CalibrationError, FormatError, ShapeError
+from evstereo.events import Events
+from evstereo.rig.calibration import CameraModel, Rig, StereoPair
+
+_UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)
+
+
+@dataclass(frozen=True, eq=False)
+class StereoRectification:
+    """A rectified stereo pair: both views ``height`` x ``width`` with intrinsics ``K``.
+
+    Attributes:
+        left, right: the raw camera models.
+        height, width: rectified image size, pixels.
+        K: ``(3, 3)`` float64 rectified intrinsics shared by both views.
+        R1, R2: ``(3, 3)`` rotations from each raw camera frame to its rectified frame.
+        P1, P2: ``(3, 4)`` projections of the rectified views in the rectified left frame;
+            ``P2[0, 3] = -f * baseline``.
+        Q: ``(4, 4)`` disparity-to-depth matrix (``cv2.reprojectImageTo3D``), ``d = x_l - x_r``.
+        baseline: distance between the optical centres (> 0), in the calibration's unit.
+    """
+
+    left: CameraModel
+    right: CameraModel
+    height: int
+    width: int
+    K: np.ndarray
+    R1: np.ndarray
+    R2: np.ndarray
+    P1: np.ndarray
+    P2: np.ndarray
+    Q: np.ndarray
+    baseline: float
+
+    @property
+    def focal_px(self) -> float:
+        """The rectified focal length, pixels."""
+        return float(self.K[0, 0])
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """``(height, width)`` of the rectified views."""
+        return self.height, self.width
+
+    def view(self, side: str) -> tuple[CameraModel, np.ndarray, np.ndarray]:
+        """``(camera, R, P)`` of ``side`` (``"left"`` or ``"right"``)."""
+        if side == "left":
+            return self.left, self.R1, self.P1
+        if side == "right":
+            return self.right, self.R2, self.P2
+        raise ValueError(f"side must be 'left' or 'right', got {side!r}")
+
+    def disparity_from_depth(self, depth: np.ndarray) -> np.ndarray:
+        """Disparity ``f * B / Z`` in pixels for depth ``Z`` (any shape, rectified left frame)."""
+        return self.focal_px * self.baseline / np.asarray(depth, dtype=np.float64)
+
+
+def undistort_points(
+    camera: CameraModel,
+    points: np.ndarray,
+    R: np.ndarray | None = None,
+    P: np.ndarray | None = None,
+) -> np.ndarray:
+    """Undistort raw pixel positions, optionally rotate by ``R`` and project by ``P``.
+
+    Args:
+        camera: the raw camera.
+        points: ``(N, 2)`` raw pixel positions ``(x, y)``.
+        R: ``(3, 3)`` rotation into the rectified frame, or None.
+        P: ``(3, 3)`` or ``(3, 4)`` projection; None returns normalised coordinates.
+
+    Returns:
+        ``(N, 2)`` float64 positions.
+    """
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 1, 2))
+    if pts.shape[0] == 0:
+        return np.zeros((0, 2))
+    R_ = np.eye(3) if R is None else np.asarray(R, dtype=np.float64)
+    P_ = np.eye(3) if P is None else np.asarray(P, dtype=np.float64)
+    if camera.is_fisheye:
+        out = cv2.fisheye.undistortPoints(
+            pts, camera.K, camera.distortion, R=R_, P=P_, criteria=_UNDISTORT_CRITERIA
+        )
+    else:
+        out = cv2.undistortPoints(
+            pts, camera.K, camera.distortion, R=R_, P=P_, criteria=_UNDISTORT_CRITERIA
+        )
+    return out.reshape(-1, 2)
+
+
+def _border_points(camera: CameraModel, n: int = 64) -> dict[str, np.ndarray]:
+    """``(n, 2)`` raw positions along each image edge (pixel-centre convention)."""
+    w, h = camera.width - 1.0, camera.height - 1.0
+    s = np.linspace(0.0, 1.0, n)
+    return {
+        "left": np.stack([np.zeros(n), s * h], 1),
+        "right": np.stack([np.full(n, w), s * h], 1),
+        "top": np.stack([s * w, np.zeros(n)], 1),
+        "bottom": np.stack([s * w, np.full(n, h)], 1),
+    }
+
+
+def _rectified_rectangles(camera: CameraModel, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inner and outer rectangles ``[x0, y0, x1, y1]`` of a camera's image in normalised
+    rectified coordinates: inside the inner one every point is seen, the outer one holds all."""
+    edges = {k: undistort_points(camera, v, R) for k, v in _border_points(camera).items()}
+    allpts = np.concatenate(list(edges.values()))
+    outer = np.array([*allpts.min(0), *allpts.max(0)])
+    inner = np.array(
+        [
+            edges["left"][:, 0].max(),
+            edges["top"][:, 1].max(),
+            edges["right"][:, 0].min(),
+            edges["bottom"][:, 1].min(),
+        ]
+    )
+    return inner, outer
+
+
+def _rectifying_rotations(pair: StereoPair) -> tuple[np.ndarray, np.ndarray]:
+    # The rotations of cv2.stereoRectify depend only on R and T, so intrinsics and size passed
+    # here do not matter; the shared K is chosen below for the two different sensors.
+    K = np.array([[1.0, 0, 0.5], [0, 1.0, 0.5], [0, 0, 1]])
+    R1, R2, *_ = cv2.stereoRectify(
+        K,
+        np.zeros(4),
+        K,
+        np.zeros(4),
+        (2, 2),
+        pair.R,
+        pair.T.reshape(3, 1),
+        flags=cv2.CALIB_ZERO_DISPARITY,
+        alpha=-1,
+    )
+    return np.asarray(R1, dtype=np.float64), np.asarray(R2, dtype=np.float64)
+
+
+def rectify_pair(
+    rig: Rig | StereoPair,
+    left: str | None = None,
+    right: str | None = None,
+    *,
+    size: tuple[int, int] | None = None,
+    alpha: float = 0.0,
+) -> StereoRectification:
+    """Rectify the pair ``(left, right)`` of ``rig`` onto two views of one size.
+
+    Args:
+        rig: the rig (or an already chosen :class:`StereoPair`).
+        left, right: camera names; default to the rig's default pair (DSEC: cam1, cam3).
+        size: ``(H, W)`` of the rectified views; default: the right (event) camera's size.
+        alpha: 0 keeps only the region both cameras see fully (no invalid pixels, views
+            cropped), 1 keeps every source pixel of both cameras (black borders); in between
+            interpolates, as in ``cv2.stereoRectify``.
+
+    Returns:
+        The :class:`StereoRectification`. The rotations come from ``cv2.stereoRectify``
+        (``CALIB_ZERO_DISPARITY``); the shared ``K`` is fitted to both sensors' rectified
+        footprints, which ``cv2.stereoRectify`` cannot do for two different resolutions.
+
+    Raises:
+        CalibrationError: the cameras are one above the other (vertical stereo), or the right
+            camera sits left of the left one (swap the cameras and mirror, see ``DESIGN.md``).
+        ValueError: ``alpha`` outside [0, 1] or a non-positive size.
+    """
+    pair = rig if isinstance(rig, StereoPair) else rig.pair(left, right)
+    if not 0.0 <= alpha <= 1.0:
+        raise ValueError(f"alpha must be in [0, 1], got {alpha}")
+    H, W = (pair.right.height, pair.right.width) if size is None else (int(size[0]), int(size[1]))
+    if H <= 0 or W <= 0:
+        raise ValueError(f"rectified size must be positive, got {(H, W)}")
+    T = pair.T.reshape(3)
+    if abs(T[0]) < abs(T[1]):
+        raise CalibrationError(
+            f"cameras '{pair.left.name}' and '{pair.right.name}' are offset mostly vertically "
+            f"(T = {np.round(T, 4).tolist()}); evstereo rectifies horizontal pairs only"
+        )
+    if T[0] > 0:
+        raise CalibrationError(
+            f"camera '{pair.right.name}' is left of '{pair.left.name}' (T_x = {T[0]:.4f} > 0); "
+            "pass them the other way round and mirror the views (DESIGN.md: a config flag "
+            "swaps the cameras by mirroring)"
+        )
+    R1, R2 = _rectifying_rotations(pair)
+    in1, out1 = _rectified_rectangles(pair.left, R1)
+    in2, out2 = _rectified_rectangles(pair.right, R2)
+    inner = np.array(
+        [max(in1[0], in2[0]), max(in1[1], in2[1]), min(in1[2], in2[2]), min(in1[3], in2[3])]
+    )
+    outer = np.array(
+        [min(out1[0], out2[0]), min(out1[1], out2[1]), max(out1[2], out2[2]), max(out1[3], out2[3])]
+    )
+    if inner[2] <= inner[0] or inner[3] <= inner[1]:
+        raise CalibrationError(
+            f"the rectified fields of view of '{pair.left.name}' and '{pair.right.name}' do not "
+            "overlap; check the extrinsics"
+        )
+
+    def fit(rect: np.ndarray, cover: bool) -> tuple[float, float, float]:
+        du, dv = rect[2] - rect[0], rect[3] - rect[1]
+        f = max(W / du, H / dv) if cover else min(W / du, H / dv)
+        cx = (W - 1) / 2.0 - f * (rect[0] + rect[2]) / 2.0
+        cy = (H - 1) / 2.0 - f * (rect[1] + rect[3]) / 2.0
+        return f, cx, cy
+
+    f0, cx0, cy0 = fit(inner, cover=True)
+    f1, cx1, cy1 = fit(outer, cover=False)
+    f = f0 + alpha * (f1 - f0)
+    cx = cx0 + alpha * (cx1 - cx0)
+    cy = cy0 + alpha * (cy1 - cy0)
+    K = np.array([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]])
+    baseline = float(np.linalg.norm(T))
+    P1 = np.hstack([K, np.zeros((3, 1))])
+    P2 = P1.copy()
+    P2[0, 3] = -f * baseline
+    Q = np.array([[1.0, 0, 0, -cx], [0, 1.0, 0, -cy], [0, 0, 0, f], [0, 0, 1.0 / baseline, 0]])
+    return StereoRectification(pair.left, pair.right, H, W, K, R1, R2, P1, P2, Q, baseline)
+
+
+def rectify_points(points: np.ndarray, rectification: StereoRectification, side: str) -> np.ndarray:
+    """Rectified positions of raw pixel positions of one view.
+
+    Args:
+        points: ``(N, 2)`` raw ``(x, y)`` of the ``side`` camera, pixels.
+        side: ``"left"`` or ``"right"``.
+
+    Returns:
+        ``(N, 2)`` float64 rectified positions (they may fall outside the rectified image).
+    """
+    camera, R, P = rectification.view(side)
+    return undistort_points(camera, points, R, P)
+
+
+# --- images: backward maps -----------------------------------------------------------------
+
+
+def image_backward_map(rectification: StereoRectification, side: str = "left") -> np.ndarray:
+    """Backward map of one view: for each *rectified* pixel, its *raw* source position.
+
+    Returns:
+        ``(H, W, 2)`` float32 raw ``(x, y)`` per rectified pixel (``H, W`` the rectified size),
+        ready for ``cv2.remap(raw, map[..., 0], map[..., 1], ...)``.
+    """
+    camera, R, P = rectification.view(side)
+    size = (rectification.width, rectification.height)
+    if camera.is_fisheye:
+        mx, my = cv2.fisheye.initUndistortRectifyMap(
+            camera.K, camera.distortion, R, P[:, :3], size, cv2.CV_32FC1
+        )
+    else:
+        mx, my = cv2.initUndistortRectifyMap(
+            camera.K, camera.distortion, R, P[:, :3], size, cv2.CV_32FC1
+        )
+    return np.stack([mx, my], axis=-1)
+
+
+def rectify_image(
+    image: np.ndarray,
+    rectification: StereoRectification,
+    side: str = "left",
+    *,
+    backward_map: np.ndarray | None = None,
+) -> np.ndarray:
+    """Resample a raw image of ``side`` onto its rectified view (bilinear; outside = 0).
+
+    Args:
+        image: ``(h, w)`` or ``(h, w, C)`` raw image of the ``side`` camera (any dtype
+            cv2.remap takes; float32 in [0, 1] by the project's convention).
+        backward_map: a precomputed :func:`image_backward_map`, to save recomputing it.
+
+    Returns:
+        ``(H, W)`` or ``(H, W, C)`` rectified image, same dtype.
+
+    Raises:
+        ShapeError: the image size is not the camera's.
+    """
+    camera, _, _ = rectification.view(side)
+    image = np.asarray(image)
+    if image.shape[:2] != camera.size:
+        raise ShapeError(
+            f"the {side} image must be {camera.height}x{camera.width} (camera '{camera.name}'), "
+            f"got {image.shape[0]}x{image.shape[1]}"
+        )
+    mapping = image_backward_map(rectification, side) if backward_map is None else backward_map
+    return cv2.remap(
+        image,
+        mapping[..., 0],
+        mapping[..., 1],
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=0,
+    )
+
+
+# --- events: forward maps --------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class ForwardMap:
+    """Forward map of an event sensor: for each *raw* pixel, its *rectified* position.
+
+    Attributes:
+        xy: ``(h, w, 2)`` float32 rectified ``(x, y)`` per raw pixel ``(row, column)``
+            (``h, w`` the raw sensor size), the layout of DSEC's ``rectify_map.h5``.
+        height, width: size of the rectified view the positions refer to.
+    """
+
+    xy: np.ndarray
+    height: int
+    width: int
+
+    def __post_init__(self) -> None:
+        xy = np.asarray(self.xy, dtype=np.float32)
+        if xy.ndim != 3 or xy.shape[2] != 2:
+            raise ShapeError(f"a forward map must have shape (h, w, 2), got {xy.shape}")
+        object.__setattr__(self, "xy", xy)
+
+    @property
+    def raw_size(self) -> tuple[int, int]:
+        """``(h, w)`` of the raw sensor."""
+        return self.xy.shape[0], self.xy.shape[1]
+
+
+def event_forward_map(rectification: StereoRectification, side: str = "right") -> ForwardMap:
+    """The :class:`ForwardMap` of one view: every raw pixel undistorted and rectified with
+    ``cv2.undistortPoints(..., R, P)``."""
+    camera, _, _ = rectification.view(side)
+    ys, xs = np.mgrid[0 : camera.height, 0 : camera.width]
+    raw = np.stack([xs.ravel(), ys.ravel()], 1).astype(np.float64)
+    rect = rectify_points(raw, rectification, side)
+    return ForwardMap(
+        rect.reshape(camera.height, camera.width, 2), rectification.height, rectification.width
+    )
+
+
+def read_dsec_rectify_map(
+    path: str | os.PathLike[str], height: int = 480, width: int = 640
+) -> ForwardMap:
+    """DSEC's ``rectify_map.h5`` (key ``rectify_map``, ``(480, 640, 2)``) as a :class:`ForwardMap`
+    onto a rectified view of ``height`` x ``width`` (DSEC: the same 480x640).
+
+    Raises:
+        FormatError: the file is missing or has no ``rectify_map`` dataset of shape (h, w, 2).
+    """
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as handle:
+            if "rectify_map" not in handle:
+                raise FormatError(f"{path} has no 'rectify_map' dataset (it has {list(handle)})")
+            xy = handle["rectify_map"][()]
+    except OSError as exc:
+        if isinstance(exc, FormatError):
+            raise
+        raise FormatError(f"cannot read {path} as HDF5: {exc}") from exc
+    if xy.ndim != 3 or xy.shape[2] != 2:
+        raise FormatError(f"{path}: rectify_map must have shape (h, w, 2), got {xy.shape}")
+    return ForwardMap(xy, height, width)
+
+
+@dataclass(frozen=True, eq=False)
+class RectifiedEvents:
+    """Events moved to a rectified view, with their sub-pixel (or rounded) positions.
+
+    Attributes:
+        x, y: ``(E,)`` float32 rectified positions; whole numbers when not sub-pixel.
+        t: ``(E,)`` int64 microseconds; ``p``: ``(E,)`` int8 ±1.
+        height, width: the rectified view's size.
+        index: ``(E,)`` int64 index of each kept event in the input stream.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    t: np.ndarray
+    p: np.ndarray
+    height: int
+    width: int
+    index: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def to_events(self) -> Events:
+        """An :class:`~evstereo.events.Events` on the rectified view, positions rounded."""
+        return Events(
+            x=np.rint(self.x).astype(np.uint16),
+            y=np.rint(self.y).astype(np.uint16),
+            t=self.t,
+            p=self.p,
+            height=self.height,
+            width=self.width,
+        )
+
+
+def rectify_events(
+    events: Events,
+    rectification: StereoRectification | ForwardMap,
+    *,
+    subpixel: bool = False,
+    side: str = "right",
+) -> RectifiedEvents:
+    """Undistort and rectify every event's position through a per-pixel forward map.
+
+    Args:
+        events: raw events of the ``side`` camera (sensor size = the camera's).
+        rectification: a :class:`StereoRectification` (its :func:`event_forward_map` of
+            ``side`` is computed) or a :class:`ForwardMap` (e.g. DSEC's rectify_map.h5).
+        subpixel: keep float positions; otherwise positions are rounded to whole pixels.
+
+    Returns:
+        :class:`RectifiedEvents` without the events whose rounded position leaves the
+        rectified frame; order and times unchanged.
+
+    Raises:
+        ShapeError: the events' sensor size is not the map's raw size.
+    """
+    mapping = (
+        rectification
+        if isinstance(rectification, ForwardMap)
+        else event_forward_map(rectification, side)
+    )
+    if events.sensor_size != mapping.raw_size:
+        raise ShapeError(
+            f"events come from a {events.height}x{events.width} sensor but the forward map is "
+            f"for {mapping.raw_size[0]}x{mapping.raw_size[1]}"
+        )
+    xy = mapping.xy[events.y, events.x]  # (E, 2)
+    x, y = xy[:, 0], xy[:, 1]
+    xr, yr = np.rint(x), np.rint(y)
+    keep = np.isfinite(x) & np.isfinite(y)
+    keep &= (xr >= 0) & (xr < mapping.width) & (yr >= 0) & (yr < mapping.height)
+    index = np.flatnonzero(keep)
+    if not subpixel:
+        x, y = xr, yr
+    return RectifiedEvents(
+        x=x[index].astype(np.float32),
+        y=y[index].astype(np.float32),
+        t=events.t[index],
+        p=events.p[index],
+        height=mapping.height,
+        width=mapping.width,
+        index=index.astype(np.int64),
+    )
