@@ -19,6 +19,8 @@ def check_image(image: torch.Tensor, name: str) -> None:
 
 def check_disparity(disparity: torch.Tensor, name: str) -> None:
     """Raise :class:`ShapeError` unless ``disparity`` is a floating ``(N, 1, H, W)`` tensor."""
+    if isinstance(disparity, torch.Tensor) and disparity.ndim != 4:
+        raise ShapeError(f"{name} must be (N, 1, H, W), got shape {tuple(disparity.shape)}")
     check_image(disparity, name)
     if disparity.shape[1] != 1:
         raise ShapeError(f"{name} must be (N, 1, H, W), got shape {tuple(disparity.shape)}")

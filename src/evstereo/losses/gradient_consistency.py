@@ -16,7 +16,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from evstereo.errors import ConfigError, ShapeError
-from evstereo.geometry import warp_left_to_right, warp_right_to_left
+from evstereo.geometry import sample_at_offset
 from evstereo.losses._checks import (
     check_disparity,
     check_image,
@@ -125,7 +125,9 @@ def gradient_consistency(
     grads_left = _gradient_maps(left, gradient_form)
     grads_right = [rho * g for g in _gradient_maps(right, gradient_form)]
 
-    warped_lr = [warp_right_to_left(g, disparity_left) for g in grads_right]
+    # Border padding: samples beyond the edge repeat it instead of a zero band that would
+    # leak into the SSIM windows of the valid pixels nearby (they are masked out anyway).
+    warped_lr = [sample_at_offset(g, -disparity_left, padding_mode="border") for g in grads_right]
     valid_left = warped_lr[0][1]
     error_left = _view_error(grads_left, [w for w, _ in warped_lr], ssim_kwargs)
     if disparity_right is None:
@@ -133,7 +135,7 @@ def gradient_consistency(
 
     if masks is None and use_occlusion_mask:
         masks = occlusion_mask(disparity_left, disparity_right, threshold_px)
-    warped_rl = [warp_left_to_right(g, disparity_right) for g in grads_left]
+    warped_rl = [sample_at_offset(g, disparity_right, padding_mode="border") for g in grads_left]
     valid_right = warped_rl[0][1]
     error_right = _view_error(grads_right, [w for w, _ in warped_rl], ssim_kwargs)
     if masks is not None:

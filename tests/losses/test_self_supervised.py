@@ -1,0 +1,161 @@
+import dataclasses
+
+import pytest
+import torch
+
+from evstereo.config import from_dict, to_dict
+from evstereo.errors import ConfigError, TrainingError
+from evstereo.losses import (
+    LossConfig,
+    SelfSupervisedLoss,
+    cross_consistency,
+    edge_aware_smoothness,
+    gradient_consistency_multiscale,
+    internal_loss,
+    loss_weights_at,
+    make_cross_pairs,
+    make_internal_pairs,
+)
+
+H, W = 16, 24
+
+
+class ConstantNet(torch.nn.Module):
+    """Stand-in stereo net: a learnable constant disparity for both outputs."""
+
+    def __init__(self, value: float) -> None:
+        super().__init__()
+        self.value = torch.nn.Parameter(torch.tensor(value))
+
+    def forward(self, first, second):
+        d = self.value * torch.ones(first.shape[0], 1, *first.shape[-2:])
+        return d, d + 0.0
+
+
+@pytest.fixture
+def pair():
+    gen = torch.Generator().manual_seed(0)
+    texture = torch.rand(1, 1, H, W + 4, generator=gen)
+    return texture[..., :W], texture[..., 2 : 2 + W]
+
+
+def test_defaults_are_the_papers():
+    cfg = LossConfig()
+    assert (cfg.weight_gd, cfg.weight_sm, cfg.weight_cc, cfg.weight_itn) == (1, 0.1, 0.025, 0.005)
+    assert cfg.rho == 1.0 and cfg.threshold_px == 2.0 and cfg.scales == (1,)
+    assert cfg.gradient_form == "magnitude" and cfg.smoothness_normalisation == "mean"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.rho = 1.5  # type: ignore[misc]
+
+
+def test_config_round_trips_through_the_strict_loader():
+    cfg = from_dict(LossConfig, {"scales": [1, 2, 4], "rho": 1.5, "ramp_steps": 100})
+    assert cfg.scales == (1, 2, 4) and cfg.rho == 1.5
+    assert from_dict(LossConfig, to_dict(cfg)) == cfg
+    with pytest.raises(ConfigError, match="unknown key"):
+        from_dict(LossConfig, {"lambda_gd": 1.0})
+    with pytest.raises(ConfigError, match="gradient_form"):
+        from_dict(LossConfig, {"gradient_form": "sobel"})
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"weight_cc": -1.0}, "weight_cc must be >= 0"),
+        ({"rho": 0.0}, "rho must be > 0"),
+        ({"scales": (1, 0)}, "scales must be positive integers"),
+        ({"ramp_steps": -5}, "ramp_start_step and ramp_steps must be >= 0"),
+        ({"ssim_window": 10}, "ssim_window must be odd"),
+        ({"smoothness_normalisation": "max"}, "smoothness_normalisation must be"),
+    ],
+)
+def test_config_rejects_bad_values(changes, message):
+    with pytest.raises(ConfigError, match=message):
+        LossConfig(**changes)
+
+
+def test_weight_schedule_ramps_cc_and_itn_in_linearly():
+    cfg = LossConfig(ramp_start_step=10, ramp_steps=20)
+    for step, ramp in [(0, 0.0), (10, 0.0), (15, 0.25), (20, 0.5), (30, 1.0), (1000, 1.0)]:
+        w = loss_weights_at(step, cfg)
+        assert w.gd == 1.0 and w.sm == 0.1
+        assert w.cc == pytest.approx(0.025 * ramp) and w.itn == pytest.approx(0.005 * ramp)
+    step_cfg = LossConfig(ramp_start_step=5)
+    assert loss_weights_at(4, step_cfg).cc == 0.0 and loss_weights_at(5, step_cfg).cc == 0.025
+    assert loss_weights_at(0, LossConfig()).itn == 0.005
+    with pytest.raises(ConfigError, match="step must be >= 0"):
+        loss_weights_at(-1, cfg)
+
+
+def test_total_is_the_weighted_sum_of_the_terms(pair):
+    left, right = pair
+    cfg = LossConfig(scales=(1, 2), rho=1.5, ramp_start_step=0, ramp_steps=10)
+    loss = SelfSupervisedLoss(cfg)
+    d_left, d_right = torch.full((1, 1, H, W), 2.2), torch.full((1, 1, H, W), 1.9)
+    cross = make_cross_pairs(left, right, d_left, d_right)
+    internal = make_internal_pairs(left, right, d_left, d_right)
+    first, second = torch.full_like(d_left, 2.0), torch.full_like(d_left, 2.5)
+    out = loss(
+        left,
+        right,
+        d_left,
+        d_right,
+        step=5,
+        cross_pairs=cross,
+        cross_disparities=(first, second),
+        internal_pairs=internal,
+        internal_left=[first],
+        internal_right=[second],
+    )
+    assert set(out) == {"gd", "sm", "cc", "itn", "total"}
+    gd = gradient_consistency_multiscale(left, right, d_left, d_right, scales=(1, 2), rho=1.5)
+    sm = 0.5 * (edge_aware_smoothness(d_left, left) + edge_aware_smoothness(d_right, right))
+    cc = cross_consistency(
+        d_left, d_right, first, second, mask_left=cross.mask_left, mask_right=cross.mask_right
+    )
+    itn = internal_loss([first, second], [internal.mask_left, internal.mask_right])
+    for key, value in (("gd", gd), ("sm", sm), ("cc", cc), ("itn", itn)):
+        torch.testing.assert_close(out[key], value)
+    expected = gd + 0.1 * sm + 0.5 * 0.025 * cc + 0.5 * 0.005 * itn
+    torch.testing.assert_close(out["total"], expected)
+
+
+def test_missing_terms_are_an_error_only_when_weighted(pair):
+    left, right = pair
+    d = torch.full((1, 1, H, W), 2.0)
+    with pytest.raises(TrainingError, match="lambda_cc is 0.025 at step 0"):
+        SelfSupervisedLoss()(left, right, d, d)
+    warm = SelfSupervisedLoss(LossConfig(ramp_start_step=100))
+    assert not warm.needs_cross(50) and warm.needs_cross(100) and warm.needs_internal(100)
+    out = warm(left, right, d, d, step=50)
+    assert out["cc"] == 0 and out["itn"] == 0
+    torch.testing.assert_close(out["total"], out["gd"] + 0.1 * out["sm"])
+    with pytest.raises(TrainingError, match="lambda_itn"):
+        cross = make_cross_pairs(left, right, d, d)
+        warm(left, right, d, d, step=100, cross_pairs=cross, cross_disparities=(d, d))
+
+
+def test_a_training_step_with_all_four_terms_back_propagates(pair):
+    left, right = pair
+    net = ConstantNet(3.0)
+    loss = SelfSupervisedLoss(LossConfig(scales=(1, 2)))
+    d_left, d_right = net(left, right)
+    cross = make_cross_pairs(left, right, d_left, d_right)
+    internal = make_internal_pairs(left, right, d_left, d_right)
+    out = loss(
+        left,
+        right,
+        d_left,
+        d_right,
+        cross_pairs=cross,
+        cross_disparities=net(cross.left_input, cross.right_input),
+        internal_pairs=internal,
+        internal_left=net(internal.left_intensity, internal.left_other),
+        internal_right=net(internal.right_intensity, internal.right_other),
+    )
+    assert all(torch.isfinite(v) for v in out.values())
+    assert out["cc"].item() == pytest.approx(0.0, abs=1e-6)  # a constant net is consistent
+    assert out["itn"].item() == pytest.approx(3.0, rel=1e-5)  # and says 3 px on one view
+    out["total"].backward()
+    assert net.value.grad is not None and torch.isfinite(net.value.grad)
+    assert net.value.grad > 0  # 3 px is too far from the true 2 px
