@@ -54,3 +54,7 @@ class ShapeError(EvStereoError, ValueError):
 
 class TrainingError(EvStereoError, RuntimeError):
     """A training run that cannot go on (non-finite loss, incompatible checkpoint)."""
+
+
+class WeightsError(EvStereoError, OSError):
+    """Trained weights that are missing, unreadable, or do not match their model card."""

@@ -1,0 +1,82 @@
+"""Tests of the registry, the configs and the YAML files under configs/recon/."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from evstereo.errors import ConfigError, WeightsError
+from evstereo.recon import (
+    NAMES,
+    E2VIDConfig,
+    FilterReconstructor,
+    NetReconstructor,
+    build,
+    config_from_dict,
+    load_recon_config,
+    make_config,
+)
+
+CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs" / "recon"
+
+
+def test_names() -> None:
+    assert NAMES == ("e2vid", "filter", "firenet")
+
+
+def test_unknown_name_lists_known() -> None:
+    with pytest.raises(
+        ValueError, match="unknown reconstructor 'e2v'; known: e2vid, filter, firenet"
+    ):
+        build("e2v")
+
+
+@pytest.mark.parametrize("name", ["e2vid", "firenet"])
+def test_pretrained_without_weights_says_how_to_train(name) -> None:
+    with pytest.raises(WeightsError) as info:
+        build(name)
+    message = str(info.value)
+    assert f"no trained weights for '{name}'" in message
+    assert f"evstereo train-recon {name}" in message
+    assert f"recon-{name}.safetensors" in message
+    assert "pretrained=False" in message
+    assert isinstance(info.value, OSError)
+
+
+def test_build_random_and_filter() -> None:
+    rec = build("firenet", pretrained=False, base_channels=8)
+    assert isinstance(rec, NetReconstructor)
+    assert rec.config.base_channels == 8 and rec.num_bins == 5
+    assert isinstance(build("filter", cutoff_rad_s=2.0), FilterReconstructor)
+    assert build("filter", pretrained=True).config.cutoff_rad_s == 5.0
+
+
+def test_overrides_are_type_checked() -> None:
+    with pytest.raises(ConfigError, match="unknown key"):
+        build("e2vid", pretrained=False, channels=3)
+    with pytest.raises(ConfigError, match="must be an integer"):
+        make_config("firenet", base_channels="8")
+
+
+def test_config_from_dict_dispatches_on_arch() -> None:
+    assert config_from_dict({"arch": "e2vid", "base_channels": 8}) == E2VIDConfig(base_channels=8)
+    with pytest.raises(ConfigError, match="'arch' key"):
+        config_from_dict({"base_channels": 8})
+    with pytest.raises(ValueError, match="known: e2vid"):
+        config_from_dict({"arch": "unet"})
+
+
+@pytest.mark.parametrize("path", sorted(CONFIG_DIR.glob("*.yaml")), ids=lambda p: p.name)
+def test_yaml_configs_load(path: Path) -> None:
+    config = load_recon_config(path)
+    assert config.arch in NAMES
+    assert path.stem.split("-")[0] == config.arch
+
+
+def test_yaml_configs_exist_and_override() -> None:
+    names = {p.name for p in CONFIG_DIR.glob("*.yaml")}
+    assert {"e2vid.yaml", "e2vid-cpu.yaml", "firenet.yaml", "filter.yaml"} <= names
+    config = load_recon_config(CONFIG_DIR / "e2vid.yaml", ("recurrent=convgru",))
+    assert config.recurrent == "convgru"
+    assert load_recon_config(CONFIG_DIR / "e2vid.yaml") == E2VIDConfig()
