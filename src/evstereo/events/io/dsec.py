@@ -188,7 +188,7 @@ def ms_to_idx(t_rel_us: np.ndarray) -> np.ndarray:
 def _filter_options(compression: str | None, n: int) -> dict[str, Any]:
     if compression not in COMPRESSIONS:
         raise FormatError(f"compression must be one of {list(COMPRESSIONS)}, got {compression!r}")
-    if compression is None:
+    if compression is None or n == 0:  # HDF5 cannot chunk an empty dataset
         return {}
     chunks = (max(1, min(n, CHUNK_EVENTS)),)
     if compression == "gzip":
