@@ -51,6 +51,8 @@ class SimConfig:
         name: the data set's name.
         family: scene family, ``pretrain`` or ``target``.
         rig: rig preset (:meth:`StereoRig.preset`).
+        height, width: render at another size with the preset's field of view and baseline
+            (:meth:`StereoRig.resized`); both or neither.
         sequences: number of sequences.
         seed: master seed; sequence ``i`` uses ``SeedSequence([seed, i])``.
         frames: left frames per sequence.
@@ -70,6 +72,8 @@ class SimConfig:
     name: str = "synth"
     family: Literal["pretrain", "target"] = "pretrain"
     rig: str = "cpu"
+    height: int | None = None
+    width: int | None = None
     sequences: int = 20
     seed: int = 0
     frames: int = 10
@@ -92,6 +96,10 @@ class SimConfig:
             raise ConfigError(f"family must be one of {sorted(FAMILIES)}, got {self.family!r}")
         if self.rig not in StereoRig.preset_names():
             raise ConfigError(f"rig must be one of {StereoRig.preset_names()}, got {self.rig!r}")
+        if (self.height is None) != (self.width is None):
+            raise ConfigError("give both height and width, or neither")
+        if self.height is not None and (self.height < 2 or self.width < 2):
+            raise ConfigError(f"height and width must be >= 2, got {self.height}x{self.width}")
         for name in ("sequences", "frames", "supersample", "right_supersample"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -105,7 +113,15 @@ class SimConfig:
 
     @property
     def photometry(self) -> Photometry:
+        """The cameras' gains and response."""
         return Photometry(self.left_gain, self.left_gamma, self.right_gain)
+
+    def make_rig(self) -> StereoRig:
+        """The rig: the preset, resized when ``height`` and ``width`` are set."""
+        rig = StereoRig.preset(self.rig)
+        if self.height is not None and self.width is not None:
+            rig = rig.resized(self.height, self.width)
+        return rig
 
 
 @dataclass(frozen=True)
@@ -147,7 +163,7 @@ def simulate_sequence(config: SimConfig, index: int) -> Sequence:
     """Render sequence ``index`` of ``config`` and simulate its right events (deterministic)."""
     from evstereo.sim.simulator import EventSimulator
 
-    rig = StereoRig.preset(config.rig)
+    rig = config.make_rig()
     photometry = config.photometry
     rng, events_seed = sequence_seeds(config.seed, index)
     scene = generate_scene(config.family, rig, rng)
@@ -257,7 +273,7 @@ def write_sequence(path: str | Path, sequence: Sequence, config: SimConfig, inde
     """
     from evstereo.events.io.dsec import write_dsec_events
 
-    rig = StereoRig.preset(config.rig)
+    rig = config.make_rig()
     options = _array_options(config.compression)
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         write_dsec_events(

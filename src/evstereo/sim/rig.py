@@ -100,6 +100,24 @@ class StereoRig:
             cy=(height - 1) / 2.0,
         )
 
+    def resized(self, height: int, width: int) -> StereoRig:
+        """The same field of view and baseline at another image size (focal length scaled by
+        the width ratio, principal point moved with it); disparities scale with the width.
+
+        Examples:
+            >>> StereoRig.preset("cpu").resized(64, 80).focal_px
+            57.5
+        """
+        scale = width / self.width
+        return StereoRig(
+            height=int(height),
+            width=int(width),
+            focal_px=self.focal_px * scale,
+            baseline_m=self.baseline_m,
+            cx=(self.cx + 0.5) * scale - 0.5,
+            cy=(self.cy + 0.5) * height / self.height - 0.5,
+        )
+
     @staticmethod
     def preset_names() -> list[str]:
         """The known preset names, sorted."""

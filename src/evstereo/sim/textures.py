@@ -183,18 +183,16 @@ def luminance(rgb: np.ndarray) -> np.ndarray:
     return (np.asarray(rgb, np.float32) @ weights).astype(np.float32)
 
 
-def high_frequency_ratio(gray: np.ndarray, cutoff: float = 0.25) -> float:
-    """Fraction of the spectral energy (mean removed) above ``cutoff`` cycles/texel.
+def gradient_kurtosis(gray: np.ndarray) -> float:
+    """Excess kurtosis of the horizontal differences of a ``(h, w)`` image.
 
-    A texture statistic used to tell the scene families apart. ``gray`` is ``(h, w)``.
+    Natural photographs have heavy-tailed gradients (large values, often > 5); the procedural
+    textures are closer to Gaussian (near 0-3). A statistic that tells the families apart.
     """
-    gray = np.asarray(gray, np.float64)
-    spectrum = np.abs(np.fft.fft2(gray - gray.mean())) ** 2
-    fy = np.fft.fftfreq(gray.shape[0])[:, None]
-    fx = np.fft.fftfreq(gray.shape[1])[None, :]
-    radius = np.sqrt(fx**2 + fy**2)
-    total = spectrum.sum()
-    return float(spectrum[radius > cutoff].sum() / total) if total > 0 else 0.0
+    g = np.diff(np.asarray(gray, np.float64), axis=1).ravel()
+    g = g - g.mean()
+    m2 = float(np.mean(g**2))
+    return float(np.mean(g**4) / (m2 * m2) - 3.0) if m2 > 0 else 0.0
 
 
 def _equalise(a: np.ndarray) -> np.ndarray:
