@@ -35,11 +35,11 @@ class ClockOffset:
         offset_us: add to event times to get frame-clock times, µs (float, sub-µs precision).
         confidence: in [0, 1]. Triggers: fraction of triggers matched to a frame. Activity: the
             normalised (Pearson) correlation at the peak, clipped to [0, 1].
-        ambiguity: the best competing candidate relative to the winner, in [0, 1] (triggers:
-            matches of the runner-up offset / matches of the best; activity: the highest
-            correlation farther than two frame periods from the peak / the peak). Near 1 means
-            the answer could be another one; periodic triggers without gaps are resolved only
-            by the ends of the sequences.
+        ambiguity: how close the best competing candidate comes, in [0, 1]; near 1 means the
+            answer could be another one. Triggers: the RMS spread of the winner's matched
+            differences over the runner-up's (among offsets matching at least 90% as many
+            triggers); activity: the highest correlation farther than two frame periods from
+            the peak over the peak.
         method: ``"triggers"`` or ``"activity"``.
         matched: triggers matched, or frame intervals used.
         residual_us: RMS of the matched trigger-to-frame differences after the offset (triggers),
@@ -121,22 +121,32 @@ def offset_from_triggers(
                 f"no trigger-frame pairing gives an offset within ±{max_abs_offset_us} us"
             )
     counts = _match_counts(trig, frames, offsets, tol)
-    best = int(np.argmax(counts))
-    # Refine: the median difference of the matched pairs.
-    q = trig + offsets[best]
-    j = np.clip(np.searchsorted(frames, q), 1, len(frames) - 1)
-    j = np.where(np.abs(frames[j - 1] - q) < np.abs(frames[j] - q), j - 1, j)
-    diff = frames[j] - trig
-    matched = np.abs(diff - offsets[best]) <= tol
-    offset = float(np.median(diff[matched]))
-    residual = float(np.sqrt(np.mean((diff[matched] - offset) ** 2)))
-    others = counts[np.abs(offsets - offset) > tol]
-    runner_up = int(others.max()) if others.size else 0
-    n_matched = int(matched.sum())
+    # Distinct candidates with nearly the best count; the winner has the smallest spread of
+    # matched differences (with a lost first pulse, a shift by one period can match as many
+    # triggers; its differences then spread by the period's jitter).
+    order = np.argsort(-counts, kind="stable")
+    picked: list[tuple[float, float, int]] = []  # (robust spread, offset, matched)
+    for index in order:
+        if counts[index] < 0.9 * counts[order[0]] or len(picked) >= 16:
+            break
+        if any(abs(offsets[index] - o) <= tol for _, o, _ in picked):
+            continue
+        q = trig + offsets[index]
+        j = np.clip(np.searchsorted(frames, q), 1, len(frames) - 1)
+        j = np.where(np.abs(frames[j - 1] - q) < np.abs(frames[j] - q), j - 1, j)
+        diff = frames[j] - trig
+        matched = np.abs(diff - offsets[index]) <= tol
+        centre = float(np.median(diff[matched]))
+        spread = float(np.sqrt(np.mean((diff[matched] - centre) ** 2)))
+        picked.append((spread - 1e-9 * matched.sum(), centre, int(matched.sum())))
+    picked.sort()
+    residual, offset, n_matched = picked[0]
+    residual = max(residual, 0.0)
+    ambiguity = residual / max(picked[1][0], 1e-9) if len(picked) > 1 else 0.0
     return ClockOffset(
         offset_us=offset,
         confidence=n_matched / min(len(trig), len(frames)),
-        ambiguity=runner_up / max(n_matched, 1),
+        ambiguity=float(min(ambiguity, 1.0)),
         method="triggers",
         matched=n_matched,
         residual_us=residual,

@@ -16,8 +16,11 @@ fitting consecutive pairs alone is biased. The fit here uses all frames at once:
 with ``N`` the cumulative counts since the first frame and ``a_pixel`` a per-pixel constant
 (removed by subtracting each pixel's mean over the frames). This is the same relation for every
 pair of frames ``(i, j)``, not only consecutive ones, so the bounded residue becomes small against
-the counts' spread. Robust least squares (Huber weights) limits the pull of noise events, hot
-pixels and saturated pixels (which are also masked).
+the counts' spread. Pixels whose own slope is more than a factor of 2 from the median pixel's are
+left out (hot and dead pixels), saturated samples are masked, and robust least squares (Huber
+weights) limits the pull of noise events. On the toy scene of :mod:`evstereo.rig.toy` the
+estimate is within a few percent and biased low for large thresholds (few events per pixel),
+see ``docs/results/rig.md``.
 
 Use of the estimate:
 
@@ -134,6 +137,20 @@ def fit_contrast_threshold(
 
     if not np.any(active):
         raise EmptyWindowError("no pixel has events between two valid frames")
+    # Leave out pixels whose own slope disagrees with the others by more than a factor of 2
+    # (hot pixels: many events, no change; dead pixels: change, no events).
+    net_c = np.where(valid, on - off, 0.0) - np.where(valid, on - off, 0.0).sum(0) / np.maximum(
+        n, 1
+    )
+    L_c = np.where(valid, L, 0.0) - np.where(valid, L, 0.0).sum(0) / np.maximum(n, 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        slope = (np.where(valid, net_c * L_c, 0).sum(0)) / np.where(valid, net_c**2, 0).sum(0)
+    typical = np.nanmedian(np.where(active, slope, np.nan))
+    if np.isfinite(typical) and typical > 0:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            active &= np.abs(np.log(slope / typical)) < np.log(2.0)
+    if not np.any(active):
+        raise EmptyWindowError("no pixel's events agree with its log-intensity change")
     b, x_on, x_off = demean(L), demean(on), demean(off)
     (c,), residual = _huber_lstsq((x_on - x_off)[:, None], b)
     c_on = c_off = None
