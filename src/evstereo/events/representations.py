@@ -73,7 +73,8 @@ def _finish(grid: np.ndarray, normalize: bool) -> np.ndarray:
     if count == 0:
         return grid.astype(np.float32)
     mean = float(flat.sum()) / count
-    var = max(float(np.dot(flat, flat)) / count - mean * mean, 0.0)
+    # einsum, not np.dot: BLAS threads stall on a busy machine
+    var = max(float(np.einsum("i,i->", flat, flat)) / count - mean * mean, 0.0)
     std = var**0.5
     scale = 1.0 / std if std > 1e-12 * max(abs(mean), 1.0) else 1.0
     grid -= mean
@@ -312,118 +313,87 @@ def to_event_frame(events: Events) -> np.ndarray:
 
 
 def _normalise_nonzero_torch(grid: torch.Tensor) -> torch.Tensor:
-    """Per-sample version of :func:`_normalise_nonzero` on ``(N, B, H, W)`` float64."""
+    """Per-sample :func:`_finish` on ``(N, B, H, W)`` float64 (residues already zeroed)."""
     N = grid.shape[0]
     flat = grid.reshape(N, -1)
-    nonzero = flat != 0
-    count = nonzero.sum(dim=1).clamp(min=1).to(flat.dtype)  # (N,)
+    keep = (flat != 0).to(flat.dtype)
+    count = keep.sum(dim=1).clamp(min=1.0)  # (N,)
     mean = flat.sum(dim=1) / count
     var = ((flat * flat).sum(dim=1) / count - mean * mean).clamp(min=0.0)
     std = var.sqrt()
-    tiny = 1e-12 * mean.abs().clamp(min=1.0)
-    scale = (std > tiny).to(flat.dtype) / std.clamp(min=1e-300) + (std <= tiny).to(flat.dtype)
-    out = (flat - mean[:, None]) * scale[:, None] * nonzero.to(flat.dtype)
+    flat_std = std <= 1e-12 * mean.abs().clamp(min=1.0)
+    scale = 1.0 / std.masked_fill(flat_std, 1.0)
+    out = (flat - mean[:, None]) * scale[:, None] * keep
     return out.reshape(grid.shape)
 
 
-def to_voxel_grid_torch_batched(
-    x: torch.Tensor,
+def _accumulate_torch(
+    grid: torch.Tensor,
+    first_cell: torch.Tensor,
     y: torch.Tensor,
-    t: torch.Tensor,
+    x: torch.Tensor,
+    rel: torch.Tensor,
+    span: int | torch.Tensor,
     p: torch.Tensor,
-    batch_index: torch.Tensor | None,
-    batch_size: int,
     num_bins: int,
     height: int,
     width: int,
-    *,
-    normalize: bool = True,
-    t_start_us: torch.Tensor | None = None,
-    t_end_us: torch.Tensor | None = None,
-    dtype: torch.dtype | None = None,
-) -> torch.Tensor:
-    """Voxel grids of several event windows at once, on the events' device.
+) -> None:
+    """Add the time-bilinear weights of the events to the flat float64 ``grid`` in place.
 
-    Args:
-        x, y: ``(E,)`` integer columns and rows.
-        t: ``(E,)`` int64 microseconds (need not be sorted).
-        p: ``(E,)`` polarity in {-1, +1}.
-        batch_index: ``(E,)`` int64 sample of each event in ``[0, N)``, or None for one sample.
-        batch_size: ``N``.
-        num_bins, height, width: ``B``, ``H``, ``W``.
-        normalize: per-sample normalisation of the non-zero cells (as :func:`to_voxel_grid`).
-        t_start_us, t_end_us: ``(N,)`` int64 windows; by default each sample's earliest and
-            latest event. A sample without events gives zeros.
-        dtype: output dtype (default float32); accumulation is float64.
-
-    Returns:
-        ``(N, B, H, W)`` tensor.
-
-    Raises:
-        ConfigError: ``num_bins < 1``.
-        ShapeError: inputs of different lengths or not 1-D.
-        EventsError: coordinates outside the sensor or events outside their window.
+    ``first_cell`` is ``(E,)`` int64, the flat index of bin 0 of each event's sample (zeros for
+    one sample); ``rel = t - t0`` int64 in ``[0, span]``; ``span`` an int or ``(E,)`` int64.
+    The bin and the remainder are found exactly in integers: ``⌊t*⌋ = rel (B-1) // span``,
+    ``δ = (rel (B-1) - ⌊t*⌋ span) / span``.
     """
     import torch
 
-    num_bins = _check_num_bins(num_bins)
-    n = t.shape[0] if t.ndim == 1 else -1
-    tensors = [x, y, t, p] + ([] if batch_index is None else [batch_index])
+    hw = height * width
+    pix = y * width + x  # (E,) int64 flat pixel
+    weight = p.to(torch.float64)
+    if num_bins == 1:
+        grid.index_add_(0, pix.add_(first_cell), weight)
+        return
+    if isinstance(span, int):
+        safe_span: int | torch.Tensor = max(span, 1)
+        span_f: float | torch.Tensor = float(safe_span)
+    else:
+        safe_span = span.clamp(min=1)
+        span_f = safe_span.to(torch.float64)
+    scaled = rel * (num_bins - 1)
+    lower = torch.div(scaled, safe_span, rounding_mode="floor").clamp_(max=num_bins - 2)
+    delta = scaled.sub_(lower * safe_span).to(torch.float64).div_(span_f)  # δ in [0, 1]
+    upper = delta.mul_(weight)  # p δ, the share of bin ⌊t*⌋ + 1
+    base = lower.mul_(hw).add_(pix).add_(first_cell)  # (E,) flat cell of bin ⌊t*⌋
+    grid.index_add_(0, base, weight.sub_(upper))
+    grid.index_add_(0, base.add_(hw), upper)
+
+
+def _check_torch_inputs(tensors: list[torch.Tensor]) -> int:
+    n = tensors[2].shape[0] if tensors[2].ndim == 1 else -1
     if any(v.ndim != 1 or v.shape[0] != n for v in tensors):
         raise ShapeError(
             "x, y, t, p (and batch_index) must be 1-D of one length, got shapes "
             f"{[tuple(v.shape) for v in tensors]}"
         )
-    device = t.device
-    N, B, H, W = int(batch_size), num_bins, int(height), int(width)
-    out_dtype = torch.float32 if dtype is None else dtype
-    grid = torch.zeros(N * B * H * W, dtype=torch.float64, device=device)
-    if n == 0:
-        return grid.reshape(N, B, H, W).to(out_dtype)
-    x64, y64, t64 = x.long(), y.long(), t.long()
-    if x64.min() < 0 or x64.max() >= W or y64.min() < 0 or y64.max() >= H:
-        raise EventsError(f"event coordinates must lie inside the {H}x{W} sensor")
-    sample = (
-        torch.zeros(n, dtype=torch.long, device=device)
-        if batch_index is None
-        else batch_index.long()
-    )
-    if sample.min() < 0 or sample.max() >= N:
-        raise EventsError(f"batch_index must lie in [0, {N})")
-    big = torch.iinfo(torch.long).max
-    if t_start_us is None:
-        first = torch.full((N,), big, dtype=torch.long, device=device)
-        first = first.scatter_reduce(0, sample, t64, reduce="amin")
-    else:
-        first = torch.as_tensor(t_start_us, dtype=torch.long, device=device).reshape(N)
-    if t_end_us is None:
-        last = torch.full((N,), -big, dtype=torch.long, device=device)
-        last = last.scatter_reduce(0, sample, t64, reduce="amax")
-    else:
-        last = torch.as_tensor(t_end_us, dtype=torch.long, device=device).reshape(N)
-    rel = t64 - first[sample]  # (E,) int64
-    span = (last - first)[sample]  # (E,) int64
-    if (rel < 0).any() or (rel > span).any():
-        raise EventsError("events lie outside their voxel window [t_start_us, t_end_us]")
-    weight = p.to(torch.float64)
-    if B == 1:
-        lower = torch.zeros_like(rel)
-        delta = torch.zeros_like(weight)
-    else:
-        scaled = rel * (B - 1)  # exact integers: bin = scaled // span, δ = remainder / span
-        safe_span = span.clamp(min=1)
-        lower = torch.div(scaled, safe_span, rounding_mode="floor").clamp(max=B - 2)
-        delta = (scaled - lower * safe_span).to(torch.float64) / safe_span.to(torch.float64)
-    base = ((sample * B + lower) * H + y64) * W + x64  # (E,) flat index of bin ⌊t*⌋
-    upper = weight * delta
-    grid.index_add_(0, base, weight - upper)
-    if B > 1:
-        grid.index_add_(0, base + H * W, upper)
-    grid = grid.reshape(N, B, H, W)
-    grid = torch.where(grid.abs() <= _ZERO_TOL, torch.zeros_like(grid), grid)
+    return n
+
+
+def _check_coordinates(x: torch.Tensor, y: torch.Tensor, height: int, width: int) -> None:
+    if x.min() < 0 or x.max() >= width or y.min() < 0 or y.max() >= height:
+        raise EventsError(
+            f"event coordinates must lie inside the {height}x{width} sensor, got x in "
+            f"[{int(x.min())}, {int(x.max())}], y in [{int(y.min())}, {int(y.max())}]"
+        )
+
+
+def _finish_torch(grid: torch.Tensor, normalize: bool, dtype: torch.dtype | None) -> torch.Tensor:
+    import torch
+
+    grid = grid.masked_fill_(grid.abs() <= _ZERO_TOL, 0.0)
     if normalize:
         grid = _normalise_nonzero_torch(grid)
-    return grid.to(out_dtype)
+    return grid.to(torch.float32 if dtype is None else dtype)
 
 
 def to_voxel_grid_torch(
@@ -444,14 +414,19 @@ def to_voxel_grid_torch(
     """:func:`to_voxel_grid` on torch tensors, on their device (same values as numpy).
 
     Args:
-        x, y: ``(E,)`` integer columns and rows; t: ``(E,)`` int64 microseconds;
-        p: ``(E,)`` polarity in {-1, +1}. Other arguments as in :func:`to_voxel_grid`.
+        x, y: ``(E,)`` integer columns and rows; t: ``(E,)`` int64 microseconds (need not be
+            sorted: the window defaults to the earliest and latest event); p: ``(E,)`` polarity
+            in {-1, +1}. Other arguments as in :func:`to_voxel_grid`.
+        dtype: output dtype (default float32); weights are accumulated in float64.
 
     Returns:
-        ``(B, H, W)`` tensor of ``dtype`` (default float32) on the events' device.
+        ``(B, H, W)`` tensor of ``dtype`` on the events' device.
 
     Raises:
+        ConfigError: ``num_bins < 1``.
+        ShapeError: inputs not 1-D of one length.
         EmptyWindowError: no events and ``allow_empty`` is false.
+        EventsError: coordinates outside the sensor, events outside the given window.
 
     Examples:
         >>> import torch
@@ -462,30 +437,96 @@ def to_voxel_grid_torch(
     """
     import torch
 
-    if t.ndim == 1 and t.shape[0] == 0 and not allow_empty:
-        raise EmptyWindowError("a voxel grid of no events; pass allow_empty=True to get zeros")
-    if t_start_us is not None and t_end_us is not None and int(t_end_us) <= int(t_start_us):
-        raise EventsError(f"voxel window end {t_end_us} us must be after its start {t_start_us} us")
-    window = [
-        None if v is None else torch.tensor([int(v)], device=t.device)
-        for v in (t_start_us, t_end_us)
-    ]
-    grid = to_voxel_grid_torch_batched(
-        x,
-        y,
-        t,
-        p,
-        None,
-        1,
-        num_bins,
-        height,
-        width,
-        normalize=normalize,
-        t_start_us=window[0],
-        t_end_us=window[1],
-        dtype=dtype,
-    )
-    return grid[0]
+    num_bins = _check_num_bins(num_bins)
+    n = _check_torch_inputs([x, y, t, p])
+    B, H, W = num_bins, int(height), int(width)
+    grid = torch.zeros(B * H * W, dtype=torch.float64, device=t.device)
+    if n == 0:
+        if t_start_us is not None and t_end_us is not None and int(t_end_us) <= int(t_start_us):
+            raise EventsError(
+                f"voxel window end {t_end_us} us must be after its start {t_start_us} us"
+            )
+        if not allow_empty:
+            raise EmptyWindowError("a voxel grid of no events; pass allow_empty=True to get zeros")
+        return _finish_torch(grid.reshape(B, H, W)[None], False, dtype)[0]
+    x, y, t = x.long(), y.long(), t.long()
+    _check_coordinates(x, y, H, W)
+    t0, t1 = _time_window(int(t.min()), int(t.max()), t_start_us, t_end_us)
+    zero = torch.zeros((), dtype=torch.long, device=t.device)
+    _accumulate_torch(grid, zero, y, x, t - t0, t1 - t0, p, B, H, W)
+    return _finish_torch(grid.reshape(1, B, H, W), normalize, dtype)[0]
+
+
+def to_voxel_grid_torch_batched(
+    x: torch.Tensor,
+    y: torch.Tensor,
+    t: torch.Tensor,
+    p: torch.Tensor,
+    batch_index: torch.Tensor,
+    batch_size: int,
+    num_bins: int,
+    height: int,
+    width: int,
+    *,
+    normalize: bool = True,
+    t_start_us: torch.Tensor | None = None,
+    t_end_us: torch.Tensor | None = None,
+    dtype: torch.dtype | None = None,
+) -> torch.Tensor:
+    """Voxel grids of several event windows at once, on the events' device.
+
+    Args:
+        x, y: ``(E,)`` integer columns and rows.
+        t: ``(E,)`` int64 microseconds (need not be sorted).
+        p: ``(E,)`` polarity in {-1, +1}.
+        batch_index: ``(E,)`` int64 sample of each event in ``[0, N)``.
+        batch_size: ``N``.
+        num_bins, height, width: ``B``, ``H``, ``W``.
+        normalize: per-sample normalisation of the non-zero cells (as :func:`to_voxel_grid`).
+        t_start_us, t_end_us: ``(N,)`` int64 windows; by default each sample's earliest and
+            latest event. A sample without events gives zeros.
+        dtype: output dtype (default float32); accumulation is float64.
+
+    Returns:
+        ``(N, B, H, W)`` tensor.
+
+    Raises:
+        ConfigError: ``num_bins < 1``.
+        ShapeError: inputs of different lengths or not 1-D.
+        EventsError: coordinates outside the sensor or events outside their window.
+    """
+    import torch
+
+    num_bins = _check_num_bins(num_bins)
+    n = _check_torch_inputs([x, y, t, p, batch_index])
+    device = t.device
+    N, B, H, W = int(batch_size), num_bins, int(height), int(width)
+    grid = torch.zeros(N * B * H * W, dtype=torch.float64, device=device)
+    if n == 0:
+        return _finish_torch(grid.reshape(N, B, H, W), False, dtype)
+    x, y, t, sample = x.long(), y.long(), t.long(), batch_index.long()
+    _check_coordinates(x, y, H, W)
+    if sample.min() < 0 or sample.max() >= N:
+        raise EventsError(
+            f"batch_index must lie in [0, {N}), got [{int(sample.min())}, {int(sample.max())}]"
+        )
+    big = torch.iinfo(torch.long).max
+    if t_start_us is None:
+        first = torch.full((N,), big, dtype=torch.long, device=device)
+        first = first.scatter_reduce(0, sample, t, reduce="amin")
+    else:
+        first = torch.as_tensor(t_start_us, dtype=torch.long, device=device).reshape(N)
+    if t_end_us is None:
+        last = torch.full((N,), -big, dtype=torch.long, device=device)
+        last = last.scatter_reduce(0, sample, t, reduce="amax")
+    else:
+        last = torch.as_tensor(t_end_us, dtype=torch.long, device=device).reshape(N)
+    rel = t - first[sample]  # (E,) int64
+    span = (last - first)[sample]  # (E,) int64
+    if (rel < 0).any() or (rel > span).any():
+        raise EventsError("events lie outside their voxel window [t_start_us, t_end_us]")
+    _accumulate_torch(grid, sample * (B * H * W), y, x, rel, span, p, B, H, W)
+    return _finish_torch(grid.reshape(N, B, H, W), normalize, dtype)
 
 
 # --- transforms ----------------------------------------------------------------------------
