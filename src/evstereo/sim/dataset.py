@@ -348,8 +348,13 @@ def generate_dataset(
     config = dataclasses.replace(config, **changes)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    import os
+    import time
+
     entries = []
+    start = time.perf_counter()
     for i in track(range(config.sequences), f"simulating {config.name}"):
+        t_seq = time.perf_counter()
         sequence = simulate_sequence(config, i)
         name = f"seq_{i:05d}"
         write_sequence(out / f"{name}.h5", sequence, config, i)
@@ -365,6 +370,7 @@ def generate_dataset(
                 "max_speed_px_s": round(float(sequence.max_speed_px_s), 3),
                 "disparity_min_px": round(float(finite.min()), 3) if finite.size else None,
                 "disparity_max_px": round(float(finite.max()), 3) if finite.size else None,
+                "seconds": round(time.perf_counter() - t_seq, 3),
             }
         )
     index = {
@@ -378,8 +384,35 @@ def generate_dataset(
             "frames": sum(e["frames"] for e in entries),
             "events": sum(e["events"] for e in entries),
         },
+        "timing": {  # the only part of the index that differs between identical runs
+            "seconds": round(time.perf_counter() - start, 2),
+            "cpu_count": os.cpu_count(),
+        },
     }
     return write_text_atomic(out / "index.json", json.dumps(index, indent=2) + "\n")
+
+
+def timing_table(index_paths: list[str | Path]) -> str:
+    """A Markdown table of generation times from ``index.json`` files (for the docs).
+
+    Columns: data set, size, sequences, frames, events, total seconds, seconds per sequence.
+    """
+    lines = [
+        "| data set | H x W | sequences | frames | events | seconds | s / sequence |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for path in index_paths:
+        index = json.loads(Path(path).read_text(encoding="utf-8"))
+        config = index["config"]
+        rig = StereoRig.preset(config["rig"])
+        height, width = config.get("height") or rig.height, config.get("width") or rig.width
+        counts, seconds = index["counts"], index["timing"]["seconds"]
+        per = seconds / max(counts["sequences"], 1)
+        lines.append(
+            f"| {config['name']} | {height} x {width} | {counts['sequences']} | "
+            f"{counts['frames']} | {counts['events']} | {seconds:.1f} | {per:.2f} |"
+        )
+    return "\n".join(lines)
 
 
 def preview_image(sequence: Sequence, frame: int = -1) -> np.ndarray:

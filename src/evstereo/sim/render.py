@@ -130,31 +130,43 @@ def render_view(
     image = np.zeros((H * s, W * s, channels), np.float32)
     for i, layer in enumerate(scene.layers):
         o, u_ax, v_ax, n = origins[i], u_axes[i], v_axes[i], normals[i]
-        denom = dx * np.float32(n[0]) + dy * np.float32(n[1]) + np.float32(n[2])
-        with np.errstate(divide="ignore", invalid="ignore"):
+        box = _subsample_box(layer, o, u_ax, v_ax, rig, s)
+        if box is None:
+            continue
+        rows, cols = slice(box[0], box[1]), slice(box[2], box[3])
+        bx, by = dx[:, cols], dy[rows]
+        zb = zbuf[rows, cols]  # views: writes go to the full buffers
+        denom = bx * np.float32(n[0]) + by * np.float32(n[1]) + np.float32(n[2])
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             z = np.float32(o @ n) / denom
-        visible = (z > NEAR_M) & (z < zbuf)
+        visible = (z > NEAR_M) & (z < zb)
         if not visible.any():
             continue
-        du = dx * np.float32(u_ax[0]) + dy * np.float32(u_ax[1]) + np.float32(u_ax[2])
-        dv = dx * np.float32(v_ax[0]) + dy * np.float32(v_ax[1]) + np.float32(v_ax[2])
-        u = z * du - np.float32(o @ u_ax)
-        v = z * dv - np.float32(o @ v_ax)
-        visible &= layer.contains(u, v)
+        du = bx * np.float32(u_ax[0]) + by * np.float32(u_ax[1]) + np.float32(u_ax[2])
+        dv = bx * np.float32(v_ax[0]) + by * np.float32(v_ax[1]) + np.float32(v_ax[2])
+        with np.errstate(invalid="ignore", over="ignore"):
+            u = z * du - np.float32(o @ u_ax)
+            v = z * dv - np.float32(o @ v_ax)
+        if layer.shape != "full":
+            a, b = layer.half_extent_m
+            visible &= (np.abs(u) <= a) & (np.abs(v) <= b)  # the shape's bounding box
+            if layer.shape != "rect":
+                visible[visible] = layer.contains(u[visible], v[visible])
         if not visible.any():
             continue
-        zbuf[visible] = z[visible]
-        index[visible] = i
+        zb[visible] = z[visible]
+        index[rows, cols][visible] = i
         texture = layer.texture if color else luminance(layer.texture)
         size = texture.shape[0]
-        map_x = u / np.float32(layer.texel_m) + np.float32(size / 2 - 0.5 - layer.texture_offset[0])
-        map_y = v / np.float32(layer.texel_m) + np.float32(size / 2 - 0.5 - layer.texture_offset[1])
-        np.nan_to_num(map_x, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
-        np.nan_to_num(map_y, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
+        scale = np.float32(1.0 / layer.texel_m)
+        map_x = np.where(visible, u * scale, 0).astype(np.float32)
+        map_y = np.where(visible, v * scale, 0).astype(np.float32)
+        map_x += np.float32(size / 2 - 0.5 - layer.texture_offset[0])
+        map_y += np.float32(size / 2 - 0.5 - layer.texture_offset[1])
         sampled = cv2.remap(
             texture, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT_101
         )
-        image[visible] = sampled.reshape(H * s, W * s, channels)[visible]
+        image[rows, cols][visible] = sampled.reshape(*visible.shape, channels)[visible]
 
     image = image.reshape(H, s, W, s, channels).mean(axis=(1, 3), dtype=np.float32)
     if not color:
@@ -174,6 +186,31 @@ def render_view(
         sel = layer_px == i
         depth[sel] = (origins[i] @ n) / np.broadcast_to(denom, (H, W))[sel]
     return ViewRender(image=image, depth_m=depth, layer=layer_px.astype(np.int16))
+
+
+def _subsample_box(
+    layer, origin: np.ndarray, u_axis: np.ndarray, v_axis: np.ndarray, rig: StereoRig, s: int
+) -> tuple[int, int, int, int] | None:
+    """Sub-sample rows and columns ``(r0, r1, c0, c1)`` that can see a bounded layer (the
+    projection of its bounding rectangle, a convex quadrilateral, plus a margin); the whole
+    grid for unbounded layers or rectangles crossing the near plane; None when off-screen."""
+    full = (0, rig.height * s, 0, rig.width * s)
+    if layer.shape == "full":
+        return full
+    a, b = layer.half_extent_m
+    signs = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], np.float64)
+    corners = origin + (signs[:, :1] * a) * u_axis + (signs[:, 1:] * b) * v_axis  # (4, 3)
+    if np.any(corners[:, 2] <= NEAR_M):
+        return full
+    x = rig.focal_px * corners[:, 0] / corners[:, 2] + rig.cx
+    y = rig.focal_px * corners[:, 1] / corners[:, 2] + rig.cy
+    c0 = max(0, int(np.floor((x.min() + 0.5) * s - 0.5)) - 1)
+    c1 = min(rig.width * s, int(np.ceil((x.max() + 0.5) * s - 0.5)) + 2)
+    r0 = max(0, int(np.floor((y.min() + 0.5) * s - 0.5)) - 1)
+    r1 = min(rig.height * s, int(np.ceil((y.max() + 0.5) * s - 0.5)) + 2)
+    if c1 <= c0 or r1 <= r0:
+        return None
+    return r0, r1, c0, c1
 
 
 def disparity_of(depth_m: np.ndarray, rig: StereoRig) -> np.ndarray:
