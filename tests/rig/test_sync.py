@@ -23,6 +23,13 @@ def test_triggers_with_missing_pulses_and_jitter(rng):
     assert est.matched == triggers.size
     assert est.confidence == pytest.approx(1.0)
     assert est.residual_us < 30
+    assert est.ambiguity < 0.5  # the shift by one period spreads by the period's jitter
+
+
+def test_perfectly_periodic_triggers_without_the_first_pulse_are_ambiguous():
+    frames = np.arange(0, 200_000, 10_000)
+    est = offset_from_triggers(frames[1:] - 777, frames)
+    assert est.ambiguity == pytest.approx(1.0)
 
 
 def test_triggers_bounded_search_and_errors():

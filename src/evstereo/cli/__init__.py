@@ -13,8 +13,10 @@ import typer
 
 # Command modules register on `app` when imported; keep this list sorted.
 from evstereo.cli import demo as _demo  # noqa: E402, F401
+from evstereo.cli import rectify as _rectify  # noqa: E402, F401
 from evstereo.cli import simulate as _simulate  # noqa: E402, F401
 from evstereo.cli import simulate_video as _simulate_video  # noqa: E402, F401
+from evstereo.cli import sync as _sync  # noqa: E402, F401
 from evstereo.cli.app import app
 from evstereo.errors import EvStereoError
 

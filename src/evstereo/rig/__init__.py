@@ -15,6 +15,7 @@ from evstereo.rig.frames import (
     events_before,
     events_between,
     events_during_exposure,
+    load_image,
     read_frames,
     read_timestamps,
 )
@@ -62,6 +63,7 @@ __all__ = [
     "events_during_exposure",
     "fit_contrast_threshold",
     "image_backward_map",
+    "load_image",
     "offset_from_activity",
     "offset_from_triggers",
     "read_dsec",

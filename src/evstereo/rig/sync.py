@@ -142,7 +142,8 @@ def offset_from_triggers(
     picked.sort()
     residual, offset, n_matched = picked[0]
     residual = max(residual, 0.0)
-    ambiguity = residual / max(picked[1][0], 1e-9) if len(picked) > 1 else 0.0
+    # +1 us: two candidates that both match perfectly are fully ambiguous (1), not 0/0.
+    ambiguity = (residual + 1.0) / (max(picked[1][0], 0.0) + 1.0) if len(picked) > 1 else 0.0
     return ClockOffset(
         offset_us=offset,
         confidence=n_matched / min(len(trig), len(frames)),
