@@ -12,7 +12,9 @@ from collections.abc import Sequence
 import typer
 
 # Command modules register on `app` when imported; keep this list sorted.
+from evstereo.cli import convert as _convert  # noqa: E402, F401
 from evstereo.cli import demo as _demo  # noqa: E402, F401
+from evstereo.cli import info as _info  # noqa: E402, F401
 from evstereo.cli import rectify as _rectify  # noqa: E402, F401
 from evstereo.cli import simulate as _simulate  # noqa: E402, F401
 from evstereo.cli import simulate_video as _simulate_video  # noqa: E402, F401

@@ -1,6 +1,7 @@
 """Events: the container, file readers and writers, representations and warps."""
 
 from evstereo.events.container import STRUCTURED_DTYPE, Events
+from evstereo.events.io import detect_format, read, write  # noqa: F401
 from evstereo.events.representations import (
     CountImage,
     EventFrame,
