@@ -377,3 +377,32 @@ def test_real_aedat4_window(shared_data):
     cells = grid[grid != 0].astype(np.float64)
     assert cells.size > 1000
     assert abs(cells.mean()) < 1e-4 and cells.std() == pytest.approx(1.0, abs=1e-4)
+
+
+def test_binary_polarity_arrays_mean_off(events):
+    binary = (events.p > 0).astype(np.uint8)
+    expected = to_voxel_grid(events, 4)
+    got = voxel_grid_from_arrays(events.x, events.y, events.t, binary, 4, 20, 30)
+    np.testing.assert_array_equal(got, expected)
+    x, y, t, _ = torch_fields(events)
+    got_t = to_voxel_grid_torch(x, y, t, torch.from_numpy(binary), 4, 20, 30)
+    np.testing.assert_allclose(got_t.numpy(), expected, atol=1e-5)
+
+
+def test_torch_unsorted_input_gives_the_sorted_grid(events):
+    order = np.random.default_rng(5).permutation(len(events))
+    x, y, t, p = (f[torch.from_numpy(order)] for f in torch_fields(events))
+    got = to_voxel_grid_torch(x, y, t, p, 5, 20, 30)
+    np.testing.assert_allclose(got.numpy(), to_voxel_grid(events, 5), atol=1e-5)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
+def test_torch_on_cuda_equals_numpy(events):
+    fields = [f.cuda() for f in torch_fields(events)]
+    got = to_voxel_grid_torch(*fields, 5, 20, 30)
+    assert got.device.type == "cuda"
+    np.testing.assert_allclose(got.cpu().numpy(), to_voxel_grid(events, 5), atol=1e-5)
+    batch = torch.zeros(len(events), dtype=torch.long, device="cuda")
+    grids = to_voxel_grid_torch_batched(*fields, batch, 2, 5, 20, 30)
+    np.testing.assert_allclose(grids[0].cpu().numpy(), to_voxel_grid(events, 5), atol=1e-5)
+    assert not grids[1].any()

@@ -160,7 +160,8 @@ def voxel_grid_from_arrays(
             between ``⌊x⌋`` and ``⌊x⌋ + 1`` with weights ``1 - f`` and ``f``.
         y: ``(E,)`` integer rows in ``[0, H)``.
         t: ``(E,)`` integer microseconds, non-decreasing.
-        p: ``(E,)`` polarity in {-1, +1}.
+        p: ``(E,)`` polarity: positive = ON, zero or negative = OFF (so {-1, +1} and {0, 1}
+            both work).
         num_bins, height, width, normalize, t_start_us, t_end_us, allow_empty: as in
             :func:`to_voxel_grid`.
 
@@ -197,13 +198,14 @@ def voxel_grid_from_arrays(
         raise EventsError(f"x must lie in [0, {width}), got [{x.min()}, {x.max()}]")
     t0, t1 = _time_window(int(t[0]), int(t[-1]), t_start_us, t_end_us)
     span = t1 - t0
+    signed = np.where(p > 0, 1, -1).astype(np.int8)  # (E,) ±1
     if x.dtype.kind == "f":
         x0 = np.floor(x)
         frac = x - x0
         left = x0.astype(np.intp)
         # The right neighbour of column W - 1 gets weight 0; keep its index inside the row.
         right = np.minimum(left + 1, width - 1)
-        weight = p.astype(np.float64)
+        weight = signed.astype(np.float64)
         grid = _accumulate_time_bilinear(
             left, y, weight * (1.0 - frac), t, t0, span, num_bins, height, width
         )
@@ -211,7 +213,7 @@ def voxel_grid_from_arrays(
             right, y, weight * frac, t, t0, span, num_bins, height, width
         )
     else:
-        grid = _accumulate_time_bilinear(x, y, p, t, t0, span, num_bins, height, width)
+        grid = _accumulate_time_bilinear(x, y, signed, t, t0, span, num_bins, height, width)
     return _finish(grid.reshape(num_bins, height, width), normalize)
 
 
@@ -350,7 +352,7 @@ def _accumulate_torch(
 
     hw = height * width
     pix = y * width + x  # (E,) int64 flat pixel
-    weight = p.to(torch.float64)
+    weight = (p > 0).to(torch.float64).mul_(2.0).sub_(1.0)  # ±1; {0, 1} polarity works too
     if num_bins == 1:
         grid.index_add_(0, pix.add_(first_cell), weight)
         return
@@ -415,8 +417,9 @@ def to_voxel_grid_torch(
 
     Args:
         x, y: ``(E,)`` integer columns and rows; t: ``(E,)`` int64 microseconds (need not be
-            sorted: the window defaults to the earliest and latest event); p: ``(E,)`` polarity
-            in {-1, +1}. Other arguments as in :func:`to_voxel_grid`.
+            sorted: the window defaults to the earliest and latest event); p: ``(E,)`` polarity,
+            positive = ON, zero or negative = OFF ({-1, +1} or {0, 1}). Other arguments as in
+            :func:`to_voxel_grid`.
         dtype: output dtype (default float32); weights are accumulated in float64.
 
     Returns:
@@ -478,7 +481,7 @@ def to_voxel_grid_torch_batched(
     Args:
         x, y: ``(E,)`` integer columns and rows.
         t: ``(E,)`` int64 microseconds (need not be sorted).
-        p: ``(E,)`` polarity in {-1, +1}.
+        p: ``(E,)`` polarity, positive = ON, zero or negative = OFF.
         batch_index: ``(E,)`` int64 sample of each event in ``[0, N)``.
         batch_size: ``N``.
         num_bins, height, width: ``B``, ``H``, ``W``.
