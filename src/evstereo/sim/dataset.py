@@ -418,64 +418,23 @@ def timing_table(index_paths: list[str | Path]) -> str:
 def preview_image(sequence: Sequence, frame: int = -1) -> np.ndarray:
     """A ``(H, 3 W, 3)`` uint8 RGB strip: left frame | right events before it | D^l.
 
-    The events are those of the 50 ms before the frame (red ON, blue OFF on white); the
-    disparity is coloured with matplotlib's ``magma`` over its range (black: NaN). Uses
-    ``evstereo.viz.render_events`` / ``colorize_disparity`` when they exist.
+    The events are those of the 50 ms before the frame (``evstereo.viz.render_events``: red
+    ON, blue OFF on white); the disparity is ``evstereo.viz.colorize_disparity`` (magma, black
+    where NaN).
     """
+    from evstereo.viz import colorize_disparity, render_events
+
     frame = int(frame) % len(sequence.frame_t_us)
     t_us = int(sequence.frame_t_us[frame])
     window = sequence.events.window(max(0, t_us - 50_000), t_us)
     left = _to_uint8(sequence.left_sharp[frame])
-    disparity = sequence.disparity_left[frame]
-    try:  # the shared colouring, when it exists
-        from evstereo.viz import colorize_disparity, render_events
-
-        events_rgb = np.asarray(render_events(window))
-        disparity_rgb = np.asarray(colorize_disparity(disparity))
-        if events_rgb.dtype != np.uint8:
-            events_rgb = _to_uint8(events_rgb)
-        if disparity_rgb.dtype != np.uint8:
-            disparity_rgb = _to_uint8(disparity_rgb)
-        if events_rgb.shape != left.shape or disparity_rgb.shape != left.shape:
-            raise ValueError("unexpected shapes")
-    except (ImportError, ValueError, TypeError):
-        events_rgb = _event_image(window)
-        disparity_rgb = _colour_disparity(disparity)
+    events_rgb = render_events(window)
+    disparity_rgb = colorize_disparity(sequence.disparity_left[frame])
     return np.concatenate([left, events_rgb, disparity_rgb], axis=1)
 
 
 def write_preview(path: str | Path, sequence: Sequence, frame: int = -1) -> Path:
-    """Write :func:`preview_image` as a PNG (atomically)."""
-    import cv2
+    """Write :func:`preview_image` as a PNG (atomically, ``evstereo.viz.save_png``)."""
+    from evstereo.viz import save_png
 
-    from evstereo.fileio import write_bytes_atomic
-
-    strip = preview_image(sequence, frame)
-    ok, data = cv2.imencode(".png", np.ascontiguousarray(strip[..., ::-1]))
-    if not ok:  # pragma: no cover - OpenCV failure
-        raise OSError(f"could not encode the preview {path}")
-    return write_bytes_atomic(path, data.tobytes())
-
-
-def _event_image(events: Events) -> np.ndarray:
-    counts = np.zeros((2, events.height, events.width), np.float32)
-    np.add.at(counts, ((events.p > 0).astype(np.intp), events.y, events.x), 1.0)
-    scale = max(float(np.percentile(counts[counts > 0], 95)), 1.0) if counts.any() else 1.0
-    on, off = np.clip(counts[1] / scale, 0, 1), np.clip(counts[0] / scale, 0, 1)
-    rgb = np.ones((events.height, events.width, 3), np.float32)
-    rgb[..., 1] -= np.maximum(on, off)
-    rgb[..., 2] -= on
-    rgb[..., 0] -= off
-    return _to_uint8(rgb)
-
-
-def _colour_disparity(disparity: np.ndarray) -> np.ndarray:
-    import matplotlib
-
-    finite = np.isfinite(disparity)
-    low = float(disparity[finite].min()) if finite.any() else 0.0
-    high = float(disparity[finite].max()) if finite.any() else 1.0
-    scaled = np.where(finite, (disparity - low) / max(high - low, 1e-6), 0.0)
-    rgb = matplotlib.colormaps["magma"](scaled)[..., :3]
-    rgb[~finite] = 0.0
-    return _to_uint8(rgb)
+    return save_png(path, preview_image(sequence, frame))
