@@ -31,20 +31,27 @@ def gaussian_window(window: int, sigma: float, *, dtype=torch.float32, device=No
 
 def _blur(x: torch.Tensor, g: torch.Tensor, padding: str) -> torch.Tensor:
     """Separable Gaussian blur of every channel of ``x`` ``(N, C, H, W)``, same size out."""
-    C = x.shape[1]
+    N, C, H, W = x.shape
     r = g.numel() // 2
+    if padding == "reflect" and min(H, W) <= r:
+        raise ShapeError(
+            f"reflect padding needs H and W > {r} for a {g.numel()}-pixel window, "
+            f"got {(H, W)}; use padding='replicate'"
+        )
     if padding == "zeros":
         x = F.pad(x, (r, r, r, r))
     else:
-        if padding == "reflect" and min(x.shape[-2:]) <= r:
-            raise ShapeError(
-                f"reflect padding needs H and W > {r} for a {g.numel()}-pixel window, "
-                f"got {tuple(x.shape[-2:])}; use padding='replicate'"
-            )
         x = F.pad(x, (r, r, r, r), mode=padding)
-    kx = g.view(1, 1, 1, -1).expand(C, 1, 1, g.numel())
-    ky = g.view(1, 1, -1, 1).expand(C, 1, g.numel(), 1)
-    return F.conv2d(F.conv2d(x, kx, groups=C), ky, groups=C)
+    # Weighted sums of shifted slices instead of conv2d: on CPU the backward pass of a
+    # one-channel convolution is several times slower than these element-wise sums.
+    weights = g.tolist()
+    rows = x[..., :, 0:W] * weights[0]
+    for k in range(1, len(weights)):
+        rows.add_(x[..., :, k : k + W], alpha=weights[k])
+    out = rows[..., 0:H, :] * weights[0]
+    for k in range(1, len(weights)):
+        out.add_(rows[..., k : k + H, :], alpha=weights[k])
+    return out
 
 
 def ssim(
