@@ -44,7 +44,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def project(camera: CameraModel, points: np.ndarray) -> np.ndarray:
     if camera.is_fisheye:
-        out = cv2.fisheye.projectPoints(points.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), camera.K, camera.distortion)[0]
+        out = cv2.fisheye.projectPoints(
+            points.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), camera.K, camera.distortion
+        )[0]
     else:
         out = cv2.projectPoints(points, np.zeros(3), np.zeros(3), camera.K, camera.distortion)[0]
     return out.reshape(-1, 2)
@@ -58,7 +60,12 @@ def rectification_errors(rig: Rig, rect, n: int, seed: int, depth: tuple[float, 
     uv_l, uv_r = project(pair.left, X), project(pair.right, X @ pair.R.T + pair.T)
 
     def inside(uv, cam):
-        return (uv[:, 0] >= 0) & (uv[:, 0] <= cam.width - 1) & (uv[:, 1] >= 0) & (uv[:, 1] <= cam.height - 1)
+        return (
+            (uv[:, 0] >= 0)
+            & (uv[:, 0] <= cam.width - 1)
+            & (uv[:, 1] >= 0)
+            & (uv[:, 1] <= cam.height - 1)
+        )
 
     ok = inside(uv_l, pair.left) & inside(uv_r, pair.right)
     rl, rr = rectify_points(uv_l[ok], rect, "left"), rectify_points(uv_r[ok], rect, "right")
@@ -75,13 +82,41 @@ def rectification_errors(rig: Rig, rect, n: int, seed: int, depth: tuple[float, 
 
 
 def synthetic_rigs() -> dict[str, Rig]:
-    left = CameraModel("frame", 320, 240, [[300.0, 0, 158], [0, 302.0, 121], [0, 0, 1]], "radtan", [-0.28, 0.09, 0.001, -0.0015, -0.01])
-    radtan = CameraModel("event", 160, 120, [[120.0, 0, 81], [0, 120.5, 59], [0, 0, 1]], "radtan", [-0.15, 0.03, -0.001, 0.002])
-    fisheye = CameraModel("event", 160, 120, [[110.0, 0, 81], [0, 110.5, 59], [0, 0, 1]], "equidistant", [0.05, -0.01, 0.002, 0.0])
+    left = CameraModel(
+        "frame",
+        320,
+        240,
+        [[300.0, 0, 158], [0, 302.0, 121], [0, 0, 1]],
+        "radtan",
+        [-0.28, 0.09, 0.001, -0.0015, -0.01],
+    )
+    radtan = CameraModel(
+        "event",
+        160,
+        120,
+        [[120.0, 0, 81], [0, 120.5, 59], [0, 0, 1]],
+        "radtan",
+        [-0.15, 0.03, -0.001, 0.002],
+    )
+    fisheye = CameraModel(
+        "event",
+        160,
+        120,
+        [[110.0, 0, 81], [0, 110.5, 59], [0, 0, 1]],
+        "equidistant",
+        [0.05, -0.01, 0.002, 0.0],
+    )
     T = make_transform(cv2.Rodrigues(np.array([0.02, -0.04, 0.015]))[0], [-0.12, 0.004, -0.006])
     return {
-        name: Rig({"frame": left, "event": right}, {("event", "frame"): T}, default_pair=("frame", "event"))
-        for name, right in (("synthetic radtan+radtan", radtan), ("synthetic radtan+equidistant", fisheye))
+        name: Rig(
+            {"frame": left, "event": right},
+            {("event", "frame"): T},
+            default_pair=("frame", "event"),
+        )
+        for name, right in (
+            ("synthetic radtan+radtan", radtan),
+            ("synthetic radtan+equidistant", fisheye),
+        )
     }
 
 
@@ -90,19 +125,29 @@ def measure_rectification(shared: Path | None, n: int) -> list[dict]:
     for name, rig in synthetic_rigs().items():
         for alpha in (0.0, 1.0):
             rect = rectify_pair(rig, size=(144, 192), alpha=alpha)
-            rows.append({"rig": name, "alpha": alpha, **rectification_errors(rig, rect, n, 0, (1.0, 20.0))})
+            rows.append(
+                {"rig": name, "alpha": alpha, **rectification_errors(rig, rect, n, 0, (1.0, 20.0))}
+            )
     calib = None if shared is None else shared / "calibration" / "dsec_cam_to_cam.yaml"
     if calib is not None and calib.is_file():
         rig = read_rig(calib)
         for alpha in (0.0, 1.0):
             rect = rectify_pair(rig, size=(480, 640), alpha=alpha)
-            rows.append({"rig": "DSEC cam1 (RGB) + cam3 (event)", "alpha": alpha, **rectification_errors(rig, rect, n, 0, (3.0, 50.0))})
+            rows.append(
+                {
+                    "rig": "DSEC cam1 (RGB) + cam3 (event)",
+                    "alpha": alpha,
+                    **rectification_errors(rig, rect, n, 0, (3.0, 50.0)),
+                }
+            )
     return rows
 
 
 def toy_recording(seed: int, c_on: float, c_off: float, duration_us: int, shape=(16, 20)):
     scene = ToyScene(*shape, seed=seed)
-    events = simulate_events(scene, np.arange(0, duration_us, 250), threshold_on=c_on, threshold_off=c_off)
+    events = simulate_events(
+        scene, np.arange(0, duration_us, 250), threshold_on=c_on, threshold_off=c_off
+    )
     t = np.arange(5_000, duration_us - 5_000, 10_000)
     images = np.stack([scene.intensity(x) for x in t])
     return scene, events, t, images
@@ -115,8 +160,16 @@ def measure_offsets(seeds: list[int]) -> dict:
         _, events, t, images = toy_recording(seed, 0.2, 0.2, 800_000)
         for offset in (-37_500, 4_321, 250_000):
             est = offset_from_activity(events, Frames.from_timestamps(t + offset, 0, images))
-            activity.append({"seed": seed, "offset_us": offset, "estimate_us": est.offset_us,
-                             "error_us": est.offset_us - offset, "confidence": est.confidence, "ambiguity": est.ambiguity})
+            activity.append(
+                {
+                    "seed": seed,
+                    "offset_us": offset,
+                    "estimate_us": est.offset_us,
+                    "error_us": est.offset_us - offset,
+                    "confidence": est.confidence,
+                    "ambiguity": est.ambiguity,
+                }
+            )
     triggers = []
     for seed in seeds:
         r = np.random.default_rng(seed)
@@ -125,15 +178,30 @@ def measure_offsets(seeds: list[int]) -> dict:
         frames = t_true + offset + r.integers(-30, 31, t_true.size)
         lost = r.choice(t_true.size, 5, replace=False)
         est = offset_from_triggers(np.delete(t_true, lost), frames)
-        triggers.append({"seed": seed, "offset_us": offset, "error_us": est.offset_us - offset,
-                         "lost_pulses": 5, "jitter_us": 30, "ambiguity": est.ambiguity})
+        triggers.append(
+            {
+                "seed": seed,
+                "offset_us": offset,
+                "error_us": est.offset_us - offset,
+                "lost_pulses": 5,
+                "jitter_us": 30,
+                "ambiguity": est.ambiguity,
+            }
+        )
     del rng
     errors = np.abs([a["error_us"] for a in activity])
     return {
-        "activity": {"frame_period_us": 10_000, "rows": activity,
-                     "abs_error_mean_us": float(errors.mean()), "abs_error_max_us": float(errors.max()),
-                     "mean_signed_error_us": float(np.mean([a["error_us"] for a in activity]))},
-        "triggers": {"rows": triggers, "abs_error_max_us": float(np.abs([t["error_us"] for t in triggers]).max())},
+        "activity": {
+            "frame_period_us": 10_000,
+            "rows": activity,
+            "abs_error_mean_us": float(errors.mean()),
+            "abs_error_max_us": float(errors.max()),
+            "mean_signed_error_us": float(np.mean([a["error_us"] for a in activity])),
+        },
+        "triggers": {
+            "rows": triggers,
+            "abs_error_max_us": float(np.abs([t["error_us"] for t in triggers]).max()),
+        },
     }
 
 
@@ -142,22 +210,38 @@ def measure_thresholds(seeds: list[int]) -> dict:
     for seed in seeds:
         for c_on, c_off in ((0.15, 0.15), (0.2, 0.2), (0.3, 0.3), (0.25, 0.15)):
             _, events, t, images = toy_recording(seed, c_on, c_off, 500_000)
-            fit = estimate_contrast_threshold(Frames.from_timestamps(t, 0, images), events, separate=True)
-            row = {"seed": seed, "c_on": c_on, "c_off": c_off, "fit_on": fit.threshold_on, "fit_off": fit.threshold_off,
-                   "rel_error_on": fit.threshold_on / c_on - 1, "rel_error_off": fit.threshold_off / c_off - 1}
+            fit = estimate_contrast_threshold(
+                Frames.from_timestamps(t, 0, images), events, separate=True
+            )
+            row = {
+                "seed": seed,
+                "c_on": c_on,
+                "c_off": c_off,
+                "fit_on": fit.threshold_on,
+                "fit_off": fit.threshold_off,
+                "rel_error_on": fit.threshold_on / c_on - 1,
+                "rel_error_off": fit.threshold_off / c_off - 1,
+            }
             if c_on == c_off:
                 row.update(fit_single=fit.threshold, rel_error_single=fit.threshold / c_on - 1)
             rows.append(row)
     single = np.abs([r["rel_error_single"] for r in rows if "rel_error_single" in r])
     separate = np.abs([e for r in rows for e in (r["rel_error_on"], r["rel_error_off"])])
-    return {"rows": rows, "single_abs_rel_error_mean": float(single.mean()), "single_abs_rel_error_max": float(single.max()),
-            "separate_abs_rel_error_mean": float(separate.mean()), "separate_abs_rel_error_max": float(separate.max())}
+    return {
+        "rows": rows,
+        "single_abs_rel_error_mean": float(single.mean()),
+        "single_abs_rel_error_max": float(single.max()),
+        "separate_abs_rel_error_mean": float(separate.mean()),
+        "separate_abs_rel_error_max": float(separate.max()),
+    }
 
 
 # --- pictures ------------------------------------------------------------------------------
 
 
-def render_plane(camera: CameraModel, T_cam_ref: np.ndarray, depth_m: float, shift_m: float = 0.0) -> np.ndarray:
+def render_plane(
+    camera: CameraModel, T_cam_ref: np.ndarray, depth_m: float, shift_m: float = 0.0
+) -> np.ndarray:
     """Raw image of ``camera`` looking at a textured plane ``Z = depth_m`` of the reference
     (left) frame: a checkerboard with circles, shifted by ``shift_m`` along x."""
     ys, xs = np.mgrid[0 : camera.height, 0 : camera.width]
@@ -168,7 +252,12 @@ def render_plane(camera: CameraModel, T_cam_ref: np.ndarray, depth_m: float, shi
     P = c + s[:, None] * d
     x, y = P[:, 0] - shift_m, P[:, 1]
     img = 0.35 + 0.05 * np.sin(x)  # a dim background with a slow ramp
-    for cx, cy, r, level in ((-2.0, -1.0, 0.6, 0.9), (0.5, 0.3, 0.8, 0.1), (2.4, -1.2, 0.5, 0.75), (-1.2, 1.4, 0.4, 0.95)):
+    for cx, cy, r, level in (
+        (-2.0, -1.0, 0.6, 0.9),
+        (0.5, 0.3, 0.8, 0.1),
+        (2.4, -1.2, 0.5, 0.75),
+        (-1.2, 1.4, 0.4, 0.95),
+    ):
         img = np.where(np.hypot(x - cx, y - cy) < r, level, img)
     bars = (np.abs(y - 2.2) < 0.15) & (np.floor(x / 0.5) % 2 == 0)
     img = np.where(bars, 0.85, img)
@@ -198,13 +287,20 @@ def make_pictures(shared: Path | None, out_dir: Path) -> list[str]:
         raw_ev = np.full((480, 640, 3), 0.5, np.float32)
         raw_ev[ys[p > 0], xs[p > 0]] = (1, 0.15, 0.15)
         raw_ev[ys[p < 0], xs[p < 0]] = (0.15, 0.35, 1)
-        left_small = cv2.resize(np.repeat(left[..., None], 3, 2), (640, 480), interpolation=cv2.INTER_AREA)
+        left_small = cv2.resize(
+            np.repeat(left[..., None], 3, 2), (640, 480), interpolation=cv2.INTER_AREA
+        )
         raw = np.concatenate([left_small, raw_ev], 1)
         write_bytes_atomic(out_dir / "raw_pair.png", small_png((raw * 255).astype(np.uint8), 640))
         rect = rectify_pair(rig, size=(480, 640))
         left_rect = rectify_image(left, rect, "left")
         moved = rectify_events(events, rect)
-        check = epipolar_check_image(left_rect, moved, line_every_px=40, right_background=np.full(left_rect.shape, 0.6, np.float32))
+        check = epipolar_check_image(
+            left_rect,
+            moved,
+            line_every_px=40,
+            right_background=np.full(left_rect.shape, 0.6, np.float32),
+        )
         write_bytes_atomic(out_dir / "rectified_check.png", small_png(check, 640))
         written += ["raw_pair.png", "rectified_check.png"]
     # Sync: correlation against offset on the toy recording.
@@ -224,12 +320,16 @@ def make_pictures(shared: Path | None, out_dir: Path) -> list[str]:
     fig, axes = plt.subplots(1, 2, figsize=(8, 2.6), dpi=90)
     rate = np.histogram(events.t, bins=np.arange(0, 400_001, 10_000))[0]
     axes[0].plot(np.arange(0, 400_000, 10_000) / 1e3, rate / rate.max(), label="event rate")
-    axes[0].plot((t[:40] + offset) / 1e3, energy[:40] / energy[:40].max(), label="frame-difference energy")
+    axes[0].plot(
+        (t[:40] + offset) / 1e3, energy[:40] / energy[:40].max(), label="frame-difference energy"
+    )
     axes[0].set_xlabel("time on each camera's clock (ms)")
     axes[0].legend(fontsize=7)
     axes[1].plot(lags / 1e3, corr)
     axes[1].axvline(offset / 1e3, color="k", ls="--", lw=0.8, label=f"true {offset} us")
-    axes[1].axvline(est.offset_us / 1e3, color="r", lw=0.8, label=f"estimate {est.offset_us:.0f} us")
+    axes[1].axvline(
+        est.offset_us / 1e3, color="r", lw=0.8, label=f"estimate {est.offset_us:.0f} us"
+    )
     axes[1].set_xlabel("candidate offset (ms)")
     axes[1].set_ylabel("correlation")
     axes[1].legend(fontsize=7)
@@ -246,30 +346,52 @@ def make_pictures(shared: Path | None, out_dir: Path) -> list[str]:
 
 
 def markdown(result: dict) -> str:
-    lines = ["## Rig: rectification, clock offset, contrast threshold", "",
-             f"Written by `{result['command']}` ({result['date']}). Rectification error over random 3-D points "
-             "seen by both cameras, projected with distortion (`cv2.projectPoints`) and rectified with "
-             "`rectify_points`; disparity error against f·B/Z.", "",
-             "| rig | alpha | size | f (px) | points | row max (px) | row mean (px) | disparity max (px) |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "## Rig: rectification, clock offset, contrast threshold",
+        "",
+        f"Written by `{result['command']}` ({result['date']}). Rectification error over random 3-D points "
+        "seen by both cameras, projected with distortion (`cv2.projectPoints`) and rectified with "
+        "`rectify_points`; disparity error against f·B/Z.",
+        "",
+        "| rig | alpha | size | f (px) | points | row max (px) | row mean (px) | disparity max (px) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in result["rectification"]:
-        lines.append(f"| {r['rig']} | {r['alpha']:.0f} | {r['size'][0]}x{r['size'][1]} | {r['focal_px']:.1f} | {r['points']} | "
-                     f"{r['row_max_px']:.2e} | {r['row_mean_px']:.2e} | {r['disparity_max_px']:.2e} |")
+        lines.append(
+            f"| {r['rig']} | {r['alpha']:.0f} | {r['size'][0]}x{r['size'][1]} | {r['focal_px']:.1f} | {r['points']} | "
+            f"{r['row_max_px']:.2e} | {r['row_mean_px']:.2e} | {r['disparity_max_px']:.2e} |"
+        )
     a, tr = result["offset"]["activity"], result["offset"]["triggers"]
-    lines += ["", "Clock offset on the toy scene (`evstereo.rig.toy`, 16x20 pixels, frames at 100 Hz, "
-              f"{len(a['rows'])} runs over seeds and offsets):", "",
-              "| method | mean abs error (us) | max abs error (us) | note |", "|---|---|---|---|",
-              f"| activity correlation | {a['abs_error_mean_us']:.0f} | {a['abs_error_max_us']:.0f} | mean signed error "
-              f"{a['mean_signed_error_us']:.0f} us: events lag the change (a pixel fires once its change reaches C) |",
-              f"| triggers (5 lost pulses, 30 us jitter) | - | {tr['abs_error_max_us']:.0f} | |", "",
-              "Contrast threshold on the toy scene (frames at 100 Hz over 0.5 s, ideal pixels):", "",
-              "| fit | mean abs relative error | max abs relative error |", "|---|---|---|",
-              f"| single C (ON = OFF) | {result['threshold']['single_abs_rel_error_mean']:.3f} | {result['threshold']['single_abs_rel_error_max']:.3f} |",
-              f"| separate C_on, C_off | {result['threshold']['separate_abs_rel_error_mean']:.3f} | {result['threshold']['separate_abs_rel_error_max']:.3f} |",
-              "", "| seed | C_on | C_off | fitted C_on | fitted C_off |", "|---|---|---|---|---|"]
+    lines += [
+        "",
+        "Clock offset on the toy scene (`evstereo.rig.toy`, 16x20 pixels, frames at 100 Hz, "
+        f"{len(a['rows'])} runs over seeds and offsets):",
+        "",
+        "| method | mean abs error (us) | max abs error (us) | note |",
+        "|---|---|---|---|",
+        f"| activity correlation | {a['abs_error_mean_us']:.0f} | {a['abs_error_max_us']:.0f} | mean signed error "
+        f"{a['mean_signed_error_us']:.0f} us: events lag the change (a pixel fires once its change reaches C) |",
+        f"| triggers (5 lost pulses, 30 us jitter) | - | {tr['abs_error_max_us']:.0f} | |",
+        "",
+        "Contrast threshold on the toy scene (frames at 100 Hz over 0.5 s, ideal pixels):",
+        "",
+        "| fit | mean abs relative error | max abs relative error |",
+        "|---|---|---|",
+        f"| single C (ON = OFF) | {result['threshold']['single_abs_rel_error_mean']:.3f} | {result['threshold']['single_abs_rel_error_max']:.3f} |",
+        f"| separate C_on, C_off | {result['threshold']['separate_abs_rel_error_mean']:.3f} | {result['threshold']['separate_abs_rel_error_max']:.3f} |",
+        "",
+        "| seed | C_on | C_off | fitted C_on | fitted C_off |",
+        "|---|---|---|---|---|",
+    ]
     for r in result["threshold"]["rows"]:
-        lines.append(f"| {r['seed']} | {r['c_on']} | {r['c_off']} | {r['fit_on']:.3f} | {r['fit_off']:.3f} |")
-    lines += ["", f"Measured on {result['machine']} under load from other jobs; run time {result['seconds']:.0f} s.", ""]
+        lines.append(
+            f"| {r['seed']} | {r['c_on']} | {r['c_off']} | {r['fit_on']:.3f} | {r['fit_off']:.3f} |"
+        )
+    lines += [
+        "",
+        f"Measured on {result['machine']} under load from other jobs; run time {result['seconds']:.0f} s.",
+        "",
+    ]
     return "\n".join(lines)
 
 

@@ -230,7 +230,7 @@ class Rig:
         >>> a, b = CameraModel("a", 64, 48, K), CameraModel("b", 64, 48, K)
         >>> T_ba = make_transform(np.eye(3), [-0.1, 0, 0])
         >>> rig = Rig({"a": a, "b": b}, {("b", "a"): T_ba}, default_pair=("a", "b"))
-        >>> round(rig.pair().baseline, 3), rig.transform("a", "b")[0, 3]
+        >>> round(rig.pair().baseline, 3), float(rig.transform("a", "b")[0, 3])
         (0.1, 0.1)
     """
 
