@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from evstereo.errors import ConfigError, EventsError, ShapeError
 from evstereo.events import Events
@@ -138,3 +140,29 @@ def test_filter_config_checks() -> None:
         FilterConfig(contrast=0.0)
     with pytest.raises(ConfigError, match="output_quantile"):
         FilterConfig(output_quantile=1.5)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    seed=st.integers(0, 2**16),
+    split=st.floats(0.0, 1.0),
+    cutoff=st.floats(0.0, 50.0),
+)
+def test_filter_state_does_not_depend_on_where_the_stream_is_split(seed, split, cutoff) -> None:
+    rng = np.random.default_rng(seed)
+    n, height, width, end = 50, 3, 4, 100_000
+    t = np.sort(rng.integers(0, end, n))
+    x, y, p = rng.integers(0, width, n), rng.integers(0, height, n), rng.choice([-1, 1], n)
+    kw = {"contrast": 0.2, "cutoff_rad_s": cutoff}
+    whole = integrate_events(
+        np.zeros((height, width)), x, y, t, p, t_state_us=0, t_end_us=end, **kw
+    )
+    t_split = int(split * end)
+    i = np.searchsorted(t, t_split)
+    first = integrate_events(
+        np.zeros((height, width)), x[:i], y[:i], t[:i], p[:i], t_state_us=0, t_end_us=t_split, **kw
+    )
+    both = integrate_events(
+        first, x[i:], y[i:], t[i:], p[i:], t_state_us=t_split, t_end_us=end, **kw
+    )
+    np.testing.assert_allclose(both, whole, rtol=1e-9, atol=1e-12)
