@@ -126,3 +126,22 @@ def test_errors():
         gradient_consistency_multiscale(img, img, d, d, scales=(1, 2), scale_weights=(1.0,))
     with pytest.raises(ShapeError, match="scale 16 is too large"):
         gradient_consistency_multiscale(img, img, d, d, scales=(16,))
+
+
+def test_gradcheck_with_respect_to_the_disparities():
+    gen = torch.Generator().manual_seed(5)
+    left = torch.rand(1, 1, 6, 8, generator=gen, dtype=torch.float64)
+    right = torch.rand(1, 1, 6, 8, generator=gen, dtype=torch.float64)
+    d_left = (
+        1.3 + 0.4 * torch.rand(1, 1, 6, 8, generator=gen, dtype=torch.float64)
+    ).requires_grad_()
+    d_right = (
+        1.3 + 0.4 * torch.rand(1, 1, 6, 8, generator=gen, dtype=torch.float64)
+    ).requires_grad_()
+
+    def loss(a, b):
+        return gradient_consistency(
+            left, right, a, b, window=3, sigma=1.0, use_occlusion_mask=False
+        )
+
+    assert torch.autograd.gradcheck(loss, (d_left, d_right))
