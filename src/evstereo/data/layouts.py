@@ -239,3 +239,95 @@ def write_dsec_sequence(
             write_disparity_png(folder / f"{i:06d}.png", plane)
     write_text_atomic(seq / "disparity" / "timestamps.txt", "".join(f"{t}\n" for t in t_disp))
     return DsecScene(depth_m, t_img, t_disp, calib)
+
+
+# --- MVSEC -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class MvsecScene:
+    """What :func:`write_mvsec_sequence` wrote: depth and image times (µs), the depth maps
+    ``(M, 260, 346)`` and the files."""
+
+    depth_t_us: np.ndarray
+    image_t_us: np.ndarray
+    depth_m: np.ndarray
+    data: Path
+    gt: Path
+
+
+def write_mvsec_sequence(
+    root: str | Path,
+    name: str = "indoor_flying1",
+    *,
+    depth_frames: int = 4,
+    events_per_ms: int = 30,
+    t0_s: float = 1_504_000_000.0,
+    seed: int = 0,
+) -> MvsecScene:
+    """Write ``{name}_data.hdf5`` and ``{name}_gt.hdf5`` in MVSEC's layout (260 x 346).
+
+    Depth frames are at 20 Hz from ``t0_s + 0.1`` s; APS frames at 30 Hz from ``t0_s``; events
+    uniform random over ``[t0_s, last depth time + 10 ms]`` on both cameras. Each depth map is
+    a ramp from 0.4 m (left columns: disparity above 37 px, masked by the loader) to 4 m, with
+    a NaN band in rows 0-9.
+    """
+    rng = np.random.default_rng(seed)
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    H, W = 260, 346
+    depth_t = t0_s + 0.1 + 0.05 * np.arange(depth_frames)
+    t_end = depth_t[-1] + 0.01
+    image_t = t0_s + np.arange(int((t_end - t0_s) * 30) + 1) / 30.0
+    data_path, gt_path = root / f"{name}_data.hdf5", root / f"{name}_gt.hdf5"
+    with atomic_path(data_path) as tmp, h5py.File(tmp, "w") as f:
+        for camera in ("left", "right"):
+            n = int(events_per_ms * (t_end - t0_s) * 1e3)
+            rows = np.stack(
+                [
+                    rng.integers(0, W, n),
+                    rng.integers(0, H, n),
+                    np.sort(rng.uniform(t0_s, t_end, n)),
+                    rng.choice([-1.0, 1.0], n),
+                ],
+                1,
+            ).astype(np.float64)
+            group = f.create_group(f"davis/{camera}")
+            group.create_dataset("events", data=rows)
+            group.create_dataset(
+                "image_raw", data=rng.integers(0, 256, (len(image_t), H, W), dtype=np.uint8)
+            )
+            group.create_dataset("image_raw_ts", data=image_t)
+            group.create_dataset(
+                "image_raw_event_inds", data=np.searchsorted(rows[:, 2], image_t).astype(np.int64)
+            )
+    depth = np.broadcast_to(np.linspace(0.4, 4.0, W, dtype=np.float32), (depth_frames, H, W))
+    depth = depth.copy()
+    depth[:, :10] = np.nan
+    with atomic_path(gt_path) as tmp, h5py.File(tmp, "w") as f:
+        group = f.create_group("davis/left")
+        group.create_dataset("depth_image_rect", data=depth)
+        group.create_dataset("depth_image_rect_ts", data=depth_t)
+        group.create_dataset("depth_image_raw", data=depth)
+        group.create_dataset("depth_image_raw_ts", data=depth_t)
+        group.create_dataset("blended_image_rect", data=np.zeros((depth_frames, H, W), np.uint8))
+        group.create_dataset("blended_image_rect_ts", data=depth_t)
+        group.create_dataset("pose", data=np.tile(np.eye(4), (depth_frames, 1, 1)))
+        group.create_dataset("pose_ts", data=depth_t)
+    us = np.rint(depth_t * 1e6).astype(np.int64), np.rint(image_t * 1e6).astype(np.int64)
+    return MvsecScene(us[0], us[1], depth, data_path, gt_path)
+
+
+def write_mvsec_rectify_maps(
+    folder: str | Path, scene: str = "indoor_flying", shift_px: tuple[float, float] = (0.0, 0.0)
+) -> Path:
+    """Write ``{scene}_{left,right}_{x,y}_map.txt`` (260 rows of 346 numbers): the identity
+    shifted by ``shift_px`` ``(dx, dy)``, a stand-in for MVSEC's rectification maps."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    ys, xs = np.mgrid[0:260, 0:346].astype(np.float64)
+    for camera in ("left", "right"):
+        for axis, plane in (("x", xs + shift_px[0]), ("y", ys + shift_px[1])):
+            lines = "\n".join(" ".join(f"{v:.4f}" for v in row) for row in plane)
+            write_text_atomic(folder / f"{scene}_{camera}_{axis}_map.txt", lines + "\n")
+    return folder
