@@ -13,6 +13,7 @@ import typer
 
 # Command modules register on `app` when imported; keep this list sorted.
 from evstereo.cli import convert as _convert  # noqa: E402, F401
+from evstereo.cli import convert_stereoblur as _convert_stereoblur  # noqa: E402, F401
 from evstereo.cli import demo as _demo  # noqa: E402, F401
 from evstereo.cli import info as _info  # noqa: E402, F401
 from evstereo.cli import rectify as _rectify  # noqa: E402, F401

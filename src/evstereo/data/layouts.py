@@ -331,3 +331,83 @@ def write_mvsec_rectify_maps(
             lines = "\n".join(" ".join(f"{v:.4f}" for v in row) for row in plane)
             write_text_atomic(folder / f"{scene}_{camera}_{axis}_map.txt", lines + "\n")
     return folder
+
+
+# --- Stereo Blur -------------------------------------------------------------------------------
+
+
+def write_exr(path: str | Path, values: np.ndarray) -> Path:
+    """Write a ``(H, W)`` float32 map as a one-channel (``Y``) OpenEXR file (needs the
+    ``OpenEXR`` package)."""
+    import OpenEXR
+
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with atomic_path(path) as tmp:
+        OpenEXR.File(header, {"Y": np.ascontiguousarray(values, np.float32)}).write(str(tmp))
+    return Path(path)
+
+
+def write_stereoblur_sequence(
+    root: str | Path,
+    name: str = "HD720-07-16-53-18",
+    *,
+    frames: int = 4,
+    height: int = 32,
+    width: int = 48,
+    disparity_px: float = 3.0,
+    speed_px: float = 1.0,
+    disparity_format: str = "exr",
+    masks: bool = True,
+    seed: int = 0,
+) -> Path:
+    """Write one Stereo Blur sequence folder: a smooth random texture moving right by
+    ``speed_px`` per frame, seen by the left view ``disparity_px`` further right (constant
+    disparity on both views), blurred versions (mean over the frame's motion), ``.exr`` or
+    16-bit ``.png`` disparity maps and (optionally) all-255 masks."""
+    from evstereo.viz.images import write_disparity_png
+
+    rng = np.random.default_rng(seed)
+    seq = Path(root) / name
+    for folder in (
+        "image_left",
+        "image_right",
+        "image_left_blur_ga",
+        "image_right_blur_ga",
+        "disparity_left",
+        "disparity_right",
+        *(("mask_left", "mask_right") if masks else ()),
+    ):
+        (seq / folder).mkdir(parents=True, exist_ok=True)
+    pad = int(disparity_px + speed_px * (frames + 2)) + 4
+    texture = cv2.GaussianBlur(
+        rng.uniform(0, 255, (height, width + 2 * pad, 3)).astype(np.float32), (0, 0), 2.0
+    )
+    texture = (texture - texture.min()) / max(float(np.ptp(texture)), 1e-6) * 255.0
+
+    def view(shift: float) -> np.ndarray:
+        M = np.float32([[1, 0, shift - pad], [0, 1, 0]])
+        return cv2.warpAffine(texture, M, (width, height), flags=cv2.INTER_LINEAR)
+
+    constant = np.full((height, width), disparity_px, np.float32)
+    for k in range(frames):
+        stem = f"{k:05d}"
+        s = speed_px * k
+        right, left = view(s), view(s + disparity_px)
+        blur = [np.mean([view(s + o + d) for o in np.linspace(-0.5, 0.5, 5) * speed_px], 0)
+                for d in (0.0, disparity_px)]  # fmt: skip
+        for folder, image in (
+            ("image_right", right),
+            ("image_left", left),
+            ("image_right_blur_ga", blur[0]),
+            ("image_left_blur_ga", blur[1]),
+        ):
+            write_png(seq / folder / f"{stem}.png", np.round(image).astype(np.uint8))
+        for folder in ("disparity_left", "disparity_right"):
+            if disparity_format == "exr":
+                write_exr(seq / folder / f"{stem}.exr", constant)
+            else:
+                write_disparity_png(seq / folder / f"{stem}.png", constant)
+        if masks:
+            for folder in ("mask_left", "mask_right"):
+                write_png(seq / folder / f"{stem}.png", np.full((height, width), 255, np.uint8))
+    return seq
