@@ -333,7 +333,7 @@ class DSEC(Dataset):
 
     Sample keys (images pairing): ``left``, ``left_blurred`` (3, H, W), ``right_events``,
     ``right_voxel`` (B, H, W), ``disparity_left`` (1, H, W), ``t_us``, ``sequence``,
-    ``frame_index`` (the image index; the disparity index with ground truth).
+    ``frame_index`` (the left image index; for ``left="events"`` the sample-time index).
 
     Raises:
         FormatError: a missing file of the layout; ConfigError: a bad option.
