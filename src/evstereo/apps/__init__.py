@@ -1,1 +1,24 @@
-"""evstereo.apps."""
+"""Applications of the stereo result: events aligned to the intensity camera, event-based
+deblurring (EDI) and frame interpolation (``docs/applications.md``)."""
+
+from evstereo.apps.align import (
+    align_events,
+    align_events_from_left_disparity,
+    left_to_right_disparity,
+    load_disparity,
+)
+from evstereo.apps.edi import deblur, event_sums, exposure_mean_exp, frame_times
+from evstereo.apps.interpolate import fit_contrast, interpolate
+
+__all__ = [
+    "align_events",
+    "align_events_from_left_disparity",
+    "deblur",
+    "event_sums",
+    "exposure_mean_exp",
+    "fit_contrast",
+    "frame_times",
+    "interpolate",
+    "left_to_right_disparity",
+    "load_disparity",
+]

@@ -1,0 +1,197 @@
+"""Aligning the event camera's events to the intensity camera by disparity.
+
+Rig conventions (``DESIGN.md``): left = intensity camera, right = event camera, rectified, so a
+scene point at column ``x_r`` of the right view is at ``x_l = x_r + D^r(y, x_r)`` of the left
+view, with ``D^r`` the disparity on the right grid. Moving the events therefore needs the
+**right-view** disparity: each event is looked up at its own pixel. :func:`align_events` is that
+operation (a thin layer over :func:`evstereo.events.warp_by_disparity`).
+
+A stereo net (and most ground truth) gives ``D^l`` on the left grid instead.
+:func:`left_to_right_disparity` turns it into ``D^r`` by forward splatting: every left pixel
+``(y, x_l)`` with disparity ``d`` lands at ``x_r = round(x_l - d)`` of the right grid. Where
+several left pixels land on one right pixel, the **larger disparity wins** (z-order: the nearer
+surface occludes the farther one). Right pixels that no left pixel reaches are holes: parts of
+the scene the left camera does not see (occluded by a nearer object, or outside its field of
+view) and gaps where a slanted surface is stretched. With ``fill="background"`` each hole takes
+the **smaller** of the nearest valid disparities to its left and right on the same row — the
+farther surface, which is what an occluded strip shows — and with ``fill="none"`` holes stay
+NaN (their events are then dropped by the alignment). Rows without any valid value stay NaN.
+
+Glossary: ``H``, ``W`` rows and columns, ``E`` events.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from evstereo.errors import FormatError, ShapeError
+from evstereo.events import Events, warp_by_disparity
+
+FILLS = ("background", "none")
+"""The accepted ``fill`` modes of :func:`left_to_right_disparity`."""
+
+
+def align_events(
+    events: Events,
+    disparity_right: np.ndarray,
+    *,
+    rounding: str = "nearest",
+) -> Events:
+    """Move right-view events into the left (intensity) view: ``x_l = round(x_r + D^r)``.
+
+    Args:
+        events: right-view events, sensor ``H`` x ``W``.
+        disparity_right: ``(H, W)`` float disparity on the right grid, pixels, NaN = invalid.
+        rounding: ``"nearest"``, ``"floor"`` or ``"ceil"`` (see
+            :func:`evstereo.events.warp_by_disparity`).
+
+    Returns:
+        The ``E' <= E`` events that land inside the left sensor (same size), sorted by time,
+        with ``y``, ``t`` and ``p`` unchanged. Events on invalid disparity are dropped.
+
+    Raises:
+        ShapeError: ``disparity_right`` is not ``(H, W)``.
+
+    Examples:
+        >>> ev = Events(x=[0, 1], y=[0, 0], t=[0, 5], p=[1, -1], height=1, width=4)
+        >>> align_events(ev, np.full((1, 4), 2.0)).x.tolist()
+        [2, 3]
+    """
+    return warp_by_disparity(events, disparity_right, rounding=rounding)
+
+
+def _fill_background(disparity: np.ndarray) -> np.ndarray:
+    """Fill NaN holes of ``(H, W)`` rows with the smaller nearest valid neighbour on the row."""
+    H, W = disparity.shape
+    valid = np.isfinite(disparity)
+    cols = np.broadcast_to(np.arange(W), (H, W))
+    left_idx = np.maximum.accumulate(np.where(valid, cols, -1), axis=1)  # (H, W), -1: none
+    # nearest valid column at or right of each pixel: accumulate the minimum from the right
+    right_idx = np.minimum.accumulate(np.where(valid, cols, W)[:, ::-1], axis=1)[:, ::-1]
+    rows = np.arange(H)[:, None]
+    from_left = np.where(left_idx >= 0, disparity[rows, np.clip(left_idx, 0, W - 1)], np.inf)
+    from_right = np.where(right_idx < W, disparity[rows, np.clip(right_idx, 0, W - 1)], np.inf)
+    filled = np.minimum(from_left, from_right)
+    filled[np.isinf(filled)] = np.nan
+    return np.where(valid, disparity, filled).astype(np.float32)
+
+
+def left_to_right_disparity(
+    disparity_left: np.ndarray,
+    *,
+    fill: str = "background",
+) -> np.ndarray:
+    """The right-view disparity ``D^r`` of a left-view disparity ``D^l`` by forward splatting.
+
+    Each valid left pixel ``(y, x_l)`` with disparity ``d`` writes ``d`` to the right pixel
+    ``(y, round(x_l - d))`` (halves go right); where several write to one pixel the largest
+    ``d`` wins (the nearest surface). Holes are then filled as ``fill`` says (module docstring).
+
+    Args:
+        disparity_left: ``(H, W)`` float disparity on the left grid, pixels ``>= 0``, NaN =
+            invalid.
+        fill: ``"background"`` (holes take the smaller nearest valid value on their row) or
+            ``"none"`` (holes stay NaN).
+
+    Returns:
+        ``(H, W)`` float32 ``D^r``, NaN where invalid.
+
+    Raises:
+        ShapeError: ``disparity_left`` is not a real 2-D array.
+        ValueError: an unknown ``fill``.
+
+    Examples:
+        >>> d_l = np.array([[1.0, 1.0, 1.0, 3.0, 3.0, 1.0]])
+        >>> left_to_right_disparity(d_l, fill="none").tolist()
+        [[3.0, 3.0, nan, nan, 1.0, nan]]
+    """
+    if fill not in FILLS:
+        raise ValueError(f"fill must be one of {list(FILLS)}, got {fill!r}")
+    d = np.asarray(disparity_left)
+    if d.ndim != 2 or d.dtype.kind not in "fiu":
+        raise ShapeError(
+            f"disparity_left must be a real (H, W) array, got shape {d.shape}, dtype {d.dtype}"
+        )
+    H, W = d.shape
+    d = d.astype(np.float64)
+    ys, xs = np.nonzero(np.isfinite(d))
+    values = d[ys, xs]  # (P,)
+    x_right = np.floor(xs - values + 0.5).astype(np.int64)
+    inside = (x_right >= 0) & (x_right < W)
+    target = ys[inside] * W + x_right[inside]  # (P',) flat right-grid index
+    values = values[inside]
+    out = np.full(H * W, np.nan)
+    if target.size:
+        order = np.lexsort((values, target))  # by target, then disparity ascending
+        target, values = target[order], values[order]
+        last = np.r_[target[1:] != target[:-1], True]  # the largest disparity of each target
+        out[target[last]] = values[last]
+    out = out.reshape(H, W).astype(np.float32)
+    return _fill_background(out) if fill == "background" else out
+
+
+def align_events_from_left_disparity(
+    events: Events,
+    disparity_left: np.ndarray,
+    *,
+    rounding: str = "nearest",
+    fill: str = "background",
+) -> Events:
+    """Align right-view events with a **left-view** disparity: :func:`left_to_right_disparity`
+    (z-ordered forward splatting and hole filling), then :func:`align_events`.
+
+    Args:
+        events: right-view events, sensor ``H`` x ``W``.
+        disparity_left: ``(H, W)`` float ``D^l`` on the left grid, pixels, NaN = invalid.
+        rounding: of the aligned columns, as in :func:`align_events`.
+        fill: hole filling of the converted ``D^r``, as in :func:`left_to_right_disparity`.
+
+    Returns:
+        The aligned events (left view), sorted by time.
+
+    Raises:
+        ShapeError: ``disparity_left`` is not ``(H, W)`` of the events' sensor.
+    """
+    d = np.asarray(disparity_left)
+    if d.shape != events.sensor_size:
+        raise ShapeError(
+            f"disparity_left must have the events' sensor shape (H, W) = {events.sensor_size}, "
+            f"got {d.shape}"
+        )
+    return align_events(events, left_to_right_disparity(d, fill=fill), rounding=rounding)
+
+
+def load_disparity(path: str | os.PathLike[str]) -> np.ndarray:
+    """A disparity map from a file: ``.npy`` (float, NaN invalid) or a 16-bit DSEC PNG
+    (``value / 256``, 0 invalid).
+
+    Returns:
+        ``(H, W)`` float32 disparity in pixels, NaN where invalid.
+
+    Raises:
+        FormatError: a missing file, another extension, or content that is not an ``(H, W)``
+            real array.
+    """
+    from evstereo.viz.images import read_disparity_png
+
+    path = Path(path)
+    if not path.is_file():
+        raise FormatError(f"no disparity file at {path}")
+    suffix = path.suffix.lower()
+    if suffix == ".png":
+        return read_disparity_png(path)
+    if suffix != ".npy":
+        raise FormatError(f"{path}: a disparity must be a .npy or a 16-bit .png, got {suffix!r}")
+    try:
+        d = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise FormatError(f"{path}: cannot read as a numpy array: {exc}") from exc
+    d = np.squeeze(d)
+    if d.ndim != 2 or d.dtype.kind not in "fiu":
+        raise FormatError(
+            f"{path}: a disparity must be a real (H, W) array, got shape {d.shape}, dtype {d.dtype}"
+        )
+    return d.astype(np.float32)
