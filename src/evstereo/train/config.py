@@ -1,0 +1,334 @@
+"""The typed, frozen config of a training run (``configs/train/*.yaml``).
+
+A :class:`TrainConfig` fully describes a run: the data and which right-view input the net sees,
+the architecture (or where to take it from), the starting weights, the mode (supervised
+pre-training or self-supervised fine-tuning), the losses, the optimizer and its schedule, and
+the run's bookkeeping. The resolved config (with the architecture filled in) is saved beside the
+run as ``config.yaml`` and inside every checkpoint.
+
+Examples:
+    >>> cfg = from_dict(TrainConfig, {"data": {"train_dir": "data/synth-pretrain"}})
+    >>> cfg.mode, cfg.optimizer.lr, cfg.data.right_input
+    ('supervised', 0.0001, 'gray')
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from evstereo.config import from_dict, load_config
+from evstereo.errors import ConfigError
+from evstereo.losses import LossConfig
+from evstereo.stereo import StereoConfig
+
+RightInput = Literal["gray", "voxel", "recon"]
+
+RIGHT_MODALITY_KIND: dict[str, str] = {"gray": "image", "voxel": "voxel", "recon": "recon"}
+"""The stereo net's modality kind for each ``data.right_input``."""
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    """Where the samples come from and how they are cut.
+
+    Attributes:
+        train_dir: a folder written by ``evstereo simulate`` (``index.json``, ``seq_*.h5``).
+        val_dir: a folder with ground truth for the periodic evaluation (EPE, bad-pixel rates),
+            or ``None`` for no evaluation.
+        right_input: what the net's right input is: ``"gray"`` (the right sensor's sharp gray
+            frame: intensity-intensity pre-training and the upper bound; ground truth only),
+            ``"voxel"`` (the event voxel grid itself) or ``"recon"`` (an image reconstructed
+            from the voxel by :func:`evstereo.recon.build`).
+        left_frame: ``"sharp"`` or ``"blurred"`` (exposure-blurred) left frame.
+        recon: reconstructor name for ``right_input == "recon"`` (``e2vid``, ``firenet``,
+            ``filter``).
+        recon_pretrained: load the shipped reconstruction weights (a ``WeightsError`` when
+            none ship); false starts from random weights (for tests and timing only).
+        recon_weights: a ``.safetensors`` file to load instead of the shipped weights.
+        num_bins: voxel grid bins ``B``.
+        window_ms: event window before each left frame, milliseconds.
+        crop: ``(height, width)`` random training crop in pixels, or ``None`` for full frames.
+        batch_size: samples per step and process (the global batch is this times the world
+            size).
+        workers: DataLoader worker processes (0 loads in the main process).
+        sequences, frames: subsets of the training folder (see
+            :class:`evstereo.data.SyntheticStereo`); all by default.
+        val_max_samples: evaluate on the first this many validation samples (``None``: all).
+    """
+
+    train_dir: Path
+    val_dir: Path | None = None
+    right_input: RightInput = "gray"
+    left_frame: Literal["sharp", "blurred"] = "sharp"
+    recon: str = "firenet"
+    recon_pretrained: bool = True
+    recon_weights: Path | None = None
+    num_bins: int = 5
+    window_ms: float = 50.0
+    crop: tuple[int, int] | None = None
+    batch_size: int = 4
+    workers: int = 0
+    sequences: tuple[int, ...] | None = None
+    frames: tuple[int, ...] | None = None
+    val_max_samples: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.right_input not in RIGHT_MODALITY_KIND:
+            raise ConfigError(
+                f"data.right_input must be one of {sorted(RIGHT_MODALITY_KIND)}, got "
+                f"{self.right_input!r}"
+            )
+        for name in ("num_bins", "batch_size"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"data.{name} must be >= 1, got {getattr(self, name)}")
+        if self.workers < 0:
+            raise ConfigError(f"data.workers must be >= 0, got {self.workers}")
+        if not self.window_ms > 0:
+            raise ConfigError(f"data.window_ms must be > 0, got {self.window_ms}")
+        if self.crop is not None and min(self.crop) < 1:
+            raise ConfigError(f"data.crop must be positive (height, width), got {self.crop}")
+        if self.val_max_samples is not None and self.val_max_samples < 1:
+            raise ConfigError(f"data.val_max_samples must be >= 1, got {self.val_max_samples}")
+
+
+@dataclass(frozen=True)
+class InitConfig:
+    """Weights to start a fresh run from (a resumed run ignores them).
+
+    Attributes:
+        path: a training checkpoint (``checkpoint.pt``) or exported weights
+            (``model.safetensors`` with its ``model.json`` card beside it).
+        split_features: the source net is ``shared``; turn it into a ``modality_specific``
+            one (every modality's branch starting from the shared weights) before training.
+    """
+
+    path: Path
+    split_features: bool = False
+
+
+@dataclass(frozen=True)
+class SupervisedConfig:
+    """The supervised loss of pre-training (:func:`evstereo.losses.supervised_loss`).
+
+    Attributes:
+        pyramid_weights: one weight per entry of the net's ``StereoOutput.pyramid`` (coarse
+            to fine); ``None`` weighs every entry 1.
+        beta: smooth-L1 transition, pixels.
+    """
+
+    pyramid_weights: tuple[float, ...] | None = None
+    beta: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not self.beta > 0:
+            raise ConfigError(f"supervised.beta must be > 0, got {self.beta}")
+
+
+@dataclass(frozen=True)
+class OptimizerConfig:
+    """Adam and its learning-rate schedule.
+
+    Attributes:
+        lr: peak learning rate (the paper: 1e-4).
+        betas: Adam's (beta1, beta2).
+        weight_decay: L2 penalty of Adam.
+        schedule: ``"constant"``, ``"cosine"`` (from ``lr`` down to ``lr * min_lr_ratio`` at
+            the last step) or ``"step"`` (times ``gamma`` every ``step_size`` steps).
+        warmup_steps: linear warm-up from 0 before the schedule.
+        min_lr_ratio: the cosine schedule's floor, a fraction of ``lr``.
+        step_size, gamma: the step schedule.
+        grad_clip: clip the global gradient norm to this (``None``: no clipping).
+    """
+
+    lr: float = 1e-4
+    betas: tuple[float, float] = (0.9, 0.999)
+    weight_decay: float = 0.0
+    schedule: Literal["constant", "cosine", "step"] = "constant"
+    warmup_steps: int = 0
+    min_lr_ratio: float = 0.0
+    step_size: int = 1000
+    gamma: float = 0.5
+    grad_clip: float | None = None
+
+    def __post_init__(self) -> None:
+        if not self.lr > 0:
+            raise ConfigError(f"optimizer.lr must be > 0, got {self.lr}")
+        if not all(0 <= b < 1 for b in self.betas):
+            raise ConfigError(f"optimizer.betas must lie in [0, 1), got {self.betas}")
+        if self.warmup_steps < 0 or self.step_size < 1:
+            raise ConfigError(
+                f"optimizer.warmup_steps must be >= 0 and step_size >= 1, got "
+                f"{self.warmup_steps} and {self.step_size}"
+            )
+        if not 0 <= self.min_lr_ratio <= 1 or not 0 < self.gamma <= 1:
+            raise ConfigError(
+                f"optimizer.min_lr_ratio must be in [0, 1] and gamma in (0, 1], got "
+                f"{self.min_lr_ratio} and {self.gamma}"
+            )
+        if self.grad_clip is not None and not self.grad_clip > 0:
+            raise ConfigError(f"optimizer.grad_clip must be > 0, got {self.grad_clip}")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run.
+
+    Attributes:
+        data: :class:`DataConfig`.
+        name: the run's name (the default run folder is ``runs/<name>``).
+        mode: ``"supervised"`` (pre-training against ``disparity_left``) or
+            ``"self_supervised"`` (the losses of :mod:`evstereo.losses`; reads no ground
+            truth).
+        model: the architecture: a :class:`StereoConfig` mapping, a path to a YAML file of
+            one, a preset name ``"<net>-<size>"`` (``"aanet-cpu"``), or ``None`` to take it
+            from ``init_from`` (with the right modality set from ``data.right_input`` and,
+            with ``split_features``, ``feature_sharing: modality_specific``).
+        init_from: :class:`InitConfig`, or ``None`` to start from random weights.
+        loss: the self-supervised objective (:class:`evstereo.losses.LossConfig`).
+        supervised: the supervised loss (:class:`SupervisedConfig`).
+        optimizer: :class:`OptimizerConfig`.
+        steps: optimizer steps in all.
+        checkpoint_every: write ``checkpoint.pt`` every this many steps (and at the end).
+        eval_every: evaluate on ``data.val_dir`` every this many steps (0: only at the end).
+        log_every: log the training losses every this many steps.
+        seed: seeds model initialisation, the sampler and the crops (rank ``r`` adds ``r``
+            to the global RNGs' seed).
+        device: ``"auto"`` (CUDA when available), ``"cpu"`` or ``"cuda"``.
+        threads: ``torch.set_num_threads`` for this process (``None``: leave torch's default).
+        out_dir: the run folder (``None``: ``runs/<name>``); the CLI's ``--out`` wins.
+        log_dir: TensorBoard event folder (``None``: ``<run>/tensorboard``).
+        tensorboard: write TensorBoard scalars when tensorboard is installed
+            (``metrics.jsonl`` is written always).
+        progress: show a progress bar (on a terminal only).
+        find_unused_parameters: passed to DistributedDataParallel.
+    """
+
+    data: DataConfig
+    name: str = "train"
+    mode: Literal["supervised", "self_supervised"] = "supervised"
+    model: Any = None
+    init_from: InitConfig | None = None
+    loss: LossConfig = field(default_factory=LossConfig)
+    supervised: SupervisedConfig = field(default_factory=SupervisedConfig)
+    optimizer: OptimizerConfig = field(default_factory=OptimizerConfig)
+    steps: int = 1000
+    checkpoint_every: int = 500
+    eval_every: int = 0
+    log_every: int = 10
+    seed: int = 0
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    threads: int | None = None
+    out_dir: Path | None = None
+    log_dir: Path | None = None
+    tensorboard: bool = True
+    progress: bool = True
+    find_unused_parameters: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "model", _resolve_model(self.model))
+        if self.mode not in ("supervised", "self_supervised"):
+            raise ConfigError(f"mode must be 'supervised' or 'self_supervised', got {self.mode!r}")
+        if self.device not in ("auto", "cpu", "cuda"):
+            raise ConfigError(f"device must be 'auto', 'cpu' or 'cuda', got {self.device!r}")
+        if self.steps < 1:
+            raise ConfigError(f"steps must be >= 1, got {self.steps}")
+        for name in ("checkpoint_every", "log_every"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if self.eval_every < 0:
+            raise ConfigError(f"eval_every must be >= 0, got {self.eval_every}")
+        if self.threads is not None and self.threads < 1:
+            raise ConfigError(f"threads must be >= 1, got {self.threads}")
+        if self.mode == "self_supervised" and self.data.right_input == "gray":
+            raise ConfigError(
+                "mode 'self_supervised' reads no ground truth, and the right gray frame is "
+                "ground-truth-only in synthetic data: set data.right_input to 'voxel' or 'recon'"
+            )
+        if self.model is None and self.init_from is None:
+            raise ConfigError(
+                "give the architecture as 'model' (a StereoConfig mapping, a YAML path or a "
+                "preset like 'aanet-cpu'), or 'init_from' weights to take it from"
+            )
+        if self.model is not None and self.init_from is not None:
+            if self.init_from.split_features and self.model.feature_sharing != (
+                "modality_specific"
+            ):
+                raise ConfigError(
+                    "init_from.split_features turns the net modality-specific, but "
+                    f"model.feature_sharing is '{self.model.feature_sharing}'"
+                )
+        if self.model is not None:
+            check_right_modality(self.model, self.data)
+
+    def run_dir(self) -> Path:
+        """``out_dir``, or ``runs/<name>``."""
+        return self.out_dir if self.out_dir is not None else Path("runs") / self.name
+
+
+def _resolve_model(model: Any) -> StereoConfig | None:
+    """A :class:`StereoConfig` from a mapping, a YAML path or a preset name (or None)."""
+    if model is None or isinstance(model, StereoConfig):
+        return model
+    if isinstance(model, Mapping):
+        return from_dict(StereoConfig, model, where="model")
+    if isinstance(model, (str, Path)):
+        text = str(model)
+        if Path(text).suffix in (".yaml", ".yml"):
+            return load_config(StereoConfig, text)
+        name, sep, size = text.rpartition("-")
+        if sep and name:
+            from evstereo.stereo import config_from_name
+
+            return config_from_name(name, size)
+        raise ConfigError(
+            f"model {text!r} is neither a .yaml file nor a preset '<net>-<size>' (e.g. 'aanet-cpu')"
+        )
+    raise ConfigError(
+        f"model must be a mapping, a YAML path or a preset name, got {type(model).__name__}"
+    )
+
+
+def check_right_modality(model: StereoConfig, data: DataConfig) -> None:
+    """Raise :class:`ConfigError` unless the net's inputs fit the data's.
+
+    The left input is the RGB frame (3 channels) or its luminance (1 channel); the right
+    modality's kind and channels must be those of ``data.right_input``.
+    """
+    left = model.left_modality
+    if left.kind != "image" or left.channels not in (1, 3):
+        raise ConfigError(
+            f"the left input is an intensity frame: model.left_modality must be kind 'image' "
+            f"with 1 or 3 channels, got {left.kind!r} with {left.channels}"
+        )
+    kind = RIGHT_MODALITY_KIND[data.right_input]
+    channels = data.num_bins if data.right_input == "voxel" else 1
+    right = model.right_modality
+    if (right.kind, right.channels) != (kind, channels):
+        raise ConfigError(
+            f"data.right_input '{data.right_input}' gives a '{kind}' input with {channels} "
+            f"channel(s), but model.right_modality is {right.kind!r} with {right.channels}"
+        )
+
+
+def right_modality_for(data: DataConfig) -> dict[str, Any]:
+    """The ``right_modality`` mapping that ``data.right_input`` calls for."""
+    kind = RIGHT_MODALITY_KIND[data.right_input]
+    return {"kind": kind, "channels": data.num_bins if data.right_input == "voxel" else 1}
+
+
+def load_train_config(path: str | Path | None, overrides: tuple[str, ...] = ()) -> TrainConfig:
+    """Load a :class:`TrainConfig` from YAML with dotted ``key=value`` overrides.
+
+    Raises:
+        ConfigError: unknown keys (named), wrong types, bad values, a missing file.
+    """
+    return load_config(TrainConfig, path, overrides)
+
+
+def with_model(config: TrainConfig, model: StereoConfig) -> TrainConfig:
+    """``config`` with its architecture resolved to ``model``."""
+    return dataclasses.replace(config, model=model)

@@ -1,0 +1,231 @@
+"""Training data: the samples a step sees, random crops, and a resumable, sharded batch sampler.
+
+Every random choice of the data pipeline is a function of ``(seed, epoch, position)``: the
+sampler's permutation of an epoch comes from ``default_rng([seed, epoch])`` and each sample's
+crop from ``default_rng([seed, epoch, rank, position])``. So the batch of step ``k`` is the same
+whether the run went straight through or was resumed, with any number of DataLoader workers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from evstereo.data import SyntheticStereo, collate
+from evstereo.data.synthetic import GROUND_TRUTH_KEYS
+from evstereo.errors import ConfigError
+from evstereo.train.config import DataConfig
+
+LUMA_WEIGHTS = (0.299, 0.587, 0.114)
+"""Rec. 601 weights turning the left RGB frame into one gray channel."""
+
+
+def to_gray(rgb: torch.Tensor) -> torch.Tensor:
+    """``(3, H, W)`` (or ``(N, 3, H, W)``) RGB in [0, 1] to ``(1, H, W)`` luminance."""
+    w = torch.tensor(LUMA_WEIGHTS, dtype=rgb.dtype, device=rgb.device).view(3, 1, 1)
+    return (rgb * w).sum(dim=-3, keepdim=True)
+
+
+def right_key(right_input: str) -> str:
+    """The sample key that feeds the right input (``recon`` reconstructs from the voxel)."""
+    return "right_gray" if right_input == "gray" else "right_voxel"
+
+
+class TrainSamples(Dataset):
+    """The tensors a training or evaluation step needs, optionally randomly cropped.
+
+    Items are looked up by ``(index, crop_seed)`` tuples (from :class:`StepSampler`) or by a
+    plain index (no crop). A sample holds ``left`` ``(C_l, H, W)`` (RGB, or its luminance when
+    ``left_channels == 1``), the right input under its :class:`SyntheticStereo` key
+    (``right_voxel`` ``(B, H, W)`` or ``right_gray`` ``(1, H, W)``), with ground truth
+    ``disparity_left`` / ``disparity_right`` ``(1, H, W)`` (NaN invalid), and ``sequence``,
+    ``frame_index``. Without ground truth no ground-truth key is present.
+
+    Args:
+        root: a folder of ``evstereo simulate``.
+        data: the data config (right input, bins, window, crop, subsets).
+        left_channels: 1 or 3.
+        with_ground_truth: load the ground-truth keys.
+        crop: ``(height, width)`` or ``None``.
+        subset: use ``data.sequences`` and ``data.frames`` (training) or all frames.
+
+    Raises:
+        ConfigError: a crop larger than the frames, or gray right input without ground truth.
+        FormatError: the folder is not a synthetic data set.
+    """
+
+    def __init__(
+        self,
+        root: str | Path,
+        data: DataConfig,
+        *,
+        left_channels: int,
+        with_ground_truth: bool,
+        crop: tuple[int, int] | None,
+        subset: bool = True,
+    ) -> None:
+        if data.right_input == "gray" and not with_ground_truth:
+            raise ConfigError("the right gray frame is ground truth: it needs with_ground_truth")
+        self.base = SyntheticStereo(
+            root,
+            with_ground_truth=with_ground_truth,
+            num_bins=data.num_bins,
+            window_ms=data.window_ms,
+            sequences=data.sequences if subset else None,
+            frames=data.frames if subset else None,
+        )
+        if len(self.base) == 0:
+            raise ConfigError(f"{root} holds no usable frames (window {data.window_ms} ms)")
+        self.left_key = "left" if data.left_frame == "sharp" else "left_blurred"
+        self.right_key = right_key(data.right_input)
+        self.left_channels = left_channels
+        self.with_ground_truth = with_ground_truth
+        self.crop = crop
+        if crop is not None and (crop[0] > self.base.height or crop[1] > self.base.width):
+            raise ConfigError(
+                f"data.crop {tuple(crop)} is larger than the frames of {root} "
+                f"({self.base.height}x{self.base.width})"
+            )
+
+    def __len__(self) -> int:
+        return len(self.base)
+
+    def __getitem__(self, item: int | tuple[int, tuple[int, ...]]) -> dict[str, Any]:
+        index, crop_seed = item if isinstance(item, tuple) else (item, None)
+        raw = self.base[int(index)]
+        left = raw[self.left_key]
+        sample: dict[str, Any] = {
+            "left": to_gray(left) if self.left_channels == 1 else left,
+            self.right_key: raw[self.right_key],
+        }
+        if self.with_ground_truth:
+            sample["disparity_left"] = raw["disparity_left"]
+            sample["disparity_right"] = raw["disparity_right"]
+        if self.crop is not None and crop_seed is not None:
+            sample = _crop(sample, self.crop, np.random.default_rng(list(crop_seed)))
+        sample["sequence"] = raw["sequence"]
+        sample["frame_index"] = raw["frame_index"]
+        return sample
+
+
+def _crop(
+    sample: dict[str, Any], size: tuple[int, int], rng: np.random.Generator
+) -> dict[str, Any]:
+    """Cut every ``(C, H, W)`` tensor of ``sample`` at one random ``size`` window."""
+    H, W = sample["left"].shape[-2:]
+    h, w = size
+    top = int(rng.integers(0, H - h + 1))
+    left = int(rng.integers(0, W - w + 1))
+    return {k: v[..., top : top + h, left : left + w].contiguous() for k, v in sample.items()}
+
+
+class StepSampler:
+    """An endless, resumable, sharded batch sampler: batch ``k`` is a function of ``k`` alone.
+
+    Epoch ``e`` permutes the ``n`` samples with ``default_rng([seed, e])``, pads the
+    permutation to a multiple of ``world_size`` (as ``DistributedSampler``) and gives rank
+    ``r`` every ``world_size``-th entry from ``r``; its batches are consecutive runs of
+    ``batch_size`` of those (an incomplete last batch is dropped). Each item is
+    ``(index, crop_seed)`` with ``crop_seed = (seed, e, r, position)``.
+
+    Args:
+        n: dataset length.
+        batch_size: samples per batch (per rank).
+        seed: the run's seed.
+        rank, world_size: this process's shard.
+        start_batch: the first batch to yield (a resumed run's step).
+
+    Raises:
+        ConfigError: fewer samples per rank than ``batch_size``.
+    """
+
+    def __init__(
+        self,
+        n: int,
+        batch_size: int,
+        *,
+        seed: int,
+        rank: int = 0,
+        world_size: int = 1,
+        start_batch: int = 0,
+    ) -> None:
+        self.n, self.batch_size, self.seed = int(n), int(batch_size), int(seed)
+        self.rank, self.world_size = int(rank), int(world_size)
+        self.per_rank = -(-self.n // self.world_size)
+        self.batches_per_epoch = self.per_rank // self.batch_size
+        if self.batches_per_epoch < 1:
+            raise ConfigError(
+                f"data.batch_size {batch_size} is larger than the {self.per_rank} samples each "
+                f"of the {world_size} process(es) gets from {n}; lower it or add data"
+            )
+        self.next_batch = int(start_batch)
+        self._cached: tuple[int, np.ndarray] | None = None
+
+    def _shard(self, epoch: int) -> np.ndarray:
+        if self._cached is None or self._cached[0] != epoch:
+            perm = np.random.default_rng([self.seed, epoch]).permutation(self.n)
+            total = self.per_rank * self.world_size
+            perm = np.concatenate([perm, perm[: total - self.n]]) if total > self.n else perm
+            self._cached = (epoch, perm[self.rank :: self.world_size])
+        return self._cached[1]
+
+    def batch(self, k: int) -> list[tuple[int, tuple[int, int, int, int]]]:
+        """The items of batch ``k`` (0-based over the whole run)."""
+        epoch, b = divmod(int(k), self.batches_per_epoch)
+        shard = self._shard(epoch)
+        start = b * self.batch_size
+        return [
+            (int(shard[p]), (self.seed, epoch, self.rank, p))
+            for p in range(start, start + self.batch_size)
+        ]
+
+    def __iter__(self) -> Iterator[list[tuple[int, tuple[int, int, int, int]]]]:
+        while True:
+            items = self.batch(self.next_batch)
+            self.next_batch += 1
+            yield items
+
+    def state_dict(self, consumed: int) -> dict[str, int]:
+        """The position after ``consumed`` batches, with what defines the sequence."""
+        return {
+            "next_batch": int(consumed),
+            "seed": self.seed,
+            "world_size": self.world_size,
+            "batch_size": self.batch_size,
+            "n": self.n,
+        }
+
+
+def check_no_ground_truth(batch: dict[str, Any]) -> None:
+    """Fail loudly when a self-supervised batch carries a ground-truth key."""
+    leaked = sorted(set(batch) & set(GROUND_TRUTH_KEYS))
+    if leaked:
+        from evstereo.errors import TrainingError
+
+        raise TrainingError(f"a self-supervised batch holds ground truth {leaked}; it must not")
+
+
+def make_train_loader(
+    dataset: TrainSamples, sampler: StepSampler, *, workers: int, pin_memory: bool = False
+) -> DataLoader:
+    """A DataLoader over ``dataset`` drawing batches from ``sampler`` (endless)."""
+    return DataLoader(
+        dataset,
+        batch_sampler=sampler,
+        num_workers=workers,
+        collate_fn=collate,
+        pin_memory=pin_memory,
+        persistent_workers=workers > 0,
+    )
+
+
+def make_val_loader(dataset: TrainSamples, *, batch_size: int, limit: int | None) -> DataLoader:
+    """Sequential full-frame batches over the first ``limit`` samples (all when ``None``)."""
+    count = len(dataset) if limit is None else min(limit, len(dataset))
+    subset = torch.utils.data.Subset(dataset, range(count))
+    return DataLoader(subset, batch_size=batch_size, shuffle=False, collate_fn=collate)

@@ -1,0 +1,496 @@
+"""The training loop, top to bottom: config, distributed set-up, data, model (fresh or resumed),
+optimizer, loop; then the final weights.
+
+Steps are counted from 1: "step k" is the k-th optimizer step, and the loss weight schedule sees
+the 0-based index ``k - 1``. A checkpoint taken after step k resumes at step k + 1 with the same
+weights, optimizer and scheduler state, RNG states and data position, so a resumed run ends
+bit-for-bit where an uninterrupted one does (on deterministic CPU ops).
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import shlex
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from evstereo.config import from_dict, save_config, to_dict
+from evstereo.errors import ConfigError, TrainingError
+from evstereo.eval.metrics import MetricsAccumulator
+from evstereo.losses import SelfSupervisedLoss
+from evstereo.stereo import StereoNet, build
+from evstereo.train import stereo_steps
+from evstereo.train.checkpoint import (
+    capture_rng_state,
+    checkpoint_path,
+    git_revision,
+    load_checkpoint,
+    restore_rng_state,
+    save_checkpoint,
+)
+from evstereo.train.config import OptimizerConfig, TrainConfig, with_model
+from evstereo.train.data import StepSampler, TrainSamples, make_train_loader, make_val_loader
+from evstereo.train.distributed import (
+    DistContext,
+    any_true,
+    barrier,
+    gather_objects,
+    setup_distributed,
+    teardown_distributed,
+)
+from evstereo.train.export import WEIGHTS_NAME, save_stereo_weights
+from evstereo.train.logging import MetricsLogger, TrainProgress, truncate_metrics
+from evstereo.train.model import initial_model
+
+RESUMABLE_CHANGES = (
+    "steps",
+    "checkpoint_every",
+    "eval_every",
+    "log_every",
+    "device",
+    "threads",
+    "out_dir",
+    "log_dir",
+    "tensorboard",
+    "progress",
+    "data.workers",
+    "data.val_dir",
+    "data.val_max_samples",
+)
+"""Config keys a resumed run may change; any other difference is a ConfigError."""
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """What :func:`train` returns (on every rank; files are written by rank 0).
+
+    Attributes:
+        run_dir: the run folder.
+        steps: steps completed.
+        resumed_from: the checkpoint's step, or ``None`` for a fresh start.
+        last_terms: the loss terms of the last step (floats).
+        metrics: the last evaluation's figures (empty without ``data.val_dir``).
+        weights: ``model.safetensors`` path.
+        config: the resolved config.
+    """
+
+    run_dir: Path
+    steps: int
+    resumed_from: int | None
+    last_terms: dict[str, float]
+    metrics: dict[str, float]
+    weights: Path
+    config: TrainConfig = field(repr=False)
+
+
+def lr_factor(opt: OptimizerConfig, total_steps: int):
+    """The multiplier of ``opt.lr`` at 0-based step ``k`` (for ``LambdaLR``).
+
+    Linear warm-up ``(k + 1) / warmup_steps`` for ``k < warmup_steps``, then constant 1, a
+    cosine from 1 to ``min_lr_ratio`` at the last step, or ``gamma ** (k' // step_size)``.
+    """
+
+    def factor(k: int) -> float:
+        if k < opt.warmup_steps:
+            return (k + 1) / opt.warmup_steps
+        k -= opt.warmup_steps
+        if opt.schedule == "cosine":
+            span = max(1, total_steps - opt.warmup_steps - 1)
+            cos = 0.5 * (1.0 + math.cos(math.pi * min(1.0, k / span)))
+            return opt.min_lr_ratio + (1.0 - opt.min_lr_ratio) * cos
+        if opt.schedule == "step":
+            return opt.gamma ** (k // opt.step_size)
+        return 1.0
+
+    return factor
+
+
+def _flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, dict) and key != "model":
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def resume_config(saved: TrainConfig, given: TrainConfig | None) -> TrainConfig:
+    """The config a resumed run goes on with: the checkpoint's, with the allowed changes of
+    ``given`` (see :data:`RESUMABLE_CHANGES`); ``init_from`` and an unset ``model`` of
+    ``given`` are ignored.
+
+    Raises:
+        ConfigError: ``given`` differs from the checkpoint in a key that must not change.
+    """
+    if given is None:
+        return saved
+    old, new = _flatten(to_dict(saved)), _flatten(to_dict(given))
+    if given.model is None:
+        new["model"] = old["model"]
+    changed = sorted(
+        k
+        for k in set(old) | set(new)
+        if old.get(k) != new.get(k) and not k.startswith("init_from") and k != "name"
+    )
+    fixed = [k for k in changed if k not in RESUMABLE_CHANGES]
+    if fixed:
+        details = ", ".join(f"{k}: {old.get(k)!r} -> {new.get(k)!r}" for k in fixed[:6])
+        raise ConfigError(
+            f"cannot resume with a config that changes {fixed} ({details}); only "
+            f"{list(RESUMABLE_CHANGES)} may change. Use another --out for a new run."
+        )
+    merged = {**to_dict(saved)}
+    for key in changed:
+        node, parts = merged, key.split(".")
+        for part in parts[:-1]:
+            node = node[part]
+        node[parts[-1]] = _lookup(to_dict(given), parts)
+    return from_dict(TrainConfig, merged, where="resumed config")
+
+
+def _lookup(data: dict[str, Any], parts: list[str]) -> Any:
+    for part in parts:
+        data = data[part]
+    return data
+
+
+def _seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed % 2**32)  # noqa: NPY002 (the legacy global RNG, for third-party code)
+    torch.manual_seed(seed)
+
+
+def _grad_norm(net: nn.Module, clip: float | None) -> torch.Tensor:
+    params = [p for p in net.parameters() if p.grad is not None]
+    if not params:
+        return torch.zeros(())
+    if clip is not None:
+        return torch.nn.utils.clip_grad_norm_(params, clip)
+    return torch.linalg.vector_norm(torch.stack([p.grad.detach().norm() for p in params]))
+
+
+def _bad_gradients(net: nn.Module) -> list[str]:
+    return [
+        name
+        for name, p in net.named_parameters()
+        if p.grad is not None and not bool(torch.isfinite(p.grad).all())
+    ]
+
+
+def _describe(terms: dict[str, torch.Tensor]) -> str:
+    return ", ".join(f"{k}={float(v.detach()):.6g}" for k, v in terms.items())
+
+
+def evaluate(
+    net: StereoNet, loader: Any, right_input: stereo_steps.RightInput, max_disp_px: float
+) -> dict[str, float]:
+    """EPE and bad-pixel rates of ``net`` over a validation loader (full frames, no grad)."""
+    was_training = net.training
+    net.eval()
+    acc = MetricsAccumulator(max_disp_px=max_disp_px)
+    with torch.no_grad():
+        for batch in loader:
+            left, right = right_input(batch)
+            pred = net(left, right).disparity.cpu()
+            for i in range(pred.shape[0]):
+                acc.update(pred[i], batch["disparity_left"][i], sequence=batch["sequence"][i])
+    net.train(was_training)
+    overall = acc.result()["overall"]
+    return {k: float(overall[k]) for k in ("epe", "bad1", "bad3", "bad5", "d1", "n_valid")}
+
+
+def train(
+    config: TrainConfig | None,
+    *,
+    run_dir: str | Path | None = None,
+    resume: bool | None = None,
+    command: str | None = None,
+) -> TrainResult:
+    """Run (or continue) a training run.
+
+    Args:
+        config: the run's config; may be ``None`` when resuming (the checkpoint's is used).
+        run_dir: the run folder (default ``config.run_dir()``).
+        resume: ``None`` resumes when the run folder holds a checkpoint; ``True`` requires one;
+            ``False`` refuses to overwrite one.
+        command: the command line recorded in the model card (default ``sys.argv``).
+
+    Returns:
+        A :class:`TrainResult`.
+
+    Raises:
+        ConfigError: bad or inconsistent config, data that does not fit, a resume conflict.
+        TrainingError: a non-finite loss or gradient (names the step and the terms; the last
+            checkpoint is left as it was), an unreadable checkpoint.
+        WeightsError: reconstruction weights that are not shipped.
+    """
+    # -- config ---------------------------------------------------------------------------
+    if run_dir is None:
+        if config is None:
+            raise ConfigError("give a config or a run folder to resume")
+        run_dir = config.run_dir()
+    run_dir = Path(run_dir)
+    ckpt_file = checkpoint_path(run_dir)
+    has_checkpoint = ckpt_file.is_file()
+    if resume is True and not has_checkpoint:
+        raise TrainingError(f"--resume was asked for, but {run_dir} holds no {ckpt_file.name}")
+    if resume is False and has_checkpoint:
+        raise TrainingError(f"{run_dir} already holds a checkpoint; resume it or use another --out")
+    if config is None and not has_checkpoint:
+        raise ConfigError(f"no config given and {run_dir} holds no checkpoint to resume")
+    command = command if command is not None else shlex.join(sys.argv)
+    # -- distributed set-up ---------------------------------------------------------------
+    ctx = setup_distributed(config.device if config is not None else "auto")
+    try:
+        return _run(config, run_dir, ckpt_file if has_checkpoint else None, command, ctx)
+    finally:
+        teardown_distributed(ctx)
+
+
+def _run(
+    config: TrainConfig | None,
+    run_dir: Path,
+    ckpt_file: Path | None,
+    command: str,
+    ctx: DistContext,
+) -> TrainResult:
+    checkpoint = load_checkpoint(ckpt_file) if ckpt_file is not None else None
+    if checkpoint is not None:
+        saved = from_dict(TrainConfig, checkpoint["config"], where=f"{ckpt_file} config")
+        config = resume_config(saved, config)
+    assert config is not None
+    if config.threads is not None:
+        torch.set_num_threads(config.threads)
+    device = ctx.device
+    _seed_everything(config.seed + ctx.rank)
+    # -- model, fresh or resumed ----------------------------------------------------------
+    if checkpoint is not None:
+        net = build(config.model)
+        net.load_state_dict(checkpoint["model"])
+        init_card = checkpoint.get("init")
+        start = int(checkpoint["step"])
+    else:
+        net, model_cfg, report = initial_model(config)
+        init_card = report.as_card()
+        config = with_model(config, model_cfg)
+        start = 0
+    net.to(device).train()
+    model_cfg = config.model
+    # -- data -----------------------------------------------------------------------------
+    supervised = config.mode == "supervised"
+    data = config.data
+    left_channels = model_cfg.left_modality.channels
+    train_set = TrainSamples(
+        data.train_dir,
+        data,
+        left_channels=left_channels,
+        with_ground_truth=supervised,
+        crop=data.crop,
+    )
+    sampler = StepSampler(
+        len(train_set),
+        data.batch_size,
+        seed=config.seed,
+        rank=ctx.rank,
+        world_size=ctx.world_size,
+        start_batch=start,
+    )
+    if checkpoint is not None:
+        saved_sampler = checkpoint["sampler"]
+        if saved_sampler.get("world_size") != ctx.world_size:
+            raise TrainingError(
+                f"the checkpoint was written by {saved_sampler.get('world_size')} process(es); "
+                f"resume it with as many (now {ctx.world_size}) to continue the same batches"
+            )
+    loader = make_train_loader(
+        train_set, sampler, workers=data.workers, pin_memory=device.type == "cuda"
+    )
+    val_loader = None
+    if data.val_dir is not None and ctx.is_main:
+        val_set = TrainSamples(
+            data.val_dir,
+            data,
+            left_channels=left_channels,
+            with_ground_truth=True,
+            crop=None,
+            subset=False,
+        )
+        val_loader = make_val_loader(
+            val_set, batch_size=data.batch_size, limit=data.val_max_samples
+        )
+    right_input = stereo_steps.RightInput(data, device)
+    # -- optimizer --------------------------------------------------------------------------
+    opt = config.optimizer
+    optimizer = torch.optim.Adam(
+        net.parameters(), lr=opt.lr, betas=opt.betas, weight_decay=opt.weight_decay
+    )
+    scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lr_factor(opt, config.steps))
+    metrics: dict[str, float] = {}
+    if checkpoint is not None:
+        optimizer.load_state_dict(checkpoint["optimizer"])
+        scheduler.load_state_dict(checkpoint["scheduler"])
+        states = checkpoint["rng"]
+        restore_rng_state(states[ctx.rank] if ctx.rank < len(states) else states[0])
+        metrics = dict(checkpoint.get("metrics") or {})
+    model: nn.Module = stereo_steps.StereoCaller(net)
+    if ctx.distributed:
+        from torch.nn.parallel import DistributedDataParallel
+
+        model = DistributedDataParallel(
+            model,
+            device_ids=[device.index] if device.type == "cuda" else None,
+            broadcast_buffers=False,
+            find_unused_parameters=config.find_unused_parameters,
+        )
+    loss_fn = SelfSupervisedLoss(config.loss)
+    left_kind, right_kind = model_cfg.left_modality.kind, model_cfg.right_modality.kind
+    # -- logging ----------------------------------------------------------------------------
+    if ctx.is_main:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        save_config(config, run_dir / "config.yaml")
+        if checkpoint is not None:
+            truncate_metrics(run_dir / "metrics.jsonl", start)
+    tb_dir = (config.log_dir or run_dir / "tensorboard") if config.tensorboard else None
+    logger = MetricsLogger(run_dir, tensorboard_dir=tb_dir, enabled=ctx.is_main)
+
+    def write_checkpoint(step: int) -> None:
+        rng = gather_objects(capture_rng_state(), ctx)
+        if ctx.is_main:
+            save_checkpoint(
+                checkpoint_path(run_dir),
+                {
+                    "step": step,
+                    "model": net.state_dict(),
+                    "optimizer": optimizer.state_dict(),
+                    "scheduler": scheduler.state_dict(),
+                    "rng": rng,
+                    "sampler": sampler.state_dict(step),
+                    "config": to_dict(config),
+                    "git_revision": git_revision(),
+                    "metrics": metrics,
+                    "init": init_card,
+                },
+            )
+        barrier(ctx)
+
+    # -- loop ---------------------------------------------------------------------------------
+    last_terms: dict[str, float] = {}
+    batches = iter(loader)
+    t_last = time.perf_counter()
+    description = f"{config.mode} {config.name}"
+    with TrainProgress(
+        config.steps, start, description=description, enabled=config.progress and ctx.is_main
+    ) as progress:
+        for step in range(start + 1, config.steps + 1):
+            batch = next(batches)
+            left, right = right_input(batch)
+            if supervised:
+                terms = stereo_steps.supervised_step(
+                    model, left, right, batch, config.supervised, max_disp_px=model_cfg.max_disp_px
+                )
+            else:
+                terms = stereo_steps.self_supervised_step(
+                    model,
+                    left,
+                    right,
+                    batch,
+                    loss_fn,
+                    step=step - 1,
+                    left_kind=left_kind,
+                    right_kind=right_kind,
+                )
+            total = terms["total"]
+            if any_true(not bool(torch.isfinite(total.detach())), ctx):
+                raise TrainingError(
+                    f"non-finite loss at step {step} of {config.steps} ({_describe(terms)}); "
+                    f"stopped before the update, the last checkpoint in {run_dir} is untouched"
+                )
+            optimizer.zero_grad(set_to_none=True)
+            total.backward()
+            grad_norm = _grad_norm(net, opt.grad_clip)
+            if any_true(not bool(torch.isfinite(grad_norm)), ctx):
+                bad = _bad_gradients(net)
+                raise TrainingError(
+                    f"non-finite gradient at step {step} of {config.steps} in "
+                    f"{len(bad)} parameter(s) {bad[:4]} (loss terms {_describe(terms)}); "
+                    f"stopped before the update, the last checkpoint in {run_dir} is untouched"
+                )
+            optimizer.step()
+            scheduler.step()
+            last_terms = {k: float(v.detach()) for k, v in terms.items()}
+            rate = progress.advance(last_terms["total"])
+            if step % config.log_every == 0 or step == config.steps:
+                now = time.perf_counter()
+                logger.log(
+                    step,
+                    "train",
+                    {
+                        **last_terms,
+                        "grad_norm": float(grad_norm),
+                        "lr": optimizer.param_groups[0]["lr"],
+                        "steps_per_s": rate,
+                        "seconds": now - t_last,
+                    },
+                )
+                t_last = now
+            eval_now = config.eval_every and step % config.eval_every == 0
+            if val_loader is not None and (eval_now or step == config.steps):
+                metrics = evaluate(net, val_loader, right_input, model_cfg.max_disp_px)
+                logger.log(step, "val", metrics)
+            if step % config.checkpoint_every == 0 or step == config.steps:
+                write_checkpoint(step)
+    logger.close()
+    # -- final weights ------------------------------------------------------------------------
+    weights = run_dir / WEIGHTS_NAME
+    if ctx.is_main:
+        save_stereo_weights(net, weights, _card(config, command, metrics, last_terms, init_card))
+    barrier(ctx)
+    return TrainResult(
+        run_dir=run_dir,
+        steps=config.steps,
+        resumed_from=start if checkpoint is not None else None,
+        last_terms=last_terms,
+        metrics=metrics,
+        weights=weights,
+        config=config,
+    )
+
+
+def _card(
+    config: TrainConfig,
+    command: str,
+    metrics: dict[str, float],
+    last_terms: dict[str, float],
+    init_card: dict[str, Any] | None,
+) -> dict[str, Any]:
+    data = config.data
+    return {
+        "name": config.name,
+        "command": command,
+        "mode": config.mode,
+        "data": {
+            "train_dir": str(data.train_dir),
+            "val_dir": None if data.val_dir is None else str(data.val_dir),
+            "right_input": data.right_input,
+            "recon": data.recon if data.right_input == "recon" else None,
+            "left_frame": data.left_frame,
+            "num_bins": data.num_bins,
+            "window_ms": data.window_ms,
+            "crop": None if data.crop is None else list(data.crop),
+        },
+        "seed": config.seed,
+        "steps": config.steps,
+        "metrics": {"val": metrics, "train_last_step": last_terms},
+        "init_from": init_card,
+        "git_revision": git_revision(),
+        "train_config": to_dict(config),
+    }
