@@ -32,7 +32,7 @@ class AANet(StereoNet):
         >>> net = build_from_name("aanet", size="cpu").eval()
         >>> out = net(torch.rand(1, 1, 37, 53), torch.rand(1, 1, 37, 53))
         >>> tuple(out.disparity.shape), out.pyramid_scales
-        ((1, 1, 37, 53), (16, 8, 4, 2, 1))
+        ((1, 1, 37, 53), (16, 8, 4, 2))
     """
 
     def __init__(self, config: StereoConfig) -> None:

@@ -93,7 +93,7 @@ class DeepPruner(StereoNet):
         >>> net = build_from_name("deeppruner", size="cpu").eval()
         >>> out = net(torch.rand(1, 1, 37, 53), torch.rand(1, 1, 37, 53))
         >>> tuple(out.disparity.shape), out.pyramid_scales, sorted(out.extras)
-        ((1, 1, 37, 53), (4, 4, 2, 1), ['max_disparity', 'min_disparity'])
+        ((1, 1, 37, 53), (4, 4, 2), ['max_disparity', 'min_disparity'])
     """
 
     pyramid_outputs = 1  # the working scale only; coarser levels add context top-down
