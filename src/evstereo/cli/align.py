@@ -1,0 +1,135 @@
+"""``evstereo align``: move the event camera's events into the intensity camera's view."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from evstereo.cli.app import app
+from evstereo.errors import ConfigError, EvStereoError, ShapeError
+
+
+def load_frame(path: Path):
+    """An image file as float32 ``(H, W)`` gray when its channels are equal, else RGB."""
+    import numpy as np
+
+    from evstereo.rig import load_image
+
+    image = load_image(path, gray=False)
+    if np.array_equal(image[..., 0], image[..., 1]) and np.array_equal(
+        image[..., 0], image[..., 2]
+    ):
+        return np.ascontiguousarray(image[..., 0])
+    return image
+
+
+def check_frame_size(image, sensor_size: tuple[int, int], name: str) -> None:
+    """ShapeError when an image's size is not the events' sensor size."""
+    if tuple(image.shape[:2]) != tuple(sensor_size):
+        raise ShapeError(
+            f"{name} is {image.shape[0]}x{image.shape[1]} but the events are on a "
+            f"{sensor_size[0]}x{sensor_size[1]} sensor: rectify both to one grid first "
+            "(evstereo rectify)"
+        )
+
+
+def model_disparity(model: str, image, events, t_end_us: int | None, window_ms: float):
+    """``D^r`` predicted by a stereo model (:class:`evstereo.pipeline.StereoPipeline`).
+
+    Raises:
+        EvStereoError: the pipeline is not part of this copy of evstereo.
+        WeightsError: no model of that name or path (none ships yet).
+    """
+    try:
+        from evstereo.pipeline import StereoPipeline
+    except ImportError as exc:
+        raise EvStereoError(
+            f"--model {model}: no stereo model is shipped with evstereo yet (evstereo.pipeline "
+            "is missing); give a disparity map with --disparity instead"
+        ) from exc
+    pipeline = StereoPipeline.load(model)
+    _, disparity_right = pipeline.predict(image, events, t_end_us=t_end_us, window_ms=window_ms)
+    return disparity_right
+
+
+@app.command("align")
+def align(
+    left: Annotated[Path, typer.Option("--left", help="Left (intensity) image, rectified.")],
+    events: Annotated[
+        Path, typer.Option("--events", help="Right (event camera) events, rectified, any format.")
+    ],
+    out: Annotated[Path, typer.Option("--out", help="Aligned events to write (DSEC .h5).")],
+    disparity: Annotated[
+        Path | None,
+        typer.Option("--disparity", help="Disparity map: .npy (float, NaN invalid) or 16-bit PNG."),
+    ] = None,
+    disparity_view: Annotated[
+        str, typer.Option("--disparity-view", help="Grid of the disparity: right or left.")
+    ] = "right",
+    model: Annotated[
+        str | None,
+        typer.Option(
+            "--model",
+            help="Predict D^r with this stereo model: a shipped name, a run folder or a "
+            ".safetensors file (its voxel window should be --window-ms).",
+        ),
+    ] = None,
+    t_end_us: Annotated[
+        int | None, typer.Option("--t-end-us", help="Use only the events of [T - W, T).")
+    ] = None,
+    window_ms: Annotated[
+        float, typer.Option("--window-ms", help="Window W before --t-end-us, milliseconds.")
+    ] = 50.0,
+    rounding: Annotated[
+        str, typer.Option(help="Rounding of aligned columns: nearest, floor or ceil.")
+    ] = "nearest",
+) -> None:
+    """Write the aligned events (DSEC layout) to OUT and PNG overlays of the events on the
+    image before and after alignment (aligned_before.png, aligned_after.png beside OUT)."""
+    from evstereo.apps.align import align_events, left_to_right_disparity, load_disparity
+    from evstereo.events.io import read as read_events
+    from evstereo.events.io import write as write_events
+    from evstereo.fileio import write_text_atomic
+    from evstereo.viz import render_events, save_png
+
+    if disparity_view not in ("right", "left"):
+        raise ConfigError(f"--disparity-view must be right or left, got {disparity_view!r}")
+    if (disparity is None) == (model is None):
+        raise ConfigError("give exactly one of --disparity FILE and --model NAME")
+    if window_ms <= 0:
+        raise ConfigError(f"--window-ms must be > 0, got {window_ms}")
+    image = load_frame(left)
+    if t_end_us is None:
+        raw = read_events(events)
+    else:
+        raw = read_events(events, t_start_us=t_end_us - round(window_ms * 1e3), t_end_us=t_end_us)
+    check_frame_size(image, raw.sensor_size, f"the left image {left}")
+    if model is not None:
+        d = model_disparity(model, image, raw, t_end_us, window_ms)
+    else:
+        d = load_disparity(disparity)
+        if tuple(d.shape) != raw.sensor_size:
+            raise ShapeError(
+                f"the disparity {disparity} is {d.shape[0]}x{d.shape[1]} but the events are on "
+                f"a {raw.height}x{raw.width} sensor"
+            )
+        if disparity_view == "left":
+            d = left_to_right_disparity(d)
+    aligned = align_events(raw, d, rounding=rounding)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_events(aligned, out, format="dsec")
+    save_png(out.parent / "aligned_before.png", render_events(raw, background=image))
+    save_png(out.parent / "aligned_after.png", render_events(aligned, background=image))
+    summary = {
+        "events_in": len(raw),
+        "events_aligned": len(aligned),
+        "disparity_view": disparity_view,
+    }
+    write_text_atomic(out.with_suffix(".json"), json.dumps(summary, indent=2) + "\n")
+    typer.echo(
+        f"aligned {len(aligned)}/{len(raw)} events to the left view; wrote {out}, "
+        f"{out.parent / 'aligned_before.png'}, {out.parent / 'aligned_after.png'}"
+    )

@@ -1,0 +1,139 @@
+"""``evstereo deblur`` (EDI) and ``evstereo interpolate``: sharp frames from a blurred frame, or
+in-between frames from two frames, with events aligned to the intensity camera."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from evstereo.cli.align import check_frame_size, load_frame
+from evstereo.cli.app import app
+from evstereo.errors import ConfigError
+
+
+def read_events_covering(path: Path, t_start_us: int, t_end_us: int):
+    """The events of ``[t_start, t_end]`` of a file and the span the file was recorded over."""
+    from evstereo.events.io import detect_format
+    from evstereo.events.io import read as read_events
+
+    if detect_format(path) == "dsec":
+        from evstereo.events.io.dsec import DsecEventsFile
+
+        with DsecEventsFile(path) as f:
+            span = (f.t_start_us, f.t_end_us)
+            return f.read(t_start_us, t_end_us + 1), span
+    events = read_events(path)
+    span = (int(events.t[0]), int(events.t[-1])) if len(events) else (0, 0)
+    return events.window(t_start_us, t_end_us + 1), span
+
+
+def write_frames(out: Path, frames, times, summary: dict) -> None:
+    """``frame_000.png``... and ``<command>.json`` into ``out``."""
+    from evstereo.fileio import write_text_atomic
+    from evstereo.viz import save_png
+
+    out.mkdir(parents=True, exist_ok=True)
+    names = []
+    for k, frame in enumerate(frames):
+        name = f"frame_{k:03d}.png"
+        save_png(out / name, frame)
+        names.append(name)
+    summary = {**summary, "frames": names, "times_us": [int(t) for t in times]}
+    write_text_atomic(out / f"{summary['command']}.json", json.dumps(summary, indent=2) + "\n")
+
+
+@app.command("deblur")
+def deblur(
+    image: Annotated[Path, typer.Option("--image", help="The blurred intensity image.")],
+    events: Annotated[
+        Path, typer.Option("--events", help="Events aligned to the image (evstereo align).")
+    ],
+    t_start_us: Annotated[int, typer.Option("--t-start-us", help="Exposure start, us.")],
+    t_end_us: Annotated[int, typer.Option("--t-end-us", help="Exposure end, us.")],
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")],
+    c: Annotated[
+        float | None, typer.Option("--c", help="Contrast per event (default: searched).")
+    ] = None,
+    frames: Annotated[int, typer.Option("--frames", help="Sharp frames over the exposure.")] = 1,
+    gamma: Annotated[float, typer.Option(help="The camera's response exponent (1: linear).")] = 2.2,
+    energy: Annotated[str, typer.Option(help="Contrast search energy: tv, edge, tv+edge.")] = (
+        "tv+edge"
+    ),
+) -> None:
+    """Deblur IMAGE with the events of its exposure (EDI); write frame_000.png... and
+    deblur.json (c, frame times) into OUT."""
+    from evstereo.apps.edi import deblur as edi_deblur
+    from evstereo.apps.edi import frame_times
+
+    if frames < 1:
+        raise ConfigError(f"--frames must be >= 1, got {frames}")
+    blurred = load_frame(image)
+    window, span = read_events_covering(events, t_start_us, t_end_us)
+    check_frame_size(blurred, window.sensor_size, f"the image {image}")
+    sharp, c_used = edi_deblur(
+        blurred,
+        window,
+        t_start_us,
+        t_end_us,
+        c=c,
+        num_frames=frames,
+        gamma=gamma,
+        energy=energy,
+        span_us=span,
+    )
+    times = frame_times(t_start_us, t_end_us, frames)
+    write_frames(
+        out,
+        sharp,
+        times,
+        {"command": "deblur", "c": c_used, "searched": c is None, "energy": energy,
+         "gamma": gamma, "t_start_us": t_start_us, "t_end_us": t_end_us},
+    )  # fmt: skip
+    typer.echo(
+        f"deblurred with c = {c_used:.4f} ({len(window)} events); wrote {frames} frames to {out}"
+    )
+
+
+@app.command("interpolate")
+def interpolate(
+    frame0: Annotated[Path, typer.Option("--frame0", help="The first sharp frame.")],
+    frame1: Annotated[Path, typer.Option("--frame1", help="The second sharp frame.")],
+    t0_us: Annotated[int, typer.Option("--t0-us", help="Time of frame0, us.")],
+    t1_us: Annotated[int, typer.Option("--t1-us", help="Time of frame1, us.")],
+    events: Annotated[
+        Path, typer.Option("--events", help="Events aligned to the frames (evstereo align).")
+    ],
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")],
+    num: Annotated[int, typer.Option("--num", help="Frames strictly between t0 and t1.")] = 3,
+    c: Annotated[
+        float | None, typer.Option("--c", help="Contrast per event (default: fitted).")
+    ] = None,
+    gamma: Annotated[float, typer.Option(help="The camera's response exponent (1: linear).")] = 2.2,
+) -> None:
+    """Write NUM frames at t0 + k (t1 - t0) / (NUM + 1), k = 1..NUM (frame_000.png...) and
+    interpolate.json into OUT."""
+    import numpy as np
+
+    from evstereo.apps.interpolate import interpolate as ev_interpolate
+
+    if num < 1:
+        raise ConfigError(f"--num must be >= 1, got {num}")
+    f0, f1 = load_frame(frame0), load_frame(frame1)
+    window, span = read_events_covering(events, t0_us, t1_us)
+    check_frame_size(f0, window.sensor_size, f"frame0 {frame0}")
+    check_frame_size(f1, window.sensor_size, f"frame1 {frame1}")
+    times = np.rint(t0_us + np.arange(1, num + 1) * (t1_us - t0_us) / (num + 1)).astype(np.int64)
+    result, c_used = ev_interpolate(
+        f0, f1, t0_us, t1_us, window, times, c=c, gamma=gamma, span_us=span
+    )
+    write_frames(
+        out,
+        result,
+        times,
+        {"command": "interpolate", "c": c_used, "fitted": c is None, "gamma": gamma,
+         "t0_us": t0_us, "t1_us": t1_us},
+    )  # fmt: skip
+    typer.echo(f"interpolated {num} frames with c = {c_used:.4f}; wrote {out}")
