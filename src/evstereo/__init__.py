@@ -30,6 +30,16 @@ __all__ = [
     "MissingDependencyError",
     "ShapeError",
     "TrainingError",
+    "StereoPipeline",
     "UnknownFormatError",
     "__version__",
 ]
+
+
+def __getattr__(name: str) -> object:
+    """Lazy attributes: ``evstereo.StereoPipeline`` imports torch only when first used."""
+    if name == "StereoPipeline":
+        from evstereo.pipeline import StereoPipeline
+
+        return StereoPipeline
+    raise AttributeError(f"module 'evstereo' has no attribute {name!r}")

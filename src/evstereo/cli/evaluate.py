@@ -1,0 +1,74 @@
+"""``evstereo eval stereo``: EPE and bad-pixel rates of a model (or SGBM) on a synthetic set."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from evstereo.cli.app import eval_app
+
+
+def _command_line() -> str:
+    """The command as the user typed it (``evstereo`` and the arguments)."""
+    return shlex.join(["evstereo", *sys.argv[1:]])
+
+
+@eval_app.command("stereo")
+def eval_stereo(
+    data: Annotated[Path, typer.Option("--data", help="A folder written by `evstereo simulate`.")],
+    json_out: Annotated[Path, typer.Option("--json", help="Where to write the figures (JSON).")],
+    model: Annotated[
+        str,
+        typer.Option(
+            "--model",
+            help="'default', a shipped model name, a run folder or .safetensors path, or 'sgbm'.",
+        ),
+    ] = "default",
+    right: Annotated[
+        str | None,
+        typer.Option(
+            "--right",
+            help="SGBM's right input: gray | voxel | recon:<name> (default: a shipped learned "
+            "reconstruction, else voxel).",
+        ),
+    ] = None,
+    max_disp: Annotated[
+        float | None,
+        typer.Option("--max-disp", help="Leave out ground truth >= this; SGBM's search range."),
+    ] = None,
+    limit: Annotated[
+        int | None, typer.Option("--limit", help="Evaluate N frames spread over the set.")
+    ] = None,
+    batch_size: Annotated[int, typer.Option("--batch-size", help="Frames per net pass.")] = 4,
+    device: Annotated[str, typer.Option("--device", help="cpu or cuda.")] = "cpu",
+) -> None:
+    """Predict every frame of DATA and write EPE, bad-1/3/5 (valid ground truth only)."""
+    import json
+
+    from evstereo.eval.stereo_eval import evaluate_stereo
+    from evstereo.fileio import write_text_atomic
+
+    result = evaluate_stereo(
+        model,
+        data,
+        max_disp=max_disp,
+        limit=limit,
+        right=right,
+        batch_size=batch_size,
+        device=device,
+    )
+    if model == "sgbm":
+        typer.echo(
+            f"sgbm right input: {result['right_input']} ({result['right_input_note']})", err=True
+        )
+    result = {"command": _command_line(), **result}
+    write_text_atomic(json_out, json.dumps(result, indent=2, allow_nan=True) + "\n")
+    typer.echo(
+        f"{result['model']} on {data} ({result['n_frames']} frames, right {result['right_input']}): "
+        f"EPE {result['epe']:.3f} px, bad1 {100 * result['bad1']:.2f}%, "
+        f"bad3 {100 * result['bad3']:.2f}%, bad5 {100 * result['bad5']:.2f}% -> {json_out}"
+    )

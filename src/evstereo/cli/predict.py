@@ -1,0 +1,87 @@
+"""``evstereo predict``: the left-view disparity of one image and the right sensor's events."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from evstereo.cli.app import app
+
+
+def preview_path(out: Path) -> Path:
+    """``<out stem>_color.png`` beside ``out``."""
+    return out.with_name(f"{out.stem}_color.png")
+
+
+@app.command("predict")
+def predict(
+    left: Annotated[Path, typer.Option("--left", help="The left (intensity) image, rectified.")],
+    events: Annotated[
+        Path, typer.Option("--events", help="The right sensor's events, rectified to the image.")
+    ],
+    out: Annotated[
+        Path, typer.Option("--out", help="OUT.npy (float32, NaN invalid) or OUT.png (16-bit).")
+    ],
+    model: Annotated[
+        str,
+        typer.Option("--model", help="'default', a shipped model name, a run folder or a path."),
+    ] = "default",
+    t_end_us: Annotated[
+        int | None,
+        typer.Option("--t-end-us", help="End of the event window, us (default: the last event)."),
+    ] = None,
+    window_ms: Annotated[
+        float | None,
+        typer.Option("--window-ms", help="Window length, ms (default: the model card's)."),
+    ] = None,
+    assume_image_size: Annotated[
+        bool,
+        typer.Option(
+            "--assume-image-size",
+            help="The events file stores no sensor size (.npy, text): take the image's.",
+        ),
+    ] = False,
+    device: Annotated[str, typer.Option("--device", help="cpu or cuda.")] = "cpu",
+) -> None:
+    """Predict the left-view disparity; writes OUT and a colour preview <out>_color.png."""
+    import numpy as np
+
+    from evstereo.errors import ConfigError, FormatError, ShapeError
+    from evstereo.events import read
+    from evstereo.fileio import atomic_path
+    from evstereo.pipeline import StereoPipeline
+    from evstereo.viz import colorize_disparity, read_png, save_png, write_disparity_png
+
+    suffix = out.suffix.lower()
+    if suffix not in (".npy", ".png"):
+        raise ConfigError(f"--out must end in .npy or .png, got {out}")
+    if not left.is_file():
+        raise FormatError(f"no left image at {left}")
+    if not events.is_file():
+        raise FormatError(f"no events file at {events}")
+    image = read_png(left)
+    size = {"height": image.shape[0], "width": image.shape[1]} if assume_image_size else {}
+    stream = read(events, **size)
+    if (stream.height, stream.width) != image.shape[:2]:
+        raise ShapeError(
+            f"the left image {left} is {image.shape[0]}x{image.shape[1]} but the event sensor "
+            f"of {events} is {stream.height}x{stream.width}; rectify the pair to one grid "
+            "first with `evstereo rectify` (a file that stores no sensor size takes the "
+            "smallest one holding its events: pass --assume-image-size)"
+        )
+    pipe = StereoPipeline.load(model, device=device)
+    d_left, _ = pipe.predict(image, stream, t_end_us=t_end_us, window_ms=window_ms)
+    if suffix == ".npy":
+        with atomic_path(out) as tmp, open(tmp, "wb") as f:
+            np.save(f, d_left.astype(np.float32))
+    else:
+        write_disparity_png(out, d_left)
+    preview = preview_path(out)
+    save_png(preview, colorize_disparity(d_left, max_disp=float(pipe.max_disp_px)))
+    finite = d_left[np.isfinite(d_left)]
+    typer.echo(
+        f"disparity {d_left.shape[0]}x{d_left.shape[1]} in [{finite.min():.2f}, "
+        f"{finite.max():.2f}] px ({pipe.describe()}) -> {out}, {preview}"
+    )
