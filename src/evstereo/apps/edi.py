@@ -46,15 +46,16 @@ best grid point. The energies (``energy=``):
   latent image has its edges where the events of time ``f`` are. EDI's second term.
 * ``"tv+edge"`` (the default): ``TV(L) / TV(B) - edge_weight · NCC`` (EDI's combination).
 
-Why the default. On an ideal case (log intensity exactly ``c`` times an integer level, so the
-true ``c`` recovers the sharp frame exactly) TV alone grows with ``c`` everywhere — thin
-features lose variation when blurred, so TV prefers the blurred image — but its slope jumps at
-the true ``c`` where over-correction starts; the NCC grows smoothly. ``edge_weight = 2`` puts
-the minimum of ``TV/TV(B) - 2 NCC`` at that kink (the test ``test_contrast_search_finds_c``),
-whereas ``"tv"`` stops at ``c_min`` and ``"edge"`` overshoots. On simulated sequences with
-threshold noise the searched ``c`` is smaller than the sensor's threshold: the per-pixel
-residue (up to ``c`` in log units) makes a smaller ``c`` a safer, PSNR-wise better, correction
-(``docs/applications.md``).
+Why the default, and its limits. On an ideal case (log intensity exactly ``c`` times an
+integer level, so the true ``c`` recovers the sharp frame exactly) TV alone grows with ``c``
+everywhere — thin features lose variation when blurred, so TV prefers the blurred image and the
+search stops at ``c_min`` — but its slope jumps at the true ``c``, where over-correction starts;
+the NCC grows smoothly and ``"edge"`` alone over-corrects. ``TV/TV(B) - 2 NCC`` lands near that
+kink, below it on some textures (``tests/apps/test_app_edi.py``). The search is a heuristic:
+where the sensor's threshold is known (calibrated with :mod:`evstereo.rig.threshold`), pass
+``c``. On simulated sequences with threshold noise the searched ``c`` is smaller than the
+sensor's threshold, and PSNR-wise better: the per-pixel residue (up to ``c`` in log units) makes
+a smaller correction the safer one (``docs/applications.md``).
 
 Glossary: ``N`` frames, ``H``, ``W`` rows and columns, ``E`` events, ``K`` sub-intervals.
 """

@@ -1,0 +1,115 @@
+"""Event alignment: identity, shifts, left->right disparity conversion, disparity files."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from evstereo.apps import (
+    align_events,
+    align_events_from_left_disparity,
+    left_to_right_disparity,
+    load_disparity,
+)
+from evstereo.errors import FormatError, ShapeError
+from evstereo.events import Events
+
+
+def test_zero_disparity_is_identity(events):
+    out = align_events(events, np.zeros(events.sensor_size))
+    assert_same(out, events)
+
+
+def assert_same(a: Events, b: Events) -> None:
+    assert a.sensor_size == b.sensor_size
+    for name in ("x", "y", "t", "p"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+@settings(max_examples=25, deadline=None)
+@given(d=st.integers(0, 12), seed=st.integers(0, 1000))
+def test_constant_disparity_shifts(d, seed):
+    rng = np.random.default_rng(seed)
+    n, H, W = 200, 5, 16
+    ev = Events(x=rng.integers(0, W, n), y=rng.integers(0, H, n),
+                t=np.sort(rng.integers(0, 1000, n)), p=rng.choice(np.array([-1, 1]), n),
+                height=H, width=W)  # fmt: skip
+    out = align_events(ev, np.full((H, W), float(d)))
+    keep = ev.x.astype(int) + d < W
+    np.testing.assert_array_equal(out.x, ev.x[keep] + d)
+    np.testing.assert_array_equal(out.y, ev.y[keep])
+    np.testing.assert_array_equal(out.t, ev.t[keep])
+    np.testing.assert_array_equal(out.p, ev.p[keep])
+
+
+def test_invalid_disparity_drops_events():
+    ev = Events(x=[0, 1, 2], y=[0, 0, 0], t=[0, 1, 2], p=[1, 1, -1], height=1, width=4)
+    out = align_events(ev, np.array([[1.0, np.nan, 0.6, 0.0]]))
+    assert out.x.tolist() == [1, 3] and out.t.tolist() == [0, 2]
+
+
+def test_left_to_right_hand_case():
+    # background at d = 1, a foreground block at d = 3 on left columns 4..6
+    d_left = np.array([[1, 1, 1, 1, 3, 3, 3, 1, 1, 1]], dtype=float)
+    # x_r = x_l - d: 1->0, 2->1, 3->2; foreground 4,5,6 -> 1,2,3 (wins over background at 1, 2);
+    # 7->6, 8->7, 9->8; right columns 4, 5 (seen only by the right camera) and 9 are holes
+    nan = np.nan
+    expected = [[1, 3, 3, 3, nan, nan, 1, 1, 1, nan]]
+    np.testing.assert_array_equal(left_to_right_disparity(d_left, fill="none"), expected)
+    filled = left_to_right_disparity(d_left)
+    np.testing.assert_array_equal(filled, [[1, 3, 3, 3, 1, 1, 1, 1, 1, 1]])
+    assert filled.dtype == np.float32
+
+
+def test_left_to_right_nan_rows_and_subpixel():
+    d_left = np.array([[np.nan, np.nan, np.nan], [0.4, 0.6, 0.5]])
+    out = left_to_right_disparity(d_left)
+    assert np.isnan(out[0]).all()
+    # 0 - 0.4 -> 0 (round(-0.4) = 0), 1 - 0.6 -> 0 (0.6 wins), 2 - 0.5 -> 2 (halves go right)
+    np.testing.assert_allclose(out[1, [0, 2]], [0.6, 0.5])
+    assert out[1, 1] == pytest.approx(0.5)  # hole between: the smaller neighbour
+
+
+def test_align_from_left_matches_conversion(rng):
+    H, W = 4, 20
+    d_left = np.full((H, W), 2.0)
+    d_left[:, 8:12] = 5.0
+    ev = Events(x=rng.integers(0, W, 100), y=rng.integers(0, H, 100),
+                t=np.arange(100), p=np.ones(100, np.int8), height=H, width=W)  # fmt: skip
+    a = align_events_from_left_disparity(ev, d_left)
+    b = align_events(ev, left_to_right_disparity(d_left))
+    assert_same(a, b)
+    # a right pixel on the foreground goes to the foreground's left position
+    d_right = left_to_right_disparity(d_left)
+    assert d_right[0, 4] == 5.0 and d_right[0, 2] == 2.0
+
+
+def test_errors(events):
+    with pytest.raises(ShapeError, match="sensor's shape"):
+        align_events(events, np.zeros((3, 3)))
+    with pytest.raises(ShapeError, match="sensor shape"):
+        align_events_from_left_disparity(events, np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="fill must be one of"):
+        left_to_right_disparity(np.zeros((2, 2)), fill="nearest")
+    with pytest.raises(ShapeError, match="real"):
+        left_to_right_disparity(np.zeros(4))
+
+
+def test_load_disparity(tmp_path):
+    from evstereo.viz import write_disparity_png
+
+    d = np.array([[1.5, np.nan], [0.25, 30.0]], dtype=np.float32)
+    np.save(tmp_path / "d.npy", d)
+    np.testing.assert_array_equal(load_disparity(tmp_path / "d.npy"), d)
+    write_disparity_png(tmp_path / "d.png", d)
+    np.testing.assert_array_equal(load_disparity(tmp_path / "d.png"), d)
+    with pytest.raises(FormatError, match="no disparity file"):
+        load_disparity(tmp_path / "missing.npy")
+    (tmp_path / "d.txt").write_text("1 2")
+    with pytest.raises(FormatError, match=r"\.npy or a 16-bit \.png"):
+        load_disparity(tmp_path / "d.txt")
+    np.save(tmp_path / "bad.npy", np.zeros((2, 2, 2)))
+    with pytest.raises(FormatError, match=r"\(H, W\)"):
+        load_disparity(tmp_path / "bad.npy")

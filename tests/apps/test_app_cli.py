@@ -1,0 +1,91 @@
+"""The align, deblur and interpolate commands: files written, exit codes, error messages."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from evstereo.apps import edi
+from evstereo.cli import main
+from evstereo.events import read, write
+from evstereo.viz import save_png
+
+
+@pytest.fixture
+def files(tmp_path, ideal_case):
+    case = ideal_case
+    write(case.events, tmp_path / "events.h5", format="dsec")
+    save_png(tmp_path / "blurred.png", edi.encode(case.blurred * 4, 2.2))
+    save_png(tmp_path / "f0.png", edi.encode(case.at(20_000) * 4, 2.2))
+    save_png(tmp_path / "f1.png", edi.encode(case.at(100_000) * 4, 2.2))
+    np.save(tmp_path / "d.npy", np.full((16, 64), 2.0, np.float32))
+    save_png(tmp_path / "small.png", np.zeros((8, 8), np.float32))
+    return tmp_path
+
+
+def test_align_writes_events_and_overlays(files):
+    out = files / "out" / "aligned.h5"
+    code = main(["align", "--left", str(files / "blurred.png"), "--events",
+                 str(files / "events.h5"), "--disparity", str(files / "d.npy"), "--out", str(out)])  # fmt: skip
+    assert code == 0
+    aligned = read(out)
+    original = read(files / "events.h5")
+    keep = original.x < 62
+    np.testing.assert_array_equal(aligned.x, original.x[keep] + 2)
+    for name in ("aligned_before.png", "aligned_after.png"):
+        assert (out.parent / name).stat().st_size > 0
+    code = main(["align", "--left", str(files / "blurred.png"), "--events",
+                 str(files / "events.h5"), "--disparity", str(files / "d.npy"),
+                 "--disparity-view", "left", "--t-end-us", "60000", "--window-ms", "20",
+                 "--out", str(files / "w" / "a.h5")])  # fmt: skip
+    assert code == 0
+    windowed = read(files / "w" / "a.h5")
+    assert len(windowed) and windowed.t.min() >= 40_000 and windowed.t.max() < 60_000
+
+
+def test_align_errors(files, capsys):
+    base = ["align", "--events", str(files / "events.h5"), "--out", str(files / "x.h5")]
+    assert main([*base, "--left", str(files / "small.png"), "--disparity",
+                 str(files / "d.npy")]) == 2  # fmt: skip
+    assert "8x8 but the events are on a 16x64 sensor" in capsys.readouterr().err
+    assert main([*base, "--left", str(files / "blurred.png")]) == 2
+    assert "exactly one of --disparity" in capsys.readouterr().err
+    assert main([*base, "--left", str(files / "blurred.png"), "--model", "nonexistent"]) == 2
+    assert "no stereo model" in capsys.readouterr().err
+
+
+def test_deblur_writes_frames(files):
+    out = files / "db"
+    code = main(["deblur", "--image", str(files / "blurred.png"), "--events",
+                 str(files / "events.h5"), "--t-start-us", "20000", "--t-end-us", "80000",
+                 "--frames", "2", "--c", "0.2", "--out", str(out)])  # fmt: skip
+    assert code == 0
+    summary = json.loads((out / "deblur.json").read_text())
+    assert summary["c"] == 0.2 and summary["times_us"] == [35_000, 65_000]
+    assert (out / "frame_000.png").is_file() and (out / "frame_001.png").is_file()
+
+
+def test_deblur_errors(files, capsys):
+    base = ["deblur", "--events", str(files / "events.h5"), "--out", str(files / "e")]
+    code = main([*base, "--image", str(files / "blurred.png"), "--t-start-us", "50000",
+                 "--t-end-us", "400000"])  # fmt: skip
+    assert code == 2
+    assert "must cover the exposure" in capsys.readouterr().err
+    code = main([*base, "--image", str(files / "small.png"), "--t-start-us", "1000",
+                 "--t-end-us", "9000"])  # fmt: skip
+    assert code == 2
+    assert "16x64 sensor" in capsys.readouterr().err
+
+
+def test_interpolate_writes_frames(files):
+    out = files / "ip"
+    code = main(["interpolate", "--frame0", str(files / "f0.png"), "--frame1",
+                 str(files / "f1.png"), "--t0-us", "20000", "--t1-us", "100000", "--events",
+                 str(files / "events.h5"), "--num", "3", "--out", str(out)])  # fmt: skip
+    assert code == 0
+    summary = json.loads((out / "interpolate.json").read_text())
+    assert summary["times_us"] == [40_000, 60_000, 80_000]
+    assert summary["c"] == pytest.approx(0.2, rel=0.1)
+    assert sorted(p.name for p in out.glob("*.png")) == [f"frame_00{k}.png" for k in range(3)]
