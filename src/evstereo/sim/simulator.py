@@ -29,13 +29,20 @@ import math
 
 import numpy as np
 
-from evstereo.errors import EventsError, ShapeError
+from evstereo.errors import ConfigError, EventsError, ShapeError
 from evstereo.events.container import Events, _trusted
+from evstereo.sim import kernels
 from evstereo.sim.presets import SimulatorConfig, preset_config
+
+BACKENDS = ("numba", "numpy")
+"""Implementations of :class:`EventSimulator`: ``numba`` (compiled kernels, the default) and
+``numpy`` (the vectorised reference); the same seed gives the same bytes with either."""
 
 _NEVER_US = np.iinfo(np.int64).min // 4
 _REBASE_LEAK_S = 1.0
 _WIDEN = 4e-6  # relative widening of the intensity bounds, well above float32 rounding
+_TINY = np.float32(1e-12)
+_ZERO = np.float32(0.0)
 
 
 def lin_log(intensity: np.ndarray, knee: float = 20.0 / 255.0) -> np.ndarray:
@@ -66,6 +73,13 @@ class EventSimulator:
         width: sensor columns ``W``.
         seed: seeds the per-pixel thresholds and leak rates (drawn here) and the noise stream
             (restarted at every :meth:`reset`, so the same seed gives the same bytes).
+        backend: ``"numba"`` (compiled kernels, several times faster; the first call in a
+            fresh environment compiles them, a few seconds, then they load from the cache) or
+            ``"numpy"`` (the reference). Both give identical events.
+
+    Raises:
+        ShapeError: sensor size outside 1..65535.
+        ConfigError: unknown backend.
 
     Examples:
         >>> sim = EventSimulator.from_preset("clean", 2, 3, seed=0)
@@ -75,10 +89,23 @@ class EventSimulator:
         ((2, 3), True)
     """
 
-    def __init__(self, config: SimulatorConfig, height: int, width: int, seed: int = 0) -> None:
+    def __init__(
+        self,
+        config: SimulatorConfig,
+        height: int,
+        width: int,
+        seed: int = 0,
+        *,
+        backend: str = "numba",
+    ) -> None:
         if int(height) <= 0 or int(width) <= 0 or height > 65535 or width > 65535:
             raise ShapeError(f"sensor size must be in 1..65535, got {height}x{width}")
+        if backend not in BACKENDS:
+            raise ConfigError(
+                f"unknown simulator backend {backend!r}; known backends: {list(BACKENDS)}"
+            )
         self.config = config
+        self.backend = backend
         self.height, self.width, self.seed = int(height), int(width), int(seed)
         params_seq, self._noise_seq = np.random.SeedSequence(self.seed).spawn(2)
         rng = np.random.default_rng(params_seq)
@@ -97,23 +124,33 @@ class EventSimulator:
         self._bounded = not self._has_leak and c.cutoff_hz == 0
         self._knee = np.float32(c.log_knee)
         self._log_slope = np.float32(math.log(255.0 * c.log_knee) / c.log_knee)
+        # numpy's float32 ln(knee), the numpy path's value below the knee (a full SIMD block)
+        self._log_knee = np.log(np.full(64, self._knee, np.float32))[0]
         self._empty = Events.empty(self.height, self.width)
         self._row, self._col = (
             a.reshape(-1).astype(np.uint16) for a in np.indices((self.height, self.width))
         )
+        self._xy = self._col.astype(np.uint32) | (self._row.astype(np.uint32) << 16)
         self._started = False
 
     @classmethod
     def from_preset(
-        cls, name: str, height: int, width: int, seed: int = 0, **overrides: object
+        cls,
+        name: str,
+        height: int,
+        width: int,
+        seed: int = 0,
+        *,
+        backend: str = "numba",
+        **overrides: object,
     ) -> EventSimulator:
         """A simulator with the settings of preset ``name`` (``clean``, ``noisy``,
-        ``v2e_default``), fields replaced by ``overrides``.
+        ``v2e_default``), fields replaced by ``overrides``, on ``backend``.
 
         Raises:
-            ConfigError: unknown preset or override.
+            ConfigError: unknown preset, override or backend.
         """
-        return cls(preset_config(name, **overrides), height, width, seed)
+        return cls(preset_config(name, **overrides), height, width, seed, backend=backend)
 
     @property
     def thresholds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -137,7 +174,7 @@ class EventSimulator:
         self._ref = self._log.copy()
         if self._has_leak:  # random phase: each pixel is somewhere inside its leak cycle
             self._ref -= self._rng.random(self._ref.size, dtype=np.float32) * self._c_on
-        if self._bounded:
+        if self._bounded and self.backend == "numpy":
             self._x_prev = x.copy()
             self._hi = np.empty_like(x)
             self._lo = np.empty_like(x)
@@ -145,6 +182,8 @@ class EventSimulator:
         self._last_us = np.full(self._ref.size, _NEVER_US, dtype=np.int64)
         self._leak_s = 0.0
         self._t_us = int(t_us)
+        if self.backend == "numba":
+            self._scratch = _Scratch(x.size)
         self._started = True
 
     def step(self, frame: np.ndarray, t_us: int) -> Events:
@@ -192,6 +231,8 @@ class EventSimulator:
         if frames.dtype != np.float32:
             frames = frames.astype(np.float32)
         self.reset(frames[0], int(times[0]))
+        if self.backend == "numba":
+            return self._simulate_numba(frames, times)
         parts = [self._step(frames[i].reshape(-1), int(times[i])) for i in range(1, len(frames))]
         parts = [p for p in parts if len(p)]
         if not parts:
@@ -236,6 +277,8 @@ class EventSimulator:
         self._lo[idx] = self._bound(ref - self._c_off[idx], _WIDEN)
 
     def _step(self, x: np.ndarray, t_us: int) -> Events:
+        if self.backend == "numba":
+            return self._step_numba(x, t_us)
         t0, dt_us = self._t_us, t_us - self._t_us
         if self._bounded:
             idx, ref, d0, d1 = self._candidates_bounded(x)
@@ -280,9 +323,9 @@ class EventSimulator:
         c = self.config
         log_new = self._shifted_log(x)
         if c.cutoff_hz > 0:  # first-order low-pass, rate scaled by intensity (v2e)
-            gain = np.float32(2.0 * math.pi * c.cutoff_hz * dt_s / 275.0)
-            eps = x * np.float32(255.0 * gain)
-            eps += np.float32(20.0 * gain)
+            gain255, gain20 = _filter_gains(c.cutoff_hz, dt_s)
+            eps = x * gain255
+            eps += gain20
             np.minimum(eps, np.float32(1.0), out=eps)
             log_new -= self._log
             log_new *= eps
@@ -325,7 +368,9 @@ class EventSimulator:
             self._hi[idx] = self._bound(ref + c_on, -_WIDEN)
             self._lo[idx] = self._bound(ref + neg_c_off, _WIDEN)
         # event k of a pixel at t0 + dt (k * step - d0) / (d1 - d0), k = 1..count
-        per_unit = np.float32(dt_us) / np.maximum(d1 - d0, np.float32(1e-12))
+        denom = d1 - d0  # > 0 for ON, < 0 for OFF crossings; kept away from zero
+        denom = np.where(up, np.maximum(denom, _TINY), np.minimum(denom, -_TINY))
+        per_unit = np.float32(dt_us) / denom
         pol_px = up.view(np.int8) * np.int8(2) - np.int8(1)
         if count_f.max() <= 1:  # at most one event per pixel: the common case
             pix, pol = idx, pol_px
@@ -339,9 +384,9 @@ class EventSimulator:
             total = int(count.sum())
             owner = np.repeat(np.arange(idx.size), count)
             first = np.cumsum(count) - count
-            rank = np.arange(1, total + 1, dtype=np.float32) - first[owner]
+            rank = (np.arange(1, total + 1) - first[owner]).astype(np.float32)  # k, float32
             pix, pol = idx[owner], pol_px[owner]
-            off = rank * (step * per_unit)[owner] - (d0 * per_unit)[owner]
+            off = (rank * step[owner] - d0[owner]) * per_unit[owner]  # k = 1: as above
         np.rint(off, out=off)
         off = np.clip(off, 0, dt_us, out=off).astype(np.int64)
         if self.config.refractory_us > 0:
@@ -385,6 +430,107 @@ class EventSimulator:
         pol = (rng.integers(0, 2, total) * 2 - 1).astype(np.int8)
         return pix, off, pol
 
+    # --- numba backend --------------------------------------------------------------------
+
+    def _step_numba(self, x: np.ndarray, t_us: int) -> Events:
+        n, t0, dt_us = self._events_numba(x, t_us)
+        if n == 0:
+            return self._empty
+        out = _event_arrays(n)
+        self._sort_numba(n, t0, dt_us, out, 0)
+        return _trusted(*out, self.height, self.width)
+
+    def _simulate_numba(self, frames: np.ndarray, times: np.ndarray) -> Events:
+        """The frames after the first (the stream is reset), each interval sorted straight into
+        output arrays sized from the first interval's count (large ``np.empty`` arrays get
+        huge pages, so few page faults), doubled when they fill."""
+        out, total = _event_arrays(0), 0
+        for i in range(1, len(frames)):
+            n, t0, dt_us = self._events_numba(frames[i].reshape(-1), int(times[i]))
+            if total + n > out[0].size:
+                guess = (total + n) * (len(frames) - 1) // i + (total + n) // 8
+                cap = max(2 * out[0].size, guess, 1 << 16)
+                out = tuple(_grown(a, total, cap) for a in out)
+            self._sort_numba(n, t0, dt_us, out, total)
+            total += n
+        if total == 0:
+            return self._empty
+        if total < out[0].size // 2:  # do not keep much more memory than needed
+            out = tuple(a[:total].copy() for a in out)
+        else:
+            out = tuple(a[:total] for a in out)
+        return _trusted(*out, self.height, self.width)
+
+    def _events_numba(self, x: np.ndarray, t_us: int) -> tuple[int, int, int]:
+        """The interval's events, unsorted, into the scratch buffers (signal events in pixel
+        order, then shot noise, as the numpy path concatenates them); advances the stream.
+        Returns ``(E, t0, dt_us)``."""
+        s = self._scratch
+        x = np.ascontiguousarray(x, dtype=np.float32)
+        t0, dt_us = self._t_us, t_us - self._t_us
+        period = int(self.config.refractory_us)
+        n_out = self._general_numba(x, period, t0, dt_us)
+        if self.config.shot_noise_rate_hz > 0:
+            pix, off, pol = self._shot_noise(t0, dt_us)
+            s.reserve(n_out + len(pix))
+            s.xy[n_out : n_out + len(pix)] = self._xy[pix]
+            s.off[n_out : n_out + len(pix)] = off
+            s.pol[n_out : n_out + len(pix)] = pol
+            n_out += len(pix)
+        self._t_us = t_us
+        return n_out, t0, dt_us
+
+    def _emit_numba(self, k: int, period: int, t0: int, dt_us: int) -> int:
+        """Events of the ``k`` crossing pixels listed in the scratch, growing its buffers when
+        the kernel stops for room. Returns their number."""
+        s, j, n_out = self._scratch, 0, 0
+        while j < k:
+            j, n_out = kernels.emit_events(
+                s.cand, s.d0, s.d1, k, self._ref, self._c_on, self._c_off, self._last_us,
+                period, t0, dt_us, self._xy, s.xy, s.off, s.pol, j, n_out,
+            )  # fmt: skip
+            s.reserve(n_out + 1)  # no-op unless the pass stopped for room
+        return n_out
+
+    def _general_numba(self, x: np.ndarray, period: int, t0: int, dt_us: int) -> int:
+        """numpy's log of every pixel, one pass over the pixels listing the crossing ones,
+        their events. Used for every setting: on this machine it beat a numba version of the
+        numpy path's intensity-bounds fast path (cache misses on the bounds, exps per pixel
+        that fires), and it gives the same events."""
+        s = self._scratch
+        c, dt_s = self.config, dt_us * 1e-6
+        with np.errstate(divide="ignore"):  # ln(0) = -inf is replaced below the knee
+            np.log(x, out=s.log1)
+        gains = _filter_gains(c.cutoff_hz, dt_s) if c.cutoff_hz > 0 else (_ZERO, _ZERO)
+        leak_old, rebase = np.float32(self._leak_s), False
+        if self._has_leak:
+            self._leak_s += dt_s
+            rebase = self._leak_s > _REBASE_LEAK_S
+        k = kernels.find_crossings(
+            x, s.log1, self._log_knee, self._log, self._ref, self._c_on, self._c_off,
+            self._leak_slope, self._knee, self._log_slope, c.cutoff_hz > 0, *gains,
+            self._has_leak, leak_old, np.float32(self._leak_s), rebase, s.cand, s.d0, s.d1,
+        )  # fmt: skip
+        n_out = self._emit_numba(k, period, t0, dt_us)
+        if rebase:
+            self._leak_s = 0.0
+        return n_out
+
+    def _sort_numba(
+        self, n: int, t0: int, dt_us: int, out: tuple[np.ndarray, ...], base: int
+    ) -> None:
+        """Stable sort of the scratch events by offset into ``out[i][base:base + n]``: a
+        counting sort over the interval's microseconds, or numpy's stable argsort when the
+        interval is long and holds few events (the same order either way)."""
+        s = self._scratch
+        if dt_us < (1 << 16) or dt_us <= min(16 * n, 1 << 22):
+            if s.counts.size < dt_us + 2:
+                s.counts = np.empty(dt_us + 2, np.int64)
+            kernels.sort_by_offset(s.xy, s.off, s.pol, n, dt_us, t0, s.counts, s.perm, *out, base)
+        else:
+            order = np.argsort(s.off[:n], kind="stable")
+            kernels.gather_events(s.xy, s.off, s.pol, order, n, t0, *out, base)
+
     def _check_frame(self, frame: np.ndarray, name: str) -> np.ndarray:
         frame = np.asarray(frame)
         if frame.shape != (self.height, self.width):
@@ -408,6 +554,45 @@ class EventSimulator:
             if np.isnan(frames).any():
                 raise ShapeError(f"{name} holds NaN values")
             raise ShapeError(f"{name} must lie in [0, 1], got values in [{low}, {high}]")
+
+
+class _Scratch:
+    """Buffers of one stream on the numba backend: per-pixel candidate lists ``(P,)`` and the
+    unsorted events of an interval (``x | y << 16`` uint32, offset int64 µs, polarity int8),
+    grown by doubling."""
+
+    def __init__(self, n_px: int) -> None:
+        self.log1, self.d0, self.d1 = (np.empty(n_px, np.float32) for _ in range(3))
+        self.cand = np.empty(n_px, np.int64)
+        cap = max(4096, n_px // 4)
+        self.xy, self.off = np.empty(cap, np.uint32), np.empty(cap, np.int64)
+        self.pol, self.perm = np.empty(cap, np.int8), np.empty(cap, np.int32)
+        self.counts = np.empty(0, np.int64)
+
+    def reserve(self, n: int) -> None:
+        if n > self.xy.size:
+            cap = max(n, 2 * self.xy.size)
+            for a in (self.xy, self.off, self.pol, self.perm):
+                a.resize(cap, refcheck=False)
+
+
+def _event_arrays(n: int) -> tuple[np.ndarray, ...]:
+    """Empty ``x``, ``y`` (uint16), ``t`` (int64), ``p`` (int8) arrays of length ``n``."""
+    return tuple(np.empty(n, d) for d in (np.uint16, np.uint16, np.int64, np.int8))
+
+
+def _grown(a: np.ndarray, n: int, cap: int) -> np.ndarray:
+    """A new array of ``cap`` elements of ``a``'s dtype starting with ``a[:n]``."""
+    b = np.empty(cap, a.dtype)
+    b[:n] = a[:n]
+    return b
+
+
+def _filter_gains(cutoff_hz: float, dt_s: float) -> tuple[np.float32, np.float32]:
+    """``(255 g, 20 g)`` in float32 with ``g = 2 pi f dt / 275``: the low-pass filter's
+    ``eps = min(1, 255 g I + 20 g)`` (v2e's intensity-dependent rate)."""
+    gain = np.float32(2.0 * math.pi * cutoff_hz * dt_s / 275.0)
+    return np.float32(255.0 * gain), np.float32(20.0 * gain)
 
 
 def _check_times(times_us: np.ndarray, n_frames: int) -> np.ndarray:

@@ -1,0 +1,176 @@
+"""Compiled (numba) kernels of :class:`evstereo.sim.EventSimulator`'s ``"numba"`` backend.
+
+One frame interval is one pass over the pixels that lists the crossing ones, one pass over
+those that emits their events into preallocated buffers (the caller grows them when the pass
+stops for room), then one counting sort of the interval's events by time offset. The arithmetic is the numpy reference path's,
+operation for operation in float32 (fastmath off, so no reassociation and no fused
+multiply-adds), so the two backends give the same bytes. The log response is computed by numpy
+outside the kernel and passed in (numpy's vectorised ``log`` and the C library's ``logf`` may
+differ in the last bit; numpy's is also faster). Over all pixels rather than only those that may
+cross (the numpy path's trick for the ``clean`` settings): per candidate, the intensity bounds
+cost two scalar ``exp`` calls, more than numpy's log of the whole frame. The two paths give the
+same events.
+
+The kernels modify the state arrays they are given (they are internal, not pure functions).
+Compiled on first use and cached under ``__pycache__`` (``cache=True``).
+
+Glossary: ``P`` pixels (``H * W``, row-major flat index), ``E`` events.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+_TINY = np.float32(1e-12)
+
+
+@numba.njit(cache=True, nogil=True)
+def find_crossings(
+    x, log_x, log_knee, log_state, ref, c_on, c_off, leak_slope, knee, log_slope,
+    filter_on, gain255, gain20, leak_on, leak_old, leak_new, rebase, cand, d0_out, d1_out,
+):  # fmt: skip
+    """Pass 1 over all pixels: the new (filtered) log intensity and its difference to the
+    reference; lists the crossing pixels.
+
+    Args:
+        x: ``(P,)`` float32 frame (linear intensity).
+        log_x: ``(P,)`` float32 ``ln(x)`` computed by numpy (``-inf`` at 0 is fine).
+        log_knee: float32 ``ln(knee)`` computed by numpy; used below the knee, so that
+            ``ln(max(x, knee))`` is the numpy path's value.
+        log_state: ``(P,)`` float32 previous (filtered) log; overwritten with the new one.
+        ref: ``(P,)`` float32 references; the leak drift is folded in when ``rebase``.
+        c_on, c_off: ``(P,)`` float32 thresholds (positive).
+        leak_slope: ``(P,)`` float32 drift of the reference, log units per second.
+        knee, log_slope: the response's knee and slope below it (float32).
+        filter_on, gain255, gain20: low-pass filter, ``eps = min(1, gain255 x + gain20)``.
+        leak_on, leak_old, leak_new, rebase: leak drift, ``leak_slope * leak_old`` /
+            ``leak_new`` at the interval's ends (float32 seconds since the last rebase).
+        cand, d0_out, d1_out: ``(P,)`` outputs: flat index, difference to the reference at the
+            interval's start and end (float32), of each crossing pixel, in pixel order.
+
+    Returns:
+        the number ``K`` of crossing pixels.
+    """
+    one = np.float32(1.0)
+    n = 0
+    for i in range(x.size):
+        xi = x[i]
+        lc = log_x[i] if xi >= knee else log_knee
+        ln = lc + min(xi, knee) * log_slope
+        l_old = log_state[i]
+        if filter_on:
+            eps = xi * gain255
+            eps = eps + gain20
+            eps = min(eps, one)
+            ln = (ln - l_old) * eps + l_old
+        log_state[i] = ln
+        r = ref[i]
+        diff = ln - r
+        d0 = l_old - r
+        if leak_on:
+            diff = diff + leak_slope[i] * leak_new
+            d0 = d0 + leak_slope[i] * leak_old
+            if rebase:
+                ref[i] = r - leak_slope[i] * leak_new
+        # branch-free compaction: every pixel is written at slot n, which only a crossing
+        # pixel keeps
+        cand[n] = i
+        d0_out[n] = d0
+        d1_out[n] = diff
+        n += (diff >= c_on[i]) | (diff <= -c_off[i])
+    return n
+
+
+@numba.njit(cache=True, nogil=True)
+def emit_events(
+    cand, d0s, d1s, n_cand, ref, c_on, c_off, last_us, refractory_us, t0, dt_us, xy_table,
+    out_xy, out_off, out_pol, j_start, n_out,
+):  # fmt: skip
+    """Pass 2 over the crossing pixels ``j_start..n_cand`` (from :func:`find_crossings`): their
+    events, in pixel order then crossing order, and the moves of their references.
+
+    Event ``k`` (``k = 1..floor(d1 / C)``, ``C`` the signed threshold) of a pixel is at
+    ``rint((k C - d0) / (d1 - d0) dt_us)`` µs after ``t0``, clipped to ``[0, dt_us]``; with
+    ``refractory_us > 0`` an event closer than that to the pixel's last emitted one (``last_us``,
+    int64 µs, updated) is dropped. Writes the pixel's ``xy_table`` entry (uint32
+    ``x | y << 16``), offset (int64 µs) and polarity (int8, ±1) at ``out_*[n_out:]``; stops
+    before a pixel whose events would not fit.
+
+    Returns:
+        ``(next candidate, n_out)``.
+    """
+    cap = out_xy.size
+    dt_f = np.float32(dt_us)
+    zero = np.float32(0.0)
+    for j in range(j_start, n_cand):
+        i = cand[j]
+        xy = xy_table[i]
+        d0 = d0s[j]
+        d1 = d1s[j]
+        up = d1 > zero
+        # selects rather than branches: the sign is unpredictable
+        con = c_on[i]
+        neg_coff = -c_off[i]
+        step = con if up else neg_coff
+        count_f = np.floor(d1 / step)
+        count = np.int64(count_f)
+        if n_out + count > cap:
+            return j, n_out
+        ref[i] = ref[i] + count_f * step
+        denom = d1 - d0
+        denom_on = max(denom, _TINY)
+        denom_off = min(denom, -_TINY)
+        denom = denom_on if up else denom_off
+        pol = np.int8(up) * np.int8(2) - np.int8(1)
+        per_unit = dt_f / denom
+        last = last_us[i]
+        for k in range(1, count + 1):
+            off = np.rint((np.float32(k) * step - d0) * per_unit)
+            if off < zero:
+                off = zero
+            elif off > dt_f:
+                off = dt_f
+            o = np.int64(off)
+            if refractory_us > 0:
+                if o + t0 - last < refractory_us:
+                    continue
+                last = o + t0
+            out_xy[n_out] = xy
+            out_off[n_out] = o
+            out_pol[n_out] = pol
+            n_out += 1
+        if refractory_us > 0:
+            last_us[i] = last
+    return n_cand, n_out
+
+
+@numba.njit(cache=True, nogil=True)
+def sort_by_offset(xy, off, pol, n, dt_us, t0, counts, perm, out_x, out_y, out_t, out_p, base):
+    """Stable counting sort of events ``0..n`` by ``off`` (``(E,)`` int64 µs in
+    ``[0, dt_us]``), written as ``x = xy & 0xFFFF``, ``y = xy >> 16`` (``xy`` uint32),
+    ``t = t0 + off``, ``p = pol`` at ``out_*[base:base + n]``. Scratch: ``counts`` int64 of at
+    least ``dt_us + 2``, ``perm`` int32 of at least ``n``."""
+    for b in range(dt_us + 2):
+        counts[b] = 0
+    for e in range(n):
+        counts[off[e] + 1] += 1
+    for b in range(1, dt_us + 2):
+        counts[b] += counts[b - 1]
+    for e in range(n):  # the permutation first: one scattered write per event
+        o = off[e]
+        perm[counts[o]] = e
+        counts[o] += 1
+    gather_events(xy, off, pol, perm, n, t0, out_x, out_y, out_t, out_p, base)
+
+
+@numba.njit(cache=True, nogil=True)
+def gather_events(xy, off, pol, order, n, t0, out_x, out_y, out_t, out_p, base):
+    """Events ``order[:n]`` (int32 or int64 indices) written as in :func:`sort_by_offset`."""
+    for k in range(n):
+        e = order[k]
+        v = xy[e]
+        out_x[base + k] = np.uint16(v & 0xFFFF)
+        out_y[base + k] = np.uint16(v >> 16)
+        out_t[base + k] = t0 + off[e]
+        out_p[base + k] = pol[e]
