@@ -177,6 +177,8 @@ def evaluate_stereo(
             note = "the right sensor's gray frame: ground truth of the simulator, an upper bound"
         elif right == "voxel":
             note = "the voxel grid's signed sum as an 8-bit image (no reconstruction)"
+        elif right.startswith("recon:"):
+            note = f"the {right[6:]} reconstruction of the voxel grid (one window, fresh state)"
         runner = _SgbmRunner(right, max_disp)
         num_bins, window_ms, label, name = SGBM_NUM_BINS, SGBM_WINDOW_MS, right, "sgbm"
     else:

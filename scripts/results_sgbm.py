@@ -1,0 +1,115 @@
+"""Evaluate the SGBM anchor on a synthetic test set and write docs/results/sgbm.json and
+docs/results/sgbm.md.
+
+    uv run python scripts/results_sgbm.py --data data/synth-target-test
+
+It runs `evstereo eval stereo --model sgbm` once per right input (the voxel grid's signed sum,
+the filter reconstruction, and the right sensor's gray frame, an upper-bound-style input that
+no event camera gives) and collects the JSON files. Every number in the written files comes
+from those runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import shlex
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from evstereo.fileio import write_text_atomic  # noqa: E402
+
+RIGHT_INPUTS = {
+    "voxel": "the voxel grid's signed sum (no reconstruction)",
+    "recon:filter": "the non-learned high-pass filter reconstruction",
+    "gray": "the right sensor's gray frame (simulator ground truth: an upper-bound-style input)",
+}
+
+
+def run_eval(data: str, right: str, out: Path, limit: int | None) -> dict:
+    command = ["evstereo", "eval", "stereo", "--model", "sgbm", "--data", data]
+    command += ["--right", right, "--json", str(out)]
+    if limit is not None:
+        command += ["--limit", str(limit)]
+    subprocess.run(
+        [sys.executable, "-c", "from evstereo.cli import run; run()", *command[1:]],
+        check=True,
+        cwd=ROOT,
+        env={**os.environ, "EVSTEREO_NO_PROGRESS": "1"},
+    )
+    result = json.loads(out.read_text(encoding="utf-8"))
+    result["command"] = shlex.join(command).replace(
+        str(out), f"sgbm-{right.replace(':', '-')}.json"
+    )
+    return result
+
+
+def fragment(rows: list[dict], data: str) -> str:
+    lines = [
+        "## SGBM anchor",
+        "",
+        "Written by `uv run python scripts/results_sgbm.py` (do not edit). OpenCV StereoSGBM "
+        "(SGBM_3WAY, block 5, P1 = 8·25, P2 = 32·25, uniqueness 10, speckle 100/2, 48 "
+        "disparities), left frame luminance against the right input below; invalid SGBM pixels "
+        "filled along the row with the smaller neighbour. Figures over valid ground-truth pixels "
+        f"of `{data}`; bad-k in percent.",
+        "",
+        "| right input | frames | EPE px | bad1 % | bad3 % | bad5 % | SGBM invalid % | command |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        lines.append(
+            f"| {row['right_input']} ({RIGHT_INPUTS[row['right_input']]}) | {row['n_frames']} "
+            f"| {row['epe']:.3f} | {100 * row['bad1']:.2f} | {100 * row['bad3']:.2f} "
+            f"| {100 * row['bad5']:.2f} | {100 * row['sgbm']['invalid_fraction']:.1f} "
+            f"| `{row['command']}` |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", default="data/synth-target-test")
+    parser.add_argument("--limit", type=int, default=None, help="frames per run (default all)")
+    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results")
+    args = parser.parse_args(argv)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for right in RIGHT_INPUTS:
+            out = Path(tmp) / f"sgbm-{right.replace(':', '-')}.json"
+            rows.append(run_eval(args.data, right, out, args.limit))
+            print(f"{right}: EPE {rows[-1]['epe']:.3f} px, bad3 {rows[-1]['bad3']:.4f}")
+    summary = {
+        "dataset": args.data,
+        "script": "uv run python scripts/results_sgbm.py " + shlex.join(argv or sys.argv[1:]),
+        "machine": {"python": platform.python_version(), "platform": platform.platform()},
+        "rows": [
+            {
+                "name": "sgbm",
+                "right_input": row["right_input"],
+                "recon": row["right_input"].split(":", 1)[1]
+                if row["right_input"].startswith("recon:")
+                else "none",
+                "network": "sgbm",
+                **{k: row[k] for k in ("epe", "bad1", "bad3", "bad5", "d1", "n_valid", "n_frames")},
+                "command": row["command"],
+                "evaluation": row,
+            }
+            for row in rows
+        ],
+    }
+    write_text_atomic(args.out / "sgbm.json", json.dumps(summary, indent=2) + "\n")
+    write_text_atomic(args.out / "sgbm.md", fragment(rows, args.data))
+    print(f"wrote {args.out / 'sgbm.json'} and {args.out / 'sgbm.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
