@@ -8,6 +8,8 @@ features, an image / reconstruction (1 channel each) input pair:
   supervised step without the optimizer);
 
 at 128x160 with batch 4 (the CPU training crop) and 260x346 with batch 1 (the DAVIS346 frame).
+Wall seconds and process CPU seconds are both reported: on a loaded machine the wall figures
+swing by several times, the CPU seconds much less (with ``--threads 1`` they are the compute).
 Weights are random (speed does not depend on them). Each figure is the median (and best) of
 ``--repeats`` timed calls after one warm-up; the machine may be shared, so the load average is
 printed beside them.
@@ -41,15 +43,16 @@ DOC = ROOT / "docs" / "networks.md"
 BEGIN, END = "<!-- bench_stereo:begin -->", "<!-- bench_stereo:end -->"
 
 
-def seconds(call: Callable[[], object], repeats: int) -> list[float]:
-    """Wall seconds of ``repeats`` calls of ``call`` after one warm-up call."""
+def seconds(call: Callable[[], object], repeats: int) -> tuple[list[float], list[float]]:
+    """Wall and process-CPU seconds of ``repeats`` calls of ``call`` after one warm-up call."""
     call()
-    times = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         call()
-        times.append(time.perf_counter() - start)
-    return times
+        wall.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
+    return wall, cpu
 
 
 def bench(name: str, size: str, repeats: int) -> list[dict[str, object]]:
@@ -72,8 +75,8 @@ def bench(name: str, size: str, repeats: int) -> list[dict[str, object]]:
             out = net(left, right)
             sum(d.mean() for d in out.pyramid).backward()
 
-        fwd = seconds(forward, repeats)
-        bwd = seconds(forward_backward, repeats)
+        fwd, _ = seconds(forward, repeats)
+        bwd, bwd_cpu = seconds(forward_backward, repeats)
         rows.append(
             {
                 "net": name,
@@ -82,6 +85,7 @@ def bench(name: str, size: str, repeats: int) -> list[dict[str, object]]:
                 "input": f"{batch}x{height}x{width}",
                 "fwd": fwd,
                 "fwd_bwd": bwd,
+                "fwd_bwd_cpu": bwd_cpu,
             }
         )
         print(f"  {name}-{size} {batch}x{height}x{width} done", file=sys.stderr)
@@ -95,14 +99,14 @@ def table(rows: list[dict[str, object]]) -> str:
 
     lines = [
         "| net | size | parameters | input (N x H x W) | fwd s/batch | fwd+bwd s/batch "
-        "| fwd+bwd batches/s |",
-        "|---|---|---:|---|---:|---:|---:|",
+        "| fwd+bwd batches/s | fwd+bwd CPU s |",
+        "|---|---|---:|---|---:|---:|---:|---:|",
     ]
     for r in rows:
         rate = 1.0 / statistics.median(r["fwd_bwd"])  # type: ignore[arg-type]
         lines.append(
             f"| {r['net']} | {r['size']} | {r['params']:,} | {r['input']} | {fmt(r['fwd'])} "
-            f"| {fmt(r['fwd_bwd'])} | {rate:.2f} |"
+            f"| {fmt(r['fwd_bwd'])} | {rate:.2f} | {fmt(r['fwd_bwd_cpu'])} |"
         )
     return "\n".join(lines)
 
@@ -144,7 +148,9 @@ def main(argv: list[str] | None = None) -> int:
             f"{load_before[0]:.1f} before, {load_after[0]:.1f} after (a shared machine: "
             "figures are noisy).  ",
             f"Median (best) of {args.repeats} calls after one warm-up; modality-specific "
-            "features, 1-channel image / reconstruction inputs.",
+            "features, 1-channel image / reconstruction inputs. Wall seconds, except the last "
+            "column: process CPU seconds (all threads), which depend less on the other "
+            "processes of a shared machine.",
             "",
             table(rows),
             "",

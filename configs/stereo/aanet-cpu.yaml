@@ -14,5 +14,5 @@ correlation: normalized
 temperature_init: 10.0
 refinement_scales: [2]
 refinement_width: 16
-aanet: {num_fusions: 3, num_deformable: 2, blocks_per_fusion: 1, deformable_groups: 2,
+aanet: {num_fusions: 3, num_deformable: 1, blocks_per_fusion: 1, deformable_groups: 2,
   deformable_dilation: 2}

@@ -224,7 +224,7 @@ PRESETS: dict[tuple[str, str], StereoConfig] = {
     ("aanet", "cpu"): StereoConfig(
         name="aanet",
         **_CPU_COMMON,
-        aanet=AANetOptions(num_fusions=3, num_deformable=2, blocks_per_fusion=1),
+        aanet=AANetOptions(num_fusions=3, num_deformable=1, blocks_per_fusion=1),
     ),
     ("aanet", "paper"): StereoConfig(
         name="aanet",
