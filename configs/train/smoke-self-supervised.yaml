@@ -30,3 +30,4 @@ eval_every: 3
 log_every: 1
 seed: 0
 device: cpu
+threads: 1

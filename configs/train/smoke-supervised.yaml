@@ -34,4 +34,5 @@ eval_every: 3
 log_every: 1
 seed: 0
 device: cpu
+threads: 1
 tensorboard: true

@@ -7,9 +7,10 @@ the run's bookkeeping. The resolved config (with the architecture filled in) is 
 run as ``config.yaml`` and inside every checkpoint.
 
 Examples:
-    >>> cfg = from_dict(TrainConfig, {"data": {"train_dir": "data/synth-pretrain"}})
-    >>> cfg.mode, cfg.optimizer.lr, cfg.data.right_input
-    ('supervised', 0.0001, 'gray')
+    >>> data = {"train_dir": "data/synth-target-train", "right_input": "recon"}
+    >>> cfg = from_dict(TrainConfig, {"data": data, "model": "aanet-cpu"})
+    >>> cfg.mode, cfg.optimizer.lr, cfg.model.right_modality
+    ('supervised', 0.0001, Modality(kind='recon', channels=1))
 """
 
 from __future__ import annotations

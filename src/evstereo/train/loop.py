@@ -80,6 +80,7 @@ class TrainResult:
         metrics: the last evaluation's figures (empty without ``data.val_dir``).
         weights: ``model.safetensors`` path.
         config: the resolved config.
+        net: the trained net (this rank's replica, not wrapped in DDP).
     """
 
     run_dir: Path
@@ -89,6 +90,7 @@ class TrainResult:
     metrics: dict[str, float]
     weights: Path
     config: TrainConfig = field(repr=False)
+    net: StereoNet = field(repr=False, default=None)
 
 
 def lr_factor(opt: OptimizerConfig, total_steps: int):
@@ -186,6 +188,36 @@ def _bad_gradients(net: nn.Module) -> list[str]:
     ]
 
 
+def _wrap_ddp(model: nn.Module, device: torch.device, find_unused: bool) -> nn.Module:
+    """DistributedDataParallel around ``model``; BatchNorm statistics stay per rank (rank 0's
+    are saved), as the buffers are synchronised at start only."""
+    import inspect
+
+    from torch.nn.parallel import DistributedDataParallel
+
+    params = inspect.signature(DistributedDataParallel.__init__).parameters
+    no_sync = (
+        {"forward_sync_buffers": False}
+        if "forward_sync_buffers" in params
+        else {"broadcast_buffers": False}  # torch < 2.15
+    )
+    return DistributedDataParallel(
+        model,
+        device_ids=[device.index] if device.type == "cuda" else None,
+        find_unused_parameters=find_unused,
+        **no_sync,
+    )
+
+
+def _check_replicas(net: nn.Module, ctx: DistContext, step: int) -> None:
+    """Raise TrainingError unless every rank holds the same weights (DDP keeps them equal)."""
+    with torch.no_grad():
+        checksum = float(sum(p.detach().double().sum() for p in net.parameters()))
+    sums = gather_objects(checksum, ctx)
+    if len(set(sums)) != 1:
+        raise TrainingError(f"the DDP replicas disagree after step {step}: weight sums {sums}")
+
+
 def _describe(terms: dict[str, torch.Tensor]) -> str:
     return ", ".join(f"{k}={float(v.detach()):.6g}" for k, v in terms.items())
 
@@ -250,9 +282,11 @@ def train(
     command = command if command is not None else shlex.join(sys.argv)
     # -- distributed set-up ---------------------------------------------------------------
     ctx = setup_distributed(config.device if config is not None else "auto")
+    threads = torch.get_num_threads()
     try:
         return _run(config, run_dir, ckpt_file if has_checkpoint else None, command, ctx)
     finally:
+        torch.set_num_threads(threads)  # config.threads holds for the run only
         teardown_distributed(ctx)
 
 
@@ -343,14 +377,7 @@ def _run(
         metrics = dict(checkpoint.get("metrics") or {})
     model: nn.Module = stereo_steps.StereoCaller(net)
     if ctx.distributed:
-        from torch.nn.parallel import DistributedDataParallel
-
-        model = DistributedDataParallel(
-            model,
-            device_ids=[device.index] if device.type == "cuda" else None,
-            broadcast_buffers=False,
-            find_unused_parameters=config.find_unused_parameters,
-        )
+        model = _wrap_ddp(model, device, config.find_unused_parameters)
     loss_fn = SelfSupervisedLoss(config.loss)
     left_kind, right_kind = model_cfg.left_modality.kind, model_cfg.right_modality.kind
     # -- logging ----------------------------------------------------------------------------
@@ -363,6 +390,8 @@ def _run(
     logger = MetricsLogger(run_dir, tensorboard_dir=tb_dir, enabled=ctx.is_main)
 
     def write_checkpoint(step: int) -> None:
+        if ctx.distributed:
+            _check_replicas(net, ctx, step)
         rng = gather_objects(capture_rng_state(), ctx)
         if ctx.is_main:
             save_checkpoint(
@@ -462,6 +491,7 @@ def _run(
         metrics=metrics,
         weights=weights,
         config=config,
+        net=net,
     )
 
 

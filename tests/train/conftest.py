@@ -1,0 +1,30 @@
+"""Fixtures of the training tests: a tiny synthetic data set generated once per session."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("EVSTEREO_NO_PROGRESS", "1")
+
+
+@pytest.fixture(scope="session")
+def tiny_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """2 sequences x 3 frames at 32x48 (6 samples), generated once per session."""
+    from evstereo.sim.dataset import SimConfig, generate_dataset
+
+    out = tmp_path_factory.mktemp("tiny_stereo")
+    config = SimConfig(
+        name="tiny",
+        family="pretrain",
+        sequences=2,
+        frames=3,
+        height=32,
+        width=48,
+        seed=5,
+        preview=False,
+    )
+    generate_dataset(config, out)
+    return out
