@@ -28,3 +28,14 @@ def tiny_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
     )
     generate_dataset(config, out)
     return out
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """Tiny nets on a loaded 2-core machine run ~20x faster on one thread; restored after."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

@@ -13,8 +13,8 @@ from evstereo.config import from_dict, to_dict
 from evstereo.errors import ConfigError
 from evstereo.stereo import StereoConfig
 from evstereo.train import TrainConfig, load_train_config
-from evstereo.train.config import OptimizerConfig
-from evstereo.train.loop import lr_factor, resume_config
+from evstereo.train.config import OptimizerConfig, resume_config
+from evstereo.train.optim import lr_factor
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = tiny_model()

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from evstereo.config import from_dict, load_config
+from evstereo.config import from_dict, load_config, to_dict
 from evstereo.errors import ConfigError
 from evstereo.losses import LossConfig
 from evstereo.stereo import StereoConfig
@@ -333,3 +333,71 @@ def load_train_config(path: str | Path | None, overrides: tuple[str, ...] = ()) 
 def with_model(config: TrainConfig, model: StereoConfig) -> TrainConfig:
     """``config`` with its architecture resolved to ``model``."""
     return dataclasses.replace(config, model=model)
+
+
+RESUMABLE_CHANGES = (
+    "steps",
+    "checkpoint_every",
+    "eval_every",
+    "log_every",
+    "device",
+    "threads",
+    "out_dir",
+    "log_dir",
+    "tensorboard",
+    "progress",
+    "data.workers",
+    "data.val_dir",
+    "data.val_max_samples",
+)
+"""Config keys a resumed run may change; any other difference is a ConfigError."""
+
+
+def _flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        if isinstance(value, dict) and key != "model":
+            out.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def resume_config(saved: TrainConfig, given: TrainConfig | None) -> TrainConfig:
+    """The config a resumed run goes on with: the checkpoint's, with the allowed changes of
+    ``given`` (see :data:`RESUMABLE_CHANGES`); ``init_from`` and an unset ``model`` of
+    ``given`` are ignored.
+
+    Raises:
+        ConfigError: ``given`` differs from the checkpoint in a key that must not change.
+    """
+    if given is None:
+        return saved
+    old, new = _flatten(to_dict(saved)), _flatten(to_dict(given))
+    if given.model is None:
+        new["model"] = old["model"]
+    changed = sorted(
+        k
+        for k in set(old) | set(new)
+        if old.get(k) != new.get(k) and not k.startswith("init_from") and k != "name"
+    )
+    fixed = [k for k in changed if k not in RESUMABLE_CHANGES]
+    if fixed:
+        details = ", ".join(f"{k}: {old.get(k)!r} -> {new.get(k)!r}" for k in fixed[:6])
+        raise ConfigError(
+            f"cannot resume with a config that changes {fixed} ({details}); only "
+            f"{list(RESUMABLE_CHANGES)} may change. Use another --out for a new run."
+        )
+    merged = {**to_dict(saved)}
+    for key in changed:
+        node, parts = merged, key.split(".")
+        for part in parts[:-1]:
+            node = node[part]
+        node[parts[-1]] = _lookup(to_dict(given), parts)
+    return from_dict(TrainConfig, merged, where="resumed config")
+
+
+def _lookup(data: dict[str, Any], parts: list[str]) -> Any:
+    for part in parts:
+        data = data[part]
+    return data

@@ -13,8 +13,9 @@ from typing import Any
 
 import torch
 import torch.distributed as dist
+from torch import nn
 
-from evstereo.errors import ConfigError
+from evstereo.errors import ConfigError, TrainingError
 
 
 @dataclass(frozen=True)
@@ -133,3 +134,33 @@ def broadcast_object(obj: Any, ctx: DistContext) -> Any:
     box = [obj]
     dist.broadcast_object_list(box, src=0)
     return box[0]
+
+
+def wrap_ddp(model: nn.Module, device: torch.device, find_unused: bool) -> nn.Module:
+    """DistributedDataParallel around ``model``; BatchNorm statistics stay per rank (rank 0's
+    are saved), as the buffers are synchronised at start only."""
+    import inspect
+
+    from torch.nn.parallel import DistributedDataParallel
+
+    params = inspect.signature(DistributedDataParallel.__init__).parameters
+    no_sync = (
+        {"forward_sync_buffers": False}
+        if "forward_sync_buffers" in params
+        else {"broadcast_buffers": False}  # torch < 2.15
+    )
+    return DistributedDataParallel(
+        model,
+        device_ids=[device.index] if device.type == "cuda" else None,
+        find_unused_parameters=find_unused,
+        **no_sync,
+    )
+
+
+def check_replicas(net: nn.Module, ctx: DistContext, step: int) -> None:
+    """Raise TrainingError unless every rank holds the same weights (DDP keeps them equal)."""
+    with torch.no_grad():
+        checksum = float(sum(p.detach().double().sum() for p in net.parameters()))
+    sums = gather_objects(checksum, ctx)
+    if len(set(sums)) != 1:
+        raise TrainingError(f"the DDP replicas disagree after step {step}: weight sums {sums}")

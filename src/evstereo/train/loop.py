@@ -9,7 +9,7 @@ bit-for-bit where an uninterrupted one does (on deterministic CPU ops).
 
 from __future__ import annotations
 
-import math
+import dataclasses
 import random
 import shlex
 import sys
@@ -36,36 +36,22 @@ from evstereo.train.checkpoint import (
     restore_rng_state,
     save_checkpoint,
 )
-from evstereo.train.config import OptimizerConfig, TrainConfig, with_model
+from evstereo.train.config import TrainConfig, resume_config, with_model
 from evstereo.train.data import StepSampler, TrainSamples, make_train_loader, make_val_loader
 from evstereo.train.distributed import (
     DistContext,
     any_true,
     barrier,
+    check_replicas,
     gather_objects,
     setup_distributed,
     teardown_distributed,
+    wrap_ddp,
 )
 from evstereo.train.export import WEIGHTS_NAME, save_stereo_weights
 from evstereo.train.logging import MetricsLogger, TrainProgress, truncate_metrics
 from evstereo.train.model import initial_model
-
-RESUMABLE_CHANGES = (
-    "steps",
-    "checkpoint_every",
-    "eval_every",
-    "log_every",
-    "device",
-    "threads",
-    "out_dir",
-    "log_dir",
-    "tensorboard",
-    "progress",
-    "data.workers",
-    "data.val_dir",
-    "data.val_max_samples",
-)
-"""Config keys a resumed run may change; any other difference is a ConfigError."""
+from evstereo.train.optim import bad_gradients, build_optimizer, grad_norm
 
 
 @dataclass(frozen=True)
@@ -93,129 +79,10 @@ class TrainResult:
     net: StereoNet = field(repr=False, default=None)
 
 
-def lr_factor(opt: OptimizerConfig, total_steps: int):
-    """The multiplier of ``opt.lr`` at 0-based step ``k`` (for ``LambdaLR``).
-
-    Linear warm-up ``(k + 1) / warmup_steps`` for ``k < warmup_steps``, then constant 1, a
-    cosine from 1 to ``min_lr_ratio`` at the last step, or ``gamma ** (k' // step_size)``.
-    """
-
-    def factor(k: int) -> float:
-        if k < opt.warmup_steps:
-            return (k + 1) / opt.warmup_steps
-        k -= opt.warmup_steps
-        if opt.schedule == "cosine":
-            span = max(1, total_steps - opt.warmup_steps - 1)
-            cos = 0.5 * (1.0 + math.cos(math.pi * min(1.0, k / span)))
-            return opt.min_lr_ratio + (1.0 - opt.min_lr_ratio) * cos
-        if opt.schedule == "step":
-            return opt.gamma ** (k // opt.step_size)
-        return 1.0
-
-    return factor
-
-
-def _flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for key, value in data.items():
-        if isinstance(value, dict) and key != "model":
-            out.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            out[f"{prefix}{key}"] = value
-    return out
-
-
-def resume_config(saved: TrainConfig, given: TrainConfig | None) -> TrainConfig:
-    """The config a resumed run goes on with: the checkpoint's, with the allowed changes of
-    ``given`` (see :data:`RESUMABLE_CHANGES`); ``init_from`` and an unset ``model`` of
-    ``given`` are ignored.
-
-    Raises:
-        ConfigError: ``given`` differs from the checkpoint in a key that must not change.
-    """
-    if given is None:
-        return saved
-    old, new = _flatten(to_dict(saved)), _flatten(to_dict(given))
-    if given.model is None:
-        new["model"] = old["model"]
-    changed = sorted(
-        k
-        for k in set(old) | set(new)
-        if old.get(k) != new.get(k) and not k.startswith("init_from") and k != "name"
-    )
-    fixed = [k for k in changed if k not in RESUMABLE_CHANGES]
-    if fixed:
-        details = ", ".join(f"{k}: {old.get(k)!r} -> {new.get(k)!r}" for k in fixed[:6])
-        raise ConfigError(
-            f"cannot resume with a config that changes {fixed} ({details}); only "
-            f"{list(RESUMABLE_CHANGES)} may change. Use another --out for a new run."
-        )
-    merged = {**to_dict(saved)}
-    for key in changed:
-        node, parts = merged, key.split(".")
-        for part in parts[:-1]:
-            node = node[part]
-        node[parts[-1]] = _lookup(to_dict(given), parts)
-    return from_dict(TrainConfig, merged, where="resumed config")
-
-
-def _lookup(data: dict[str, Any], parts: list[str]) -> Any:
-    for part in parts:
-        data = data[part]
-    return data
-
-
 def _seed_everything(seed: int) -> None:
     random.seed(seed)
     np.random.seed(seed % 2**32)  # noqa: NPY002 (the legacy global RNG, for third-party code)
     torch.manual_seed(seed)
-
-
-def _grad_norm(net: nn.Module, clip: float | None) -> torch.Tensor:
-    params = [p for p in net.parameters() if p.grad is not None]
-    if not params:
-        return torch.zeros(())
-    if clip is not None:
-        return torch.nn.utils.clip_grad_norm_(params, clip)
-    return torch.linalg.vector_norm(torch.stack([p.grad.detach().norm() for p in params]))
-
-
-def _bad_gradients(net: nn.Module) -> list[str]:
-    return [
-        name
-        for name, p in net.named_parameters()
-        if p.grad is not None and not bool(torch.isfinite(p.grad).all())
-    ]
-
-
-def _wrap_ddp(model: nn.Module, device: torch.device, find_unused: bool) -> nn.Module:
-    """DistributedDataParallel around ``model``; BatchNorm statistics stay per rank (rank 0's
-    are saved), as the buffers are synchronised at start only."""
-    import inspect
-
-    from torch.nn.parallel import DistributedDataParallel
-
-    params = inspect.signature(DistributedDataParallel.__init__).parameters
-    no_sync = (
-        {"forward_sync_buffers": False}
-        if "forward_sync_buffers" in params
-        else {"broadcast_buffers": False}  # torch < 2.15
-    )
-    return DistributedDataParallel(
-        model,
-        device_ids=[device.index] if device.type == "cuda" else None,
-        find_unused_parameters=find_unused,
-        **no_sync,
-    )
-
-
-def _check_replicas(net: nn.Module, ctx: DistContext, step: int) -> None:
-    """Raise TrainingError unless every rank holds the same weights (DDP keeps them equal)."""
-    with torch.no_grad():
-        checksum = float(sum(p.detach().double().sum() for p in net.parameters()))
-    sums = gather_objects(checksum, ctx)
-    if len(set(sums)) != 1:
-        raise TrainingError(f"the DDP replicas disagree after step {step}: weight sums {sums}")
 
 
 def _describe(terms: dict[str, torch.Tensor]) -> str:
@@ -280,28 +147,29 @@ def train(
     if config is None and not has_checkpoint:
         raise ConfigError(f"no config given and {run_dir} holds no checkpoint to resume")
     command = command if command is not None else shlex.join(sys.argv)
+    checkpoint = load_checkpoint(ckpt_file) if has_checkpoint else None
+    if checkpoint is not None:
+        saved = from_dict(TrainConfig, checkpoint["config"], where=f"{ckpt_file} config")
+        config = resume_config(saved, config)
+    assert config is not None
+    config = dataclasses.replace(config, out_dir=run_dir)  # the folder the run really uses
     # -- distributed set-up ---------------------------------------------------------------
-    ctx = setup_distributed(config.device if config is not None else "auto")
+    ctx = setup_distributed(config.device)
     threads = torch.get_num_threads()
     try:
-        return _run(config, run_dir, ckpt_file if has_checkpoint else None, command, ctx)
+        return _run(config, run_dir, checkpoint, command, ctx)
     finally:
         torch.set_num_threads(threads)  # config.threads holds for the run only
         teardown_distributed(ctx)
 
 
 def _run(
-    config: TrainConfig | None,
+    config: TrainConfig,
     run_dir: Path,
-    ckpt_file: Path | None,
+    checkpoint: dict[str, Any] | None,
     command: str,
     ctx: DistContext,
 ) -> TrainResult:
-    checkpoint = load_checkpoint(ckpt_file) if ckpt_file is not None else None
-    if checkpoint is not None:
-        saved = from_dict(TrainConfig, checkpoint["config"], where=f"{ckpt_file} config")
-        config = resume_config(saved, config)
-    assert config is not None
     if config.threads is not None:
         torch.set_num_threads(config.threads)
     device = ctx.device
@@ -364,10 +232,7 @@ def _run(
     right_input = stereo_steps.RightInput(data, device)
     # -- optimizer --------------------------------------------------------------------------
     opt = config.optimizer
-    optimizer = torch.optim.Adam(
-        net.parameters(), lr=opt.lr, betas=opt.betas, weight_decay=opt.weight_decay
-    )
-    scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lr_factor(opt, config.steps))
+    optimizer, scheduler = build_optimizer(net, opt, config.steps)
     metrics: dict[str, float] = {}
     if checkpoint is not None:
         optimizer.load_state_dict(checkpoint["optimizer"])
@@ -377,7 +242,7 @@ def _run(
         metrics = dict(checkpoint.get("metrics") or {})
     model: nn.Module = stereo_steps.StereoCaller(net)
     if ctx.distributed:
-        model = _wrap_ddp(model, device, config.find_unused_parameters)
+        model = wrap_ddp(model, device, config.find_unused_parameters)
     loss_fn = SelfSupervisedLoss(config.loss)
     left_kind, right_kind = model_cfg.left_modality.kind, model_cfg.right_modality.kind
     # -- logging ----------------------------------------------------------------------------
@@ -391,7 +256,7 @@ def _run(
 
     def write_checkpoint(step: int) -> None:
         if ctx.distributed:
-            _check_replicas(net, ctx, step)
+            check_replicas(net, ctx, step)
         rng = gather_objects(capture_rng_state(), ctx)
         if ctx.is_main:
             save_checkpoint(
@@ -445,9 +310,9 @@ def _run(
                 )
             optimizer.zero_grad(set_to_none=True)
             total.backward()
-            grad_norm = _grad_norm(net, opt.grad_clip)
-            if any_true(not bool(torch.isfinite(grad_norm)), ctx):
-                bad = _bad_gradients(net)
+            norm = grad_norm(net, opt.grad_clip)
+            if any_true(not bool(torch.isfinite(norm)), ctx):
+                bad = bad_gradients(net)
                 raise TrainingError(
                     f"non-finite gradient at step {step} of {config.steps} in "
                     f"{len(bad)} parameter(s) {bad[:4]} (loss terms {_describe(terms)}); "
@@ -464,7 +329,7 @@ def _run(
                     "train",
                     {
                         **last_terms,
-                        "grad_norm": float(grad_norm),
+                        "grad_norm": float(norm),
                         "lr": optimizer.param_groups[0]["lr"],
                         "steps_per_s": rate,
                         "seconds": now - t_last,
