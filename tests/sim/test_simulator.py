@@ -9,6 +9,7 @@ from evstereo.errors import ConfigError, EventsError, ShapeError
 from evstereo.events import Events
 from evstereo.sim import EventSimulator, SimulatorConfig, lin_log
 from evstereo.sim.presets import PRESETS, preset_config
+from evstereo.sim.simulator import BACKENDS
 
 EXACT = SimulatorConfig(threshold_sigma=0.0)  # clean, identical pixels
 
@@ -154,11 +155,99 @@ def test_streaming_equals_batch(rng, name):
 def test_fast_path_equals_general_path(rng):
     frames = _texture(rng, 30)
     times = _times(30)
-    fast = EventSimulator.from_preset("clean", 12, 16, seed=4)
-    general = EventSimulator.from_preset("clean", 12, 16, seed=4)
+    fast = EventSimulator.from_preset("clean", 12, 16, seed=4, backend="numpy")
+    general = EventSimulator.from_preset("clean", 12, 16, seed=4, backend="numpy")
     general._bounded = False
     assert fast._bounded
     assert fast.simulate(frames, times).equals(general.simulate(frames, times))
+
+
+def _structured_bytes(ev: Events) -> bytes:
+    return ev.to_structured().tobytes()
+
+
+def _hard_sequence(rng: np.random.Generator, n: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """Frames with everything that stresses the two backends' agreement: pixels below the
+    log knee and at 0, fast changes (several events per pixel and interval), a static region
+    (leak), uneven frame intervals, up and down."""
+    frames = _texture(rng, n, 14, 18)
+    frames[:, :3, :4] *= 0.1  # dark, below the knee
+    frames[::3, :2, :2] = 0.0
+    frames[:, -3:, -5:] = 0.6  # static
+    frames[n // 2 :: 4, 5:8, 6:10] = 0.95  # flashes: several thresholds in one interval
+    times = np.cumsum(rng.integers(150, 2500, n)).astype(np.int64)
+    return frames, times
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_backends_give_identical_bytes(rng, name):
+    frames, times = _hard_sequence(rng)
+    overrides = {"refractory_us": 300} if name == "clean" else {}
+    ev = {
+        b: EventSimulator.from_preset(name, 14, 18, seed=9, backend=b, **overrides).simulate(
+            frames, times
+        )
+        for b in BACKENDS
+    }
+    assert len(ev["numpy"]) > 200
+    assert np.any(ev["numpy"].p == -1) and np.any(ev["numpy"].p == 1)
+    assert _structured_bytes(ev["numba"]) == _structured_bytes(ev["numpy"])
+
+
+def test_backends_identical_with_every_effect_strong(rng):
+    """Mismatch, refractory, leak (with rebasing of the drift), shot noise and filter all on
+    and strong, streamed with long intervals (over 65 ms: the argsort path of the sort)."""
+    config = SimulatorConfig(
+        threshold_sigma=0.06,
+        refractory_us=700,
+        leak_rate_hz=3.0,
+        shot_noise_rate_hz=20.0,
+        cutoff_hz=80.0,
+    )
+    frames, _ = _hard_sequence(rng, 30)
+    times = np.cumsum(rng.integers(2_000, 90_000, 30)).astype(np.int64)
+    sims = {b: EventSimulator(config, 14, 18, seed=11, backend=b) for b in BACKENDS}
+    for sim in sims.values():
+        sim.reset(frames[0], int(times[0]))
+    total = 0
+    for i in range(1, 30):
+        parts = {b: sim.step(frames[i], int(times[i])) for b, sim in sims.items()}
+        assert _structured_bytes(parts["numba"]) == _structured_bytes(parts["numpy"]), i
+        total += len(parts["numpy"])
+    assert total > 300
+
+
+def test_backends_identical_when_buffers_grow():
+    """A first interval with far more events than the initial buffers hold (every pixel
+    crosses many thresholds)."""
+    frames = np.empty((3, 40, 50), np.float32)
+    frames[0], frames[1], frames[2] = 0.001, 1.0, 0.02
+    config = SimulatorConfig(threshold_sigma=0.01, threshold_on=0.05, threshold_off=0.05)
+    ev = {
+        b: EventSimulator(config, 40, 50, backend=b).simulate(frames, _times(3)) for b in BACKENDS
+    }
+    assert len(ev["numpy"]) > 40 * 50 * 20
+    assert _structured_bytes(ev["numba"]) == _structured_bytes(ev["numpy"])
+
+
+def test_off_events_are_interpolated_in_time():
+    """A falling pixel's events spread over the interval like a rising one's (they used to be
+    stamped at the interval's start)."""
+    for backend in BACKENDS:
+        up = EventSimulator(EXACT, 1, 1, backend=backend).simulate(
+            np.array([0.2, 0.9], np.float32).reshape(2, 1, 1), np.array([0, 10_000])
+        )
+        down = EventSimulator(EXACT, 1, 1, backend=backend).simulate(
+            np.array([0.9, 0.2], np.float32).reshape(2, 1, 1), np.array([0, 10_000])
+        )
+        assert len(down) == len(up) == 7 and np.all(down.p == -1)
+        np.testing.assert_allclose(down.t, up.t, atol=2)  # k thresholds from the start
+        assert np.all(np.diff(down.t) > 1000)
+
+
+def test_unknown_backend():
+    with pytest.raises(ConfigError, match=r"known backends: \['numba', 'numpy'\]"):
+        EventSimulator.from_preset("clean", 4, 4, backend="cuda")
 
 
 def test_shot_noise_rate():

@@ -489,7 +489,8 @@ class EventSimulator:
                 s.cand, s.d0, s.d1, k, self._ref, self._c_on, self._c_off, self._last_us,
                 period, t0, dt_us, self._xy, s.xy, s.off, s.pol, j, n_out,
             )  # fmt: skip
-            s.reserve(n_out + 1)  # no-op unless the pass stopped for room
+            if j < k:  # the pass stopped for room
+                s.reserve(2 * s.xy.size)
         return n_out
 
     def _general_numba(self, x: np.ndarray, period: int, t0: int, dt_us: int) -> int:
