@@ -12,8 +12,10 @@ from collections.abc import Sequence
 import typer
 
 # Command modules register on `app` when imported; keep this list sorted.
+from evstereo.cli import align as _align  # noqa: E402, F401
 from evstereo.cli import convert as _convert  # noqa: E402, F401
 from evstereo.cli import convert_stereoblur as _convert_stereoblur  # noqa: E402, F401
+from evstereo.cli import deblur as _deblur  # noqa: E402, F401
 from evstereo.cli import demo as _demo  # noqa: E402, F401
 from evstereo.cli import evaluate as _evaluate  # noqa: E402, F401
 from evstereo.cli import info as _info  # noqa: E402, F401
@@ -22,6 +24,7 @@ from evstereo.cli import rectify as _rectify  # noqa: E402, F401
 from evstereo.cli import simulate as _simulate  # noqa: E402, F401
 from evstereo.cli import simulate_video as _simulate_video  # noqa: E402, F401
 from evstereo.cli import sync as _sync  # noqa: E402, F401
+from evstereo.cli import train as _train  # noqa: E402, F401
 from evstereo.cli.app import app
 from evstereo.errors import EvStereoError
 
