@@ -1,12 +1,16 @@
-"""Throughput of evstereo's event simulator against a plain numpy ESIM, and against v2e's
-figures quoted in FACTS.md (v2e itself is not installable here: `uv pip install v2e` finds no
-such package in the registry).
+"""Throughput of evstereo's event simulator (numba and numpy backends) against a plain numpy
+ESIM measured in the same run, and against v2e's figures quoted in FACTS.md (v2e itself is not
+installable here: `uv pip install v2e` finds no such package in the registry).
 
-Run: ``uv run python benchmarks/bench_simulator.py [--frames 200] [--write-doc]``
+Run: ``uv run python benchmarks/bench_simulator.py [--frames 200] [--repeats 5] [--write-doc]``
 
-The input is a smooth random texture translating at 0.5 px per frame (1 kHz frames), which
-gives a few thousand events per frame at 260x346. Timings are the best of ``--repeats`` runs,
-CPU time of this process by default (the machine is shared; ``--timer wall`` for wall clock).
+The input is a smooth random multi-scale texture translating by ``--speed`` px per frame
+(default 2.5 right, 1 down; 1 kHz frames), sampled inside a larger texture so no border enters
+the view. At 260x346 it gives about 17.5k events per frame with the ``clean`` preset, the rate
+of v2e's quoted measurement (5.4 Mev/s at 308 frames/s). Timings are the best of ``--repeats``
+runs, CPU time of this process by default (the machine is shared; ``--timer wall`` for wall
+clock); the load average is printed before and after. The numba kernels' first-call compile
+time is measured in a subprocess with an empty cache.
 """
 
 from __future__ import annotations
@@ -15,6 +19,9 @@ import argparse
 import os
 import platform
 import re
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -22,16 +29,19 @@ import cv2
 import numpy as np
 
 from evstereo.sim import EventSimulator, lin_log
+from evstereo.sim.simulator import BACKENDS
 
 V2E_QUOTED = {"clean": (308.0, 5.4), "v2e_default": (130.0, None)}  # frames/s, Mev/s at 260x346
 DOC = Path(__file__).resolve().parents[1] / "docs" / "simulator.md"
 
 
-def moving_texture(height: int, width: int, frames: int, seed: int = 0) -> np.ndarray:
-    """``(T, H, W)`` float32 in [0.05, 0.95]: a multi-scale texture moving 0.5 px per frame
-    to the right and 0.2 px down."""
+def moving_texture(
+    height: int, width: int, frames: int, speed_px: float = 2.5, seed: int = 0
+) -> np.ndarray:
+    """``(T, H, W)`` float32 in [0.05, 0.95]: a multi-scale texture moving ``speed_px`` per
+    frame to the right and ``0.4 speed_px`` down, always sampled inside the texture."""
     rng = np.random.default_rng(seed)
-    pad = frames + 16
+    pad = int(np.ceil(speed_px * frames)) + 16
     big = np.zeros((height + pad, width + pad), np.float32)
     for sigma, weight in ((1.5, 0.3), (4.0, 0.5), (12.0, 0.8)):
         layer = cv2.GaussianBlur(rng.random(big.shape).astype(np.float32), (0, 0), sigma)
@@ -39,7 +49,7 @@ def moving_texture(height: int, width: int, frames: int, seed: int = 0) -> np.nd
     big = 0.05 + 0.9 * (big - big.min()) / (big.max() - big.min())
     out = np.empty((frames, height, width), np.float32)
     for i in range(frames):
-        m = np.float32([[1, 0, 0.5 * i], [0, 1, 0.2 * i]])
+        m = np.float32([[1, 0, -(8 + speed_px * i)], [0, 1, -(8 + 0.4 * speed_px * i)]])
         out[i] = cv2.warpAffine(big, m, (width, height), flags=cv2.INTER_LINEAR)
     return out
 
@@ -89,56 +99,101 @@ def best_time(fn, repeats: int, timer=time.process_time) -> tuple[float, object]
     return best, out
 
 
-def run(n_frames: int, repeats: int, timer_name: str = "cpu") -> list[str]:
+COMPILE_SNIPPET = """
+import time, numpy as np
+t = time.perf_counter()
+from evstereo.sim import EventSimulator
+f = np.random.default_rng(0).random((3, 8, 8)).astype(np.float32)
+for preset in ("clean", "v2e_default"):
+    EventSimulator.from_preset(preset, 8, 8).simulate(f, np.arange(3) * 1000)
+print(time.perf_counter() - t)
+"""
+
+
+def compile_seconds() -> tuple[float, float]:
+    """Wall seconds of import + first simulate (both kinds of settings) in a fresh process:
+    with an empty numba cache (compiling), then with that cache (loading)."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        runs = [
+            float(
+                subprocess.run(
+                    [sys.executable, "-c", COMPILE_SNIPPET],
+                    env=env,
+                    check=True,
+                    capture_output=True,
+                    text=True,
+                ).stdout.split()[-1]
+            )
+            for _ in range(2)
+        ]
+    return runs[0], runs[1]
+
+
+def _load() -> float:
+    return os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+
+
+def run(n_frames: int, repeats: int, timer_name: str = "cpu", speed_px: float = 2.5) -> list[str]:
     timer = TIMERS[timer_name]
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    lines = [
-        f"machine: {platform.machine()}, {os.cpu_count()} CPUs, load average {load:.1f}, "
-        f"numpy {np.__version__}; {n_frames} frames per run, best of {repeats}, "
-        f"{timer_name} time (single-threaded numpy in both)",
-        "",
-        f"{'size':>9} {'preset':>12} {'frames/s':>9} {'Mev/s':>7} {'ev/frame':>9} "
-        f"{'peer f/s':>9} {'x peer':>7} {'x v2e f/s (quoted)':>19} {'x v2e Mev/s (quoted)':>21}",
-    ]
+    load_before = _load()
+    compiled_s, cached_s = compile_seconds()
+    rows = []
     for height, width in ((260, 346), (128, 160)):
-        frames = moving_texture(height, width, n_frames)
+        frames = moving_texture(height, width, n_frames, speed_px)
         times = np.arange(n_frames, dtype=np.int64) * 1000
         peer_fps = None
         for preset in ("clean", "v2e_default"):
-            sim = EventSimulator.from_preset(preset, height, width, seed=0)
-            seconds, events = best_time(
-                lambda sim=sim, f=frames, t=times: sim.simulate(f, t), repeats, timer
-            )
-            fps = (n_frames - 1) / seconds
-            mevs = len(events) / seconds / 1e6
-            peer_cell = ratio_cell = "-"
-            if preset == "clean":
-                c_on, c_off = sim.thresholds
-                peer_s, peer = best_time(
-                    lambda f=frames, t=times, c_on=c_on, c_off=c_off: list(
-                        plain_esim(f, t, c_on, c_off)
-                    ),
-                    max(1, repeats - 1),
-                    timer,
+            for backend in BACKENDS:
+                sim = EventSimulator.from_preset(preset, height, width, seed=0, backend=backend)
+                sim.simulate(frames[:3], times[:3])  # warm (kernels loaded)
+                seconds, events = best_time(
+                    lambda sim=sim, f=frames, t=times: sim.simulate(f, t), repeats, timer
                 )
-                peer_fps = (n_frames - 1) / peer_s
-                assert abs(len(peer[0]) - len(events)) <= 0.01 * len(events), "peer disagrees"
-                peer_cell, ratio_cell = f"{peer_fps:.0f}", f"{fps / peer_fps:.1f}"
-            quoted_fps = quoted_mev = "-"
-            if (height, width) == (260, 346):
-                v2e_fps, v2e_mev = V2E_QUOTED[preset]
-                quoted_fps = f"{fps / v2e_fps:.1f}"
-                quoted_mev = f"{mevs / v2e_mev:.1f}" if v2e_mev else "-"
-            lines.append(
-                f"{height}x{width:<5} {preset:>12} {fps:9.0f} {mevs:7.2f} "
-                f"{len(events) / (n_frames - 1):9.0f} {peer_cell:>9} {ratio_cell:>7} "
-                f"{quoted_fps:>19} {quoted_mev:>21}"
-            )
-    lines += [
+                fps = (n_frames - 1) / seconds
+                mevs = len(events) / seconds / 1e6
+                if preset == "clean" and peer_fps is None:
+                    c_on, c_off = sim.thresholds
+                    peer_s, peer = best_time(
+                        lambda f=frames, t=times, c_on=c_on, c_off=c_off: list(
+                            plain_esim(f, t, c_on, c_off)
+                        ),
+                        max(1, repeats - 2),
+                        timer,
+                    )
+                    peer_fps = (n_frames - 1) / peer_s
+                    assert abs(len(peer[0]) - len(events)) <= 0.01 * len(events), "peer disagrees"
+                quoted_fps = quoted_mev = "-"
+                if (height, width) == (260, 346):
+                    v2e_fps, v2e_mev = V2E_QUOTED[preset]
+                    quoted_fps = f"{fps / v2e_fps:.1f}"
+                    quoted_mev = f"{mevs / v2e_mev:.1f}" if v2e_mev else "-"
+                peer_cell = f"{fps / peer_fps:.1f}" if preset == "clean" else "-"
+                rows.append(
+                    f"{height}x{width:<5} {preset:>12} {backend:>7} {fps:9.0f} {mevs:7.2f} "
+                    f"{len(events) / (n_frames - 1):9.0f} {peer_cell:>7} "
+                    f"{quoted_fps:>19} {quoted_mev:>21}"
+                )
+        rows.append(
+            f"{height}x{width:<5} {'clean':>12} {'peer':>7} {peer_fps:9.0f} "
+            f"{len(peer[0]) / peer_s / 1e6:7.2f} {len(peer[0]) / (n_frames - 1):9.0f} "
+            f"{'1.0':>7} {'-':>19} {'-':>21}"
+        )
+    lines = [
+        f"machine: {platform.machine()}, {os.cpu_count()} CPUs, load average {load_before:.1f} "
+        f"before / {_load():.1f} after, numpy {np.__version__}; {n_frames} frames per run "
+        f"({speed_px} px/frame), best of {repeats}, {timer_name} time, single-threaded",
+        f"numba first use (import + both kinds of settings, fresh process): {compiled_s:.1f} s "
+        f"compiling into an empty cache, {cached_s:.1f} s loading from the cache",
         "",
-        "peer: the plain numpy ESIM above (clean model: same thresholds, no noise or filter).",
-        "v2e (quoted, FACTS.md, 260x346 on this kind of 2-core machine, its own input): clean "
-        "308 frames/s and 5.4 Mev/s; command-line defaults 130 frames/s. Not run here.",
+        f"{'size':>9} {'preset':>12} {'backend':>7} {'frames/s':>9} {'Mev/s':>7} "
+        f"{'ev/frame':>9} {'x peer':>7} {'x v2e f/s (quoted)':>19} {'x v2e Mev/s (quoted)':>21}",
+        *rows,
+        "",
+        "peer: the plain numpy ESIM above, measured in this run (clean model: same thresholds,",
+        "no noise or filter). v2e: QUOTED, not run (not installable here): FACTS.md, 260x346 on",
+        "this kind of 2-core machine, its own input: clean 308 frames/s and 5.4 Mev/s (~17.5k",
+        "events/frame); command-line defaults 130 frames/s. 10x v2e = 3080 frames/s and 54 Mev/s.",
     ]
     return lines
 
@@ -146,7 +201,8 @@ def run(n_frames: int, repeats: int, timer_name: str = "cpu") -> list[str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=200)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--speed", type=float, default=2.5, help="texture motion, px/frame")
     parser.add_argument(
         "--timer",
         choices=sorted(TIMERS),
@@ -157,14 +213,15 @@ def main() -> None:
         "--write-doc", action="store_true", help="replace the results block of docs/simulator.md"
     )
     args = parser.parse_args()
-    lines = run(args.frames, args.repeats, args.timer)
+    lines = run(args.frames, args.repeats, args.timer, args.speed)
     text = "\n".join(lines)
     print(text)
     if args.write_doc:
         doc = DOC.read_text(encoding="utf-8")
         block = (
             "<!-- bench:start -->\n```\n$ uv run python benchmarks/bench_simulator.py "
-            f"--frames {args.frames} --repeats {args.repeats} --timer {args.timer} --write-doc\n"
+            f"--frames {args.frames} --repeats {args.repeats} --timer {args.timer} "
+            f"--speed {args.speed} --write-doc\n"
             f"{text}\n```\n"
             "<!-- bench:end -->"
         )

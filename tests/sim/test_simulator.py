@@ -291,8 +291,9 @@ def test_unknown_preset_lists_known():
         preset_config("clean", threshold_on=-0.1)
 
 
-def test_bad_inputs():
-    sim = EventSimulator.from_preset("clean", 3, 4)
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_bad_inputs(backend):
+    sim = EventSimulator.from_preset("clean", 3, 4, backend=backend)
     good = np.full((3, 3, 4), 0.5, dtype=np.float32)
     with pytest.raises(ShapeError, match=r"\(T, 3, 4\)"):
         sim.simulate(good[:, :, :3], _times(3))
@@ -310,7 +311,7 @@ def test_bad_inputs():
         sim.simulate(good * 3, _times(3))
     with pytest.raises(ShapeError, match="divide 8-bit"):
         sim.simulate(good.astype(np.uint8), _times(3))
-    fresh = EventSimulator.from_preset("clean", 3, 4)
+    fresh = EventSimulator.from_preset("clean", 3, 4, backend=backend)
     with pytest.raises(EventsError, match="reset"):
         fresh.step(good[0], 10)
     fresh.reset(good[0], 10)
@@ -318,3 +319,7 @@ def test_bad_inputs():
         fresh.step(good[1], 10)
     with pytest.raises(ShapeError, match=r"\(3, 4\)"):
         fresh.step(good[1, :2], 20)
+    with pytest.raises(ShapeError, match=r"frame must lie in \[0, 1\], got values in \[0.5, 3"):
+        fresh.step(good[1] * np.array([1, 1, 1, 6], np.float32), 20)
+    fresh.reset(good[0], 10)  # a rejected frame may have moved the state: reset restarts
+    assert len(fresh.step(good[1], 20)) == 0

@@ -50,12 +50,16 @@ def find_crossings(
             interval's start and end (float32), of each crossing pixel, in pixel order.
 
     Returns:
-        the number ``K`` of crossing pixels.
+        ``(K, in_range)``: the number of crossing pixels, and whether every ``x`` lies in
+        ``[0, 1]`` (false for NaN), checked here so the frame is read once.
     """
     one = np.float32(1.0)
+    zero = np.float32(0.0)
     n = 0
+    in_range = True
     for i in range(x.size):
         xi = x[i]
+        in_range &= (xi >= zero) & (xi <= one)
         lc = log_x[i] if xi >= knee else log_knee
         ln = lc + min(xi, knee) * log_slope
         l_old = log_state[i]
@@ -79,7 +83,7 @@ def find_crossings(
         d0_out[n] = d0
         d1_out[n] = diff
         n += (diff >= c_on[i]) | (diff <= -c_off[i])
-    return n
+    return n, in_range
 
 
 @numba.njit(cache=True, nogil=True)

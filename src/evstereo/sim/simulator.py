@@ -199,7 +199,8 @@ class EventSimulator:
         """
         if not self._started:
             raise EventsError("call reset(first_frame, t_us) before step(frame, t_us)")
-        frame = self._check_frame(frame, "frame")
+        # the numba kernel checks the values itself, during its pass
+        frame = self._check_frame(frame, "frame", values=self.backend == "numpy")
         if int(t_us) <= self._t_us:
             raise EventsError(f"frame times must increase: got t_us={int(t_us)} after {self._t_us}")
         return self._step(frame.reshape(-1), int(t_us))
@@ -227,7 +228,7 @@ class EventSimulator:
                 f"frames must have shape (T, {self.height}, {self.width}), got {frames.shape}"
             )
         times = _check_times(times_us, len(frames))
-        self._check_values(frames, "frames")
+        self._check_values(frames, "frames", values=self.backend == "numpy")  # numba: per frame
         if frames.dtype != np.float32:
             frames = frames.astype(np.float32)
         self.reset(frames[0], int(times[0]))
@@ -507,11 +508,14 @@ class EventSimulator:
         if self._has_leak:
             self._leak_s += dt_s
             rebase = self._leak_s > _REBASE_LEAK_S
-        k = kernels.find_crossings(
+        k, in_range = kernels.find_crossings(
             x, s.log1, self._log_knee, self._log, self._ref, self._c_on, self._c_off,
             self._leak_slope, self._knee, self._log_slope, c.cutoff_hz > 0, *gains,
             self._has_leak, leak_old, np.float32(self._leak_s), rebase, s.cand, s.d0, s.d1,
         )  # fmt: skip
+        if not in_range:  # the state moved already: the stream must be reset
+            self._started = False
+            self._check_values(x, "frame")  # raises ShapeError, naming the values
         n_out = self._emit_numba(k, period, t0, dt_us)
         if rebase:
             self._leak_s = 0.0
@@ -532,17 +536,18 @@ class EventSimulator:
             order = np.argsort(s.off[:n], kind="stable")
             kernels.gather_events(s.xy, s.off, s.pol, order, n, t0, *out, base)
 
-    def _check_frame(self, frame: np.ndarray, name: str) -> np.ndarray:
+    def _check_frame(self, frame: np.ndarray, name: str, values: bool = True) -> np.ndarray:
         frame = np.asarray(frame)
         if frame.shape != (self.height, self.width):
             raise ShapeError(
                 f"{name} must have shape ({self.height}, {self.width}), got {frame.shape}"
             )
-        self._check_values(frame, name)
+        self._check_values(frame, name, values)
         return frame.astype(np.float32, copy=False)
 
     @staticmethod
-    def _check_values(frames: np.ndarray, name: str) -> None:
+    def _check_values(frames: np.ndarray, name: str, values: bool = True) -> None:
+        """dtype and size of ``frames``; with ``values``, also that they lie in [0, 1]."""
         if frames.dtype.kind != "f":
             raise ShapeError(
                 f"{name} must be float linear intensity in [0, 1], got dtype {frames.dtype}"
@@ -550,6 +555,8 @@ class EventSimulator:
             )
         if frames.size == 0:
             raise ShapeError(f"{name} is empty (shape {frames.shape})")
+        if not values:
+            return
         low, high = frames.min(), frames.max()
         if not (low >= 0 and high <= 1):  # also false for NaN
             if np.isnan(frames).any():
