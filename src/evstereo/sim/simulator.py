@@ -443,23 +443,22 @@ class EventSimulator:
 
     def _simulate_numba(self, frames: np.ndarray, times: np.ndarray) -> Events:
         """The frames after the first (the stream is reset), each interval sorted straight into
-        output arrays sized from the first interval's count (large ``np.empty`` arrays get
-        huge pages, so few page faults), doubled when they fill."""
+        the output arrays. They are allocated at twice the count extrapolated from the events so
+        far (``np.empty`` only reserves address space, and large arrays get huge pages),
+        regrown when full, and shrunk in place at the end (``ndarray.resize``: no copy)."""
         out, total = _event_arrays(0), 0
         for i in range(1, len(frames)):
             n, t0, dt_us = self._events_numba(frames[i].reshape(-1), int(times[i]))
             if total + n > out[0].size:
-                guess = (total + n) * (len(frames) - 1) // i + (total + n) // 8
+                guess = 2 * (total + n) * (len(frames) - 1) // i
                 cap = max(2 * out[0].size, guess, 1 << 16)
                 out = tuple(_grown(a, total, cap) for a in out)
             self._sort_numba(n, t0, dt_us, out, total)
             total += n
         if total == 0:
             return self._empty
-        if total < out[0].size // 2:  # do not keep much more memory than needed
-            out = tuple(a[:total].copy() for a in out)
-        else:
-            out = tuple(a[:total] for a in out)
+        for a in out:
+            a.resize(total, refcheck=False)  # owned, unshared arrays
         return _trusted(*out, self.height, self.width)
 
     def _events_numba(self, x: np.ndarray, t_us: int) -> tuple[int, int, int]:
