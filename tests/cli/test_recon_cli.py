@@ -1,0 +1,143 @@
+"""Tests of ``evstereo train-recon``, ``evstereo eval recon`` and ``evstereo reconstruct``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import torch
+
+from evstereo.cli import main
+from evstereo.events import Events
+from evstereo.events.io.dsec import write_dsec_events
+from evstereo.recon.weights import read_card, shipped_weights_path
+from evstereo.viz import read_png
+
+HEIGHT, WIDTH, FRAMES = 16, 24, 5
+
+
+def write_tiny_set(root: Path, sequences: int = 2, seed: int = 0) -> Path:
+    """A data set in the layout of ``evstereo simulate``: random events, a gradient target."""
+    rng = np.random.default_rng(seed)
+    root.mkdir(parents=True, exist_ok=True)
+    entries = []
+    for i in range(sequences):
+        frame_t = 10_000 + 20_000 * np.arange(FRAMES, dtype=np.int64)
+        gray = np.linspace(0.1, 0.9, WIDTH, dtype=np.float32)[None, None, :] + np.zeros(
+            (FRAMES, HEIGHT, 1), np.float32
+        )
+        n = 2000
+        events = Events(
+            x=rng.integers(0, WIDTH, n).astype(np.uint16),
+            y=rng.integers(0, HEIGHT, n).astype(np.uint16),
+            t=np.sort(rng.integers(0, int(frame_t[-1]), n)).astype(np.int64),
+            p=rng.choice(np.array([-1, 1], np.int8), n),
+            height=HEIGHT,
+            width=WIDTH,
+        )
+        name = f"seq_{i:05d}.h5"
+        with h5py.File(root / name, "w") as f:
+            write_dsec_events(f, events, t_offset_us=0, compression=None)
+            f.create_dataset("frame_t_us", data=frame_t)
+            f.create_dataset("right/gray", data=gray)
+            f.attrs["height"], f.attrs["width"] = HEIGHT, WIDTH
+        entries.append({"file": name, "frames": FRAMES})
+    (root / "index.json").write_text(json.dumps({"sequences": entries}))
+    return root
+
+
+@pytest.fixture(scope="module")
+def tiny_set(tmp_path_factory) -> Path:
+    return write_tiny_set(tmp_path_factory.mktemp("recon-cli") / "tiny")
+
+
+@pytest.fixture
+def one_thread():
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(previous)
+
+
+def _write_config(path: Path, data: Path) -> Path:
+    path.write_text(
+        "\n".join(
+            [
+                "name: cli-tiny",
+                "model: configs/recon/firenet.yaml",
+                "model_overrides: [base_channels=4]",
+                f"train_dirs: [{data}]",
+                "crop: [8, 16]",
+                "frame_strides: [1]",
+                "batch_size: 1",
+                "chunk_length: 2",
+                "chunks_per_clip: 1",
+                "steps: 2",
+                "checkpoint_every: 1",
+                "log_every: 1",
+                "threads: 1",
+            ]
+        )
+        + "\n"
+    )
+    return path
+
+
+def test_train_recon_eval_and_reconstruct(tiny_set, tmp_path, capsys, one_thread):
+    config = _write_config(tmp_path / "train.yaml", tiny_set)
+    run = tmp_path / "run"
+    assert main(["train-recon", "--config", str(config), "--out", str(run)]) == 0
+    assert "2 steps" in capsys.readouterr().out
+    weights = run / "model.safetensors"
+    assert read_card(weights)["architecture"]["base_channels"] == 4
+    # resume to more steps through --set
+    args = ["train-recon", "--config", str(config), "--out", str(run), "--resume"]
+    assert main([*args, "--set", "steps=3"]) == 0
+    assert "resumed at step 2" in capsys.readouterr().out
+
+    out_json = tmp_path / "eval.json"
+    args = ["eval", "recon", "--model", str(weights), "--data", str(tiny_set)]
+    assert main([*args, "--json", str(out_json)]) == 0
+    summary = json.loads(out_json.read_text())
+    assert {"ssim", "mse", "ssim_affine", "mse_affine", "frames", "per_sequence"} <= set(summary)
+    assert summary["frames"] == 2 * FRAMES and 0 <= summary["mse"] <= 1
+    assert "SSIM" in capsys.readouterr().out
+
+    frames = tmp_path / "frames"
+    args = ["reconstruct", str(tiny_set / "seq_00000.h5"), "--model", str(weights)]
+    assert main([*args, "--out", str(frames), "--fps", "100"]) == 0
+    pngs = sorted(frames.glob("frame_*.png"))
+    assert pngs[0].name == "frame_000000.png" and len(pngs) == 8  # 90 ms at 10 ms
+    assert read_png(pngs[0]).shape[:2] == (HEIGHT, WIDTH)
+    assert (frames / "contact_sheet.png").is_file()
+
+
+def test_cli_errors(tiny_set, tmp_path, capsys):
+    assert main(["train-recon"]) == 2
+    assert "give --config" in capsys.readouterr().err
+    args = ["reconstruct", str(tiny_set / "seq_00000.h5"), "--model", "filter"]
+    assert main([*args, "--out", str(tmp_path), "--fps", "10", "--window-ms", "5"]) == 2
+    assert "not both" in capsys.readouterr().err
+    assert main(["eval", "recon", "--model", "nope", "--data", str(tiny_set)]) == 2
+    assert "unknown model 'nope'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("model", ["filter", "firenet"])
+def test_reconstruct_real_recording(shared_data, tmp_path, model, one_thread):
+    source = shared_data / "real-events" / "sample.aedat4"
+    if not source.is_file():
+        pytest.skip(f"{source} is absent")
+    pytest.importorskip("aedat", reason="aedat (the 'formats' extra) is not installed")
+    if model != "filter" and not shipped_weights_path(model).is_file():
+        pytest.skip(f"no shipped {model} weights in this copy")
+    out = tmp_path / model
+    assert main(["reconstruct", str(source), "--model", model, "--out", str(out),
+                 "--window-ms", "100"]) == 0  # fmt: skip
+    frames = np.stack([read_png(p) for p in sorted(out.glob("frame_*.png"))]).astype(float)
+    assert frames.shape[0] == 5 and frames.shape[1:3] == (240, 320)
+    assert np.isfinite(frames).all()
+    assert frames[-1].std() > 1.0  # not a constant image
+    assert (out / "contact_sheet.png").stat().st_size > 0
