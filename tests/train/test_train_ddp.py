@@ -15,7 +15,7 @@ import pytest
 import torch
 import torch.multiprocessing as mp
 import yaml
-from train_helpers import tiny_config
+from train_helpers import tiny_config, tiny_model
 
 from evstereo.config import to_dict
 from evstereo.train import (
@@ -50,22 +50,34 @@ def _worker(rank: int, world: int, port: int, config: TrainConfig, out: Path) ->
         }
     )
     seen: list[list[str]] = []
-    real = stereo_steps.supervised_step
+    name = "supervised_step" if config.mode == "supervised" else "self_supervised_step"
+    real = getattr(stereo_steps, name)
 
     def spy(net, left, right, batch, *args, **kwargs):
         names = zip(batch["sequence"], batch["frame_index"].tolist(), strict=True)
         seen.append([f"{s}/{k}" for s, k in names])
         return real(net, left, right, batch, *args, **kwargs)
 
-    stereo_steps.supervised_step = spy  # this forked process only
+    setattr(stereo_steps, name, spy)  # in this forked process only
     result = train(config)
     checksum = float(sum(p.detach().double().sum() for p in result.net.parameters()))
     (out / f"rank{rank}.json").write_text(json.dumps({"checksum": checksum, "seen": seen}))
 
 
 @pytest.mark.skipif("fork" not in mp.get_all_start_methods(), reason="needs the fork start method")
-def test_two_forked_processes_train_one_model(tiny_data, tmp_path):
-    cfg = tiny_config(tiny_data, tmp_path / "run", steps=2, checkpoint_every=1, data={"crop": None})
+@pytest.mark.parametrize("mode", ["supervised", "self_supervised"])
+def test_two_forked_processes_train_one_model(tiny_data, tmp_path, mode):
+    changes = {"steps": 2, "checkpoint_every": 1}
+    if mode == "self_supervised":  # all four terms in step 2: six passes through DDP
+        changes.update(
+            mode=mode,
+            model=tiny_model("voxel", 5, feature_sharing="modality_specific"),
+            loss={"ramp_start_step": 1},
+        )
+    right = "gray" if mode == "supervised" else "voxel"
+    cfg = tiny_config(
+        tiny_data, tmp_path / "run", data={"crop": None, "right_input": right}, **changes
+    )
     mp.start_processes(
         _worker,
         args=(2, _free_port(), cfg, tmp_path),

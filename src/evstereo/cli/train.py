@@ -40,7 +40,7 @@ def train(
     """Train a stereo net; writes checkpoint.pt, metrics.jsonl, model.safetensors + model.json.
 
     Launch on several GPUs (or CPU processes) with
-    `torchrun --nproc_per_node K -m evstereo train --config ...`.
+    `torchrun --nproc_per_node K -m evstereo.train --config ...`.
     """
     import shlex
     import sys

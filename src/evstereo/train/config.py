@@ -205,7 +205,11 @@ class TrainConfig:
         tensorboard: write TensorBoard scalars when tensorboard is installed
             (``metrics.jsonl`` is written always).
         progress: show a progress bar (on a terminal only).
-        find_unused_parameters: passed to DistributedDataParallel.
+        find_unused_parameters: passed to DistributedDataParallel. Keep it true for nets with
+            parameters that take no part in the loss (the AANet-style net's last fusion
+            computes coarse outputs it never uses): without it DDP silently skips the
+            all-reduce of their gradient buckets and the replicas drift apart (the loop checks
+            they agree after step 1 and at every checkpoint, and stops if not).
     """
 
     data: DataConfig
@@ -227,7 +231,7 @@ class TrainConfig:
     log_dir: Path | None = None
     tensorboard: bool = True
     progress: bool = True
-    find_unused_parameters: bool = False
+    find_unused_parameters: bool = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "model", _resolve_model(self.model))

@@ -342,6 +342,8 @@ def _run(
                 logger.log(step, "val", metrics)
             if step % config.checkpoint_every == 0 or step == config.steps:
                 write_checkpoint(step)
+            elif ctx.distributed and step == start + 1:
+                check_replicas(net, ctx, step)
     logger.close()
     # -- final weights ------------------------------------------------------------------------
     weights = run_dir / WEIGHTS_NAME
