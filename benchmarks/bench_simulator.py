@@ -5,9 +5,10 @@ installable here: `uv pip install v2e` finds no such package in the registry).
 Run: ``uv run python benchmarks/bench_simulator.py [--frames 200] [--repeats 5] [--write-doc]``
 
 The input is a smooth random multi-scale texture translating by ``--speed`` px per frame
-(default 2.5 right, 1 down; 1 kHz frames), sampled inside a larger texture so no border enters
-the view. At 260x346 it gives about 17.5k events per frame with the ``clean`` preset, the rate
-of v2e's quoted measurement (5.4 Mev/s at 308 frames/s). Timings are the best of ``--repeats``
+(default 2.5 right, 1 down; 1 kHz frames) with standard deviation ``--contrast`` (0.12),
+sampled inside a larger texture so no border enters the view. At 260x346 it gives about 17.5k
+events per frame with the ``clean`` preset, the rate of v2e's quoted measurement (5.4 Mev/s at
+308 frames/s). Timings are the best of ``--repeats``
 runs, CPU time of this process by default (the machine is shared; ``--timer wall`` for wall
 clock); the load average is printed before and after. The numba kernels' first-call compile
 time is measured in a subprocess with an empty cache.
@@ -36,17 +37,25 @@ DOC = Path(__file__).resolve().parents[1] / "docs" / "simulator.md"
 
 
 def moving_texture(
-    height: int, width: int, frames: int, speed_px: float = 2.5, seed: int = 0
+    height: int,
+    width: int,
+    frames: int,
+    speed_px: float = 2.5,
+    contrast: float = 0.12,
+    seed: int = 0,
 ) -> np.ndarray:
-    """``(T, H, W)`` float32 in [0.05, 0.95]: a multi-scale texture moving ``speed_px`` per
-    frame to the right and ``0.4 speed_px`` down, always sampled inside the texture."""
+    """``(T, H, W)`` float32 in [0.05, 0.95]: a multi-scale texture (mean 0.5, standard
+    deviation ``contrast``) moving ``speed_px`` per frame to the right and ``0.4 speed_px``
+    down, always sampled inside the texture."""
     rng = np.random.default_rng(seed)
     pad = int(np.ceil(speed_px * frames)) + 16
     big = np.zeros((height + pad, width + pad), np.float32)
     for sigma, weight in ((1.5, 0.3), (4.0, 0.5), (12.0, 0.8)):
         layer = cv2.GaussianBlur(rng.random(big.shape).astype(np.float32), (0, 0), sigma)
         big += weight * (layer - layer.mean()) / layer.std()
-    big = 0.05 + 0.9 * (big - big.min()) / (big.max() - big.min())
+    # contrast by the standard deviation, not the range: the same statistics (and event
+    # rate) whatever the texture's size, i.e. the number of frames
+    big = np.clip(0.5 + contrast * big / big.std(), 0.05, 0.95)
     out = np.empty((frames, height, width), np.float32)
     for i in range(frames):
         m = np.float32([[1, 0, -(8 + speed_px * i)], [0, 1, -(8 + 0.4 * speed_px * i)]])
@@ -134,13 +143,19 @@ def _load() -> float:
     return os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
 
 
-def run(n_frames: int, repeats: int, timer_name: str = "cpu", speed_px: float = 2.5) -> list[str]:
+def run(
+    n_frames: int,
+    repeats: int,
+    timer_name: str = "cpu",
+    speed_px: float = 2.5,
+    contrast: float = 0.12,
+) -> list[str]:
     timer = TIMERS[timer_name]
     load_before = _load()
     compiled_s, cached_s = compile_seconds()
-    rows = []
+    rows, goal = [], None
     for height, width in ((260, 346), (128, 160)):
-        frames = moving_texture(height, width, n_frames, speed_px)
+        frames = moving_texture(height, width, n_frames, speed_px, contrast)
         times = np.arange(n_frames, dtype=np.int64) * 1000
         peer_fps = None
         for preset in ("clean", "v2e_default"):
@@ -168,6 +183,8 @@ def run(n_frames: int, repeats: int, timer_name: str = "cpu", speed_px: float = 
                     v2e_fps, v2e_mev = V2E_QUOTED[preset]
                     quoted_fps = f"{fps / v2e_fps:.1f}"
                     quoted_mev = f"{mevs / v2e_mev:.1f}" if v2e_mev else "-"
+                    if preset == "clean" and backend == "numba":
+                        goal = (fps / v2e_fps, mevs / v2e_mev)
                 peer_cell = f"{fps / peer_fps:.1f}" if preset == "clean" else "-"
                 rows.append(
                     f"{height}x{width:<5} {preset:>12} {backend:>7} {fps:9.0f} {mevs:7.2f} "
@@ -182,7 +199,7 @@ def run(n_frames: int, repeats: int, timer_name: str = "cpu", speed_px: float = 
     lines = [
         f"machine: {platform.machine()}, {os.cpu_count()} CPUs, load average {load_before:.1f} "
         f"before / {_load():.1f} after, numpy {np.__version__}; {n_frames} frames per run "
-        f"({speed_px} px/frame), best of {repeats}, {timer_name} time, single-threaded",
+        f"({speed_px} px/frame, contrast {contrast}), best of {repeats}, {timer_name} time, single-threaded",
         f"numba first use (import + both kinds of settings, fresh process): {compiled_s:.1f} s "
         f"compiling into an empty cache, {cached_s:.1f} s loading from the cache",
         "",
@@ -194,6 +211,10 @@ def run(n_frames: int, repeats: int, timer_name: str = "cpu", speed_px: float = 
         "no noise or filter). v2e: QUOTED, not run (not installable here): FACTS.md, 260x346 on",
         "this kind of 2-core machine, its own input: clean 308 frames/s and 5.4 Mev/s (~17.5k",
         "events/frame); command-line defaults 130 frames/s. 10x v2e = 3080 frames/s and 54 Mev/s.",
+        f"goal 10x v2e (clean, 260x346, numba, against the quoted figures): {goal[0]:.1f}x "
+        f"frames/s, {goal[1]:.1f}x Mev/s -> "
+        + ("reached" if min(goal) >= 10 else "NOT reached")
+        + " in this run",
     ]
     return lines
 
@@ -203,6 +224,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=200)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--speed", type=float, default=2.5, help="texture motion, px/frame")
+    parser.add_argument("--contrast", type=float, default=0.12, help="texture std (0..1 scale)")
     parser.add_argument(
         "--timer",
         choices=sorted(TIMERS),
@@ -213,7 +235,7 @@ def main() -> None:
         "--write-doc", action="store_true", help="replace the results block of docs/simulator.md"
     )
     args = parser.parse_args()
-    lines = run(args.frames, args.repeats, args.timer, args.speed)
+    lines = run(args.frames, args.repeats, args.timer, args.speed, args.contrast)
     text = "\n".join(lines)
     print(text)
     if args.write_doc:
@@ -221,7 +243,7 @@ def main() -> None:
         block = (
             "<!-- bench:start -->\n```\n$ uv run python benchmarks/bench_simulator.py "
             f"--frames {args.frames} --repeats {args.repeats} --timer {args.timer} "
-            f"--speed {args.speed} --write-doc\n"
+            f"--speed {args.speed} --contrast {args.contrast} --write-doc\n"
             f"{text}\n```\n"
             "<!-- bench:end -->"
         )
