@@ -146,6 +146,13 @@ def filter_events_step(rng: np.random.Generator) -> Callable[[int], object]:
     return step
 
 
+def wait_for_quiet(max_load: float, timeout_s: float) -> None:
+    """Poll the 1-minute load average until it falls below ``max_load`` (or time runs out)."""
+    deadline = time.monotonic() + timeout_s
+    while os.getloadavg()[0] >= max_load and time.monotonic() < deadline:
+        time.sleep(10)
+
+
 def run(threads: int, steps: int, repeats: int, jit: bool) -> list[str]:
     torch.set_num_threads(threads)
     rng = np.random.default_rng(0)
@@ -207,8 +214,18 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20, help="frames per timed run")
     parser.add_argument("--repeats", type=int, default=5, help="timed runs per reconstructor")
     parser.add_argument("--no-jit", action="store_true", help="skip the traced-net rows")
+    parser.add_argument(
+        "--wait-quiet",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="first wait up to this long for the 1-minute load average to drop below --max-load",
+    )
+    parser.add_argument("--max-load", type=float, default=1.0)
     parser.add_argument("--write-docs", action="store_true", help=f"update {DOC.name}")
     args = parser.parse_args()
+    if args.wait_quiet > 0:
+        wait_for_quiet(args.max_load, args.wait_quiet)
     lines = run(args.threads, args.steps, args.repeats, jit=not args.no_jit)
     print("\n".join(lines))
     if args.write_docs:

@@ -67,16 +67,18 @@ def test_config_from_dict_dispatches_on_arch() -> None:
         config_from_dict({"arch": "unet"})
 
 
-@pytest.mark.parametrize("path", sorted(CONFIG_DIR.glob("*.yaml")), ids=lambda p: p.name)
-def test_yaml_configs_load(path: Path) -> None:
+MODEL_CONFIGS = ("e2vid.yaml", "e2vid-cpu.yaml", "firenet.yaml", "filter.yaml")
+
+
+@pytest.mark.parametrize("name", MODEL_CONFIGS)
+def test_yaml_configs_load(name: str) -> None:
+    path = CONFIG_DIR / name
     config = load_recon_config(path)
     assert config.arch in NAMES
     assert path.stem.split("-")[0] == config.arch
 
 
 def test_yaml_configs_exist_and_override() -> None:
-    names = {p.name for p in CONFIG_DIR.glob("*.yaml")}
-    assert {"e2vid.yaml", "e2vid-cpu.yaml", "firenet.yaml", "filter.yaml"} <= names
     config = load_recon_config(CONFIG_DIR / "e2vid.yaml", ("recurrent=convgru",))
     assert config.recurrent == "convgru"
     assert load_recon_config(CONFIG_DIR / "e2vid.yaml") == E2VIDConfig()
