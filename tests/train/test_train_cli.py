@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import json
 
+import pytest
 import yaml
-from train_helpers import tiny_config
+from tests.train.train_helpers import tiny_config
 
 from evstereo.cli import main
 from evstereo.config import to_dict
+
+pytest_plugins = ["tests.train.train_helpers"]
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def _config_file(tmp_path, tiny_data, **changes):

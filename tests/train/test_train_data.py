@@ -19,6 +19,9 @@ from evstereo.train.data import (
     to_gray,
 )
 
+pytest_plugins = ["tests.train.train_helpers"]
+pytestmark = pytest.mark.usefixtures("one_thread")
+
 
 @settings(max_examples=30, deadline=None)
 @given(

@@ -15,7 +15,7 @@ import pytest
 import torch
 import torch.multiprocessing as mp
 import yaml
-from train_helpers import tiny_config, tiny_model
+from tests.train.train_helpers import tiny_config, tiny_model
 
 from evstereo.config import to_dict
 from evstereo.train import (
@@ -28,9 +28,11 @@ from evstereo.train import (
 )
 from evstereo.train.logging import read_metrics
 
-pytestmark = pytest.mark.skipif(
-    not torch.distributed.is_available(), reason="torch.distributed is absent"
-)
+pytest_plugins = ["tests.train.train_helpers"]
+pytestmark = [
+    pytest.mark.usefixtures("one_thread"),
+    pytest.mark.skipif(not torch.distributed.is_available(), reason="torch.distributed is absent"),
+]
 
 
 def _free_port() -> int:

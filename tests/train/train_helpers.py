@@ -1,12 +1,23 @@
-"""Tiny run configs of the training tests (imported by name: ``from train_helpers import ...``)."""
+"""Fixtures and tiny run configs of the training tests.
+
+Each test module loads this file as a plugin (``pytest_plugins = ["tests.train.train_helpers"]``) and asks
+for ``one_thread`` with ``pytestmark``; the fixtures live here rather than in a ``conftest.py``
+because several test folders import helpers with ``from conftest import ...``, which one more
+module named ``conftest`` could shadow.
+"""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
+import pytest
+
 from evstereo.config import from_dict
 from evstereo.train import TrainConfig
+
+os.environ.setdefault("EVSTEREO_NO_PROGRESS", "1")
 
 
 def tiny_model(right_kind: str = "image", right_channels: int = 1, **changes: Any) -> dict:
@@ -58,3 +69,34 @@ def tiny_config(data_dir: Path, out_dir: Path, **changes: Any) -> TrainConfig:
         else:
             base[key] = value
     return from_dict(TrainConfig, base)
+
+
+@pytest.fixture(scope="session")
+def tiny_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """2 sequences x 3 frames at 32x48 (6 samples), generated once per session."""
+    from evstereo.sim.dataset import SimConfig, generate_dataset
+
+    out = tmp_path_factory.mktemp("tiny_stereo")
+    config = SimConfig(
+        name="tiny",
+        family="pretrain",
+        sequences=2,
+        frames=3,
+        height=32,
+        width=48,
+        seed=5,
+        preview=False,
+    )
+    generate_dataset(config, out)
+    return out
+
+
+@pytest.fixture
+def one_thread():
+    """Tiny nets on a loaded 2-core machine run ~20x faster on one thread; restored after."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
