@@ -1,0 +1,40 @@
+# Table 1 row 'voxel-gd+sm*': the right voxel grid fed straight to the stereo net (no
+# reconstruction; the paper's alternative framework), self-supervised L_gd + L_sm only, features
+# split per modality from the pre-trained shared net (the paper's '*'). Never reads ground truth
+# for training (val_dir only feeds the logged validation curve).
+#   uv run evstereo train --config configs/table1/voxel-gd+sm-star.yaml \
+#       --out /work/runs/table1/voxel-gd+sm-star
+name: table1-voxel-gd+sm-star
+mode: self_supervised
+data:
+  train_dir: /work/datasets/synth-target-train-small
+  val_dir: /work/datasets/synth-target-test
+  val_max_samples: 16
+  right_input: voxel
+  num_bins: 5
+  window_ms: 50.0
+  crop: [96, 128]
+  batch_size: 4
+  workers: 0
+init_from:
+  path: /work/runs/table1/pretrain/model.safetensors
+  split_features: true
+loss:
+  weight_gd: 1.0
+  weight_sm: 0.1
+  weight_cc: 0.0
+  weight_itn: 0.0
+  rho: 1.0
+  scales: [1, 2, 4]
+optimizer:
+  lr: 0.0002
+  grad_clip: 10.0
+steps: 600
+checkpoint_every: 100
+eval_every: 100
+log_every: 20
+seed: 0
+device: cpu
+threads: 1
+tensorboard: false
+progress: false

@@ -1,0 +1,41 @@
+# Table 1 row 'voxel*': the right voxel grid fed straight to the stereo net, all four
+# self-supervised losses, features per modality. Warm start: the final weights of the
+# 'voxel-gd+sm*' run (its L_gd + L_sm warm-up), then L_cc and L_itn ramped in from 0 to the paper's
+# weights over 100 steps. Never reads ground truth for training.
+#   uv run evstereo train --config configs/table1/voxel-star.yaml --out /work/runs/table1/voxel-star
+name: table1-voxel-star
+mode: self_supervised
+data:
+  train_dir: /work/datasets/synth-target-train-small
+  val_dir: /work/datasets/synth-target-test
+  val_max_samples: 16
+  right_input: voxel
+  num_bins: 5
+  window_ms: 50.0
+  crop: [96, 128]
+  batch_size: 4
+  workers: 0
+init_from:
+  path: /work/runs/table1/voxel-gd+sm-star/model.safetensors
+  split_features: false
+loss:
+  weight_gd: 1.0
+  weight_sm: 0.1
+  weight_cc: 0.025
+  weight_itn: 0.005
+  rho: 1.0
+  scales: [1, 2, 4]
+  ramp_start_step: 0
+  ramp_steps: 100
+optimizer:
+  lr: 0.0001
+  grad_clip: 10.0
+steps: 250
+checkpoint_every: 50
+eval_every: 50
+log_every: 10
+seed: 0
+device: cpu
+threads: 1
+tensorboard: false
+progress: false

@@ -1,0 +1,578 @@
+"""Collect the Table 1 ablation (CPU scale) and write docs/results/table1.json, table1.md and the
+convergence curves under docs/images/table1/.
+
+    uv run python scripts/results_table1.py [--runs /work/runs/table1] \
+        [--data /work/datasets/synth-target-test] [--refresh]
+
+For every row config present under configs/table1/ (one YAML per row, see ROWS) it finds the run
+folder ``<runs>/<stem>``, evaluates the run's final weights on the test set with
+:func:`evstereo.eval.stereo_eval.evaluate_stereo` (cached beside the weights in
+``eval-table1.json``, keyed by the weights' SHA-256; ``--refresh`` re-evaluates), measures the
+predicted disparity range against the ground truth's, and reads the training time from the run's
+``metrics.jsonl``. Baseline rows (no training) evaluate the pre-trained weights with the row's
+reconstruction as the right input. A row whose run is missing or unfinished is listed as
+"not run" with the reason; no figure is ever filled in by hand. The ``sgbm`` row comes from
+docs/results/sgbm.json (voxel input); the paper's figures are a separate reference table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import os
+import shlex
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
+
+from evstereo.fileio import atomic_path, write_text_atomic  # noqa: E402
+
+CONFIG_DIR = ROOT / "configs" / "table1"
+JSON_OUT = ROOT / "docs" / "results" / "table1.json"
+MD_OUT = ROOT / "docs" / "results" / "table1.md"
+IMAGES = ROOT / "docs" / "images" / "table1"
+SGBM_JSON = ROOT / "docs" / "results" / "sgbm.json"
+EVAL_CACHE = "eval-table1.json"
+
+
+@dataclass(frozen=True)
+class Row:
+    """One row of the ablation: its config stem and what it is."""
+
+    stem: str
+    name: str
+    recon: str
+    features: str
+    losses: str
+    kind: str  # "train" (a run folder) or "baseline" (pre-trained weights, no training)
+    about: str
+    needs_recon: str | None = None  # shipped reconstruction weights the row needs
+
+
+ROWS: tuple[Row, ...] = (
+    Row(
+        "baseline",
+        "baseline",
+        "firenet",
+        "shared",
+        "none (pre-trained only)",
+        "baseline",
+        "FireNet reconstruction + pre-trained intensity-intensity AANet, no fine-tuning",
+        "firenet",
+    ),
+    Row(
+        "baseline-filter",
+        "baseline-filter",
+        "filter",
+        "shared",
+        "none (pre-trained only)",
+        "baseline",
+        "extra: non-learned filter reconstruction + pre-trained AANet, no fine-tuning",
+    ),
+    Row(
+        "gd+sm-star",
+        "gd+sm*",
+        "firenet",
+        "modality_specific",
+        "gd+sm",
+        "train",
+        "FireNet + AANet, self-supervised L_gd + L_sm, features split per modality",
+        "firenet",
+    ),
+    Row(
+        "all",
+        "all",
+        "firenet",
+        "shared",
+        "gd+sm+cc+itn",
+        "train",
+        "FireNet + AANet, all four losses, shared features",
+        "firenet",
+    ),
+    Row(
+        "all-star",
+        "all*",
+        "firenet",
+        "modality_specific",
+        "gd+sm+cc+itn",
+        "train",
+        "FireNet + AANet, all four losses, features per modality (warm start from gd+sm*)",
+        "firenet",
+    ),
+    Row(
+        "voxel-gd+sm-star",
+        "voxel-gd+sm*",
+        "none",
+        "modality_specific",
+        "gd+sm",
+        "train",
+        "voxel grid fed directly + AANet, L_gd + L_sm, features per modality",
+    ),
+    Row(
+        "voxel-star",
+        "voxel*",
+        "none",
+        "modality_specific",
+        "gd+sm+cc+itn",
+        "train",
+        "voxel grid fed directly + AANet, all four losses (warm start from voxel-gd+sm*)",
+    ),
+    Row(
+        "upper",
+        "upper",
+        "none",
+        "shared",
+        "supervised (ground truth)",
+        "train",
+        "upper bound: gray-gray input, fine-tuned with ground truth on the target train split",
+    ),
+    Row(
+        "pretrain",
+        "pretrain",
+        "none",
+        "shared",
+        "supervised (ground truth, pretrain set)",
+        "train",
+        "extra: the pre-trained net itself on gray-gray input (stage 1, no target data)",
+    ),
+)
+
+# The paper's Table 1 (synthetic; EPE / >1 / >3 / >5), a reference only (/work/shared/FACTS.md).
+PAPER = (
+    ("upper bound (DeepPruner, both views intensity)", "0.712 / 0.123 / 0.027 / 0.015"),
+    ("baselines (reconstruction + pre-trained stereo)", "EPE 4.8-10.3"),
+    ("L_gd + L_sm, per-modality features", "EPE 1.32-1.59"),
+    ("all losses, shared features", "EPE 1.57-1.99"),
+    ("all losses, per-modality: FireNet + AANet", "EPE 1.201"),
+    ("all losses, per-modality: E2VID + AANet", "EPE 1.101"),
+    ("all losses, per-modality: FireNet + DeepPruner", "EPE 0.971"),
+    ("all losses, per-modality: E2VID + DeepPruner", "0.913 / 0.289 / 0.074 / 0.042"),
+    ("Monodepth2", "EPE 8.849"),
+)
+
+
+# -- helpers ---------------------------------------------------------------------------------------
+def sha256(path: Path) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def read_metrics(run_dir: Path) -> list[dict[str, Any]]:
+    """The JSON lines of ``run_dir/metrics.jsonl`` (empty when absent)."""
+    path = run_dir / "metrics.jsonl"
+    if not path.is_file():
+        return []
+    return [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines() if line]
+
+
+def train_minutes(lines: list[dict[str, Any]]) -> float | None:
+    """Wall minutes of a run: the sum of the train lines' ``seconds`` (evaluations included)."""
+    seconds = [float(x["seconds"]) for x in lines if x.get("kind") == "train" and "seconds" in x]
+    return round(sum(seconds) / 60.0, 2) if seconds else None
+
+
+def finite(x: Any) -> float | None:
+    """``x`` as a float, None when missing or not finite."""
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def train_command(stem: str, runs: Path) -> str:
+    """The command line that trains row ``stem``."""
+    return shlex.join(
+        [
+            "uv",
+            "run",
+            "evstereo",
+            "train",
+            "--config",
+            f"configs/table1/{stem}.yaml",
+            "--out",
+            str(runs / stem),
+        ]
+    )
+
+
+# -- evaluation ------------------------------------------------------------------------------------
+def make_recording_pipeline(pipe: Any, frames_for_range: int) -> Any:
+    """A copy of ``pipe`` that keeps prediction and ground-truth statistics while it evaluates.
+
+    The statistics (valid ground-truth pixels only) are the disparity range check of FACTS:
+    mean and standard deviation of predicted and true disparity.
+    """
+    from evstereo.pipeline import StereoPipeline
+
+    class Recording(StereoPipeline):
+        def prepare_batch(self, batch):  # type: ignore[override]
+            self._gt = [g[0].numpy() for g in batch["disparity_left"]]
+            return super().prepare_batch(batch)
+
+        def predict_batch(self, left, right):  # type: ignore[override]
+            d_left, d_right = super().predict_batch(left, right)
+            for pred, gt in zip(d_left, self._gt, strict=True):
+                p = pred[0].cpu().numpy()
+                valid = np.isfinite(gt) & np.isfinite(p)
+                self.pairs.append((p[valid].astype(np.float64), gt[valid].astype(np.float64)))
+            return d_left, d_right
+
+    rec = Recording(
+        pipe.net,
+        pipe.inputs,
+        device=pipe.device,
+        reconstructor=pipe.reconstructor,
+        card=pipe.card,
+        source=pipe.source,
+    )
+    rec.pairs = []
+    rec._gt = []
+    return rec
+
+
+def range_stats(pairs: list[tuple[np.ndarray, np.ndarray]]) -> dict[str, float]:
+    """Mean and std of predicted vs true disparity over all valid pixels, and the std ratio."""
+    pred = np.concatenate([p for p, _ in pairs])
+    gt = np.concatenate([g for _, g in pairs])
+    return {
+        "pred_mean": float(pred.mean()),
+        "pred_std": float(pred.std()),
+        "gt_mean": float(gt.mean()),
+        "gt_std": float(gt.std()),
+        "std_ratio": float(pred.std() / max(gt.std(), 1e-9)),
+        "pred_min": float(pred.min()),
+        "pred_max": float(pred.max()),
+    }
+
+
+def evaluate_row(
+    row: Row, spec: dict[str, Any], runs: Path, data: str, refresh: bool
+) -> dict[str, Any]:
+    """Evaluate one row (cached); returns ``{"status": "ok", ...}`` or ``{"status": "not run",
+    "reason": ...}``."""
+    from evstereo.eval.stereo_eval import evaluate_stereo
+    from evstereo.pipeline import ModelInputs, StereoPipeline
+    from evstereo.train.export import WEIGHTS_NAME, load_stereo_weights, read_card
+
+    if row.needs_recon is not None:
+        shipped = ROOT / "src" / "evstereo" / "weights" / f"recon-{row.needs_recon}.safetensors"
+        if not shipped.is_file():
+            return {
+                "status": "not run",
+                "reason": f"no shipped recon-{row.needs_recon} weights yet",
+            }
+    run_dir = Path(spec["model"]) if row.kind == "baseline" else runs / row.stem
+    weights = run_dir / WEIGHTS_NAME
+    if not weights.is_file():
+        why = "unfinished (checkpoint only)" if (run_dir / "checkpoint.pt").is_file() else "absent"
+        return {"status": "not run", "reason": f"run folder {run_dir} {why}"}
+    digest = sha256(weights)
+    cache = (runs / row.stem if row.kind == "baseline" else run_dir) / EVAL_CACHE
+    if cache.is_file() and not refresh:
+        cached = json.loads(cache.read_text(encoding="utf-8"))
+        if cached.get("weights_sha256") == digest and cached.get("data_dir") == data:
+            return cached
+    card = read_card(weights)
+    if row.kind == "baseline":
+        net = load_stereo_weights(weights)
+        inputs = ModelInputs(
+            left_channels=int(card["architecture"]["left_modality"]["channels"]),
+            right="recon",
+            recon=str(spec["recon"]),
+            recon_pretrained=True,
+        )
+        pipe = StereoPipeline(net, inputs, card=card, source=str(run_dir))
+    else:
+        pipe = StereoPipeline.load(run_dir)
+    rec = make_recording_pipeline(pipe, 0)
+    result = evaluate_stereo(rec, data)
+    result["range"] = range_stats(rec.pairs)
+    result.pop("per_sequence", None)
+    result.update(
+        status="ok",
+        weights_sha256=digest,
+        data_dir=data,
+        run_dir=str(run_dir),
+        card_command=card.get("command"),
+        card_seed=card.get("seed"),
+        right_input=inputs.describe() if row.kind == "baseline" else pipe.inputs.describe(),
+    )
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(cache) as tmp:
+        Path(tmp).write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+    return result
+
+
+# -- curves ----------------------------------------------------------------------------------------
+def chain_offset(stem: str, runs: Path) -> tuple[int, str | None]:
+    """Steps already trained by the run this row warm-starts from (a table1 run), and its stem."""
+    path = CONFIG_DIR / f"{stem}.yaml"
+    spec = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    init = (spec.get("init_from") or {}).get("path")
+    if not init:
+        return 0, None
+    parent = Path(init).parent
+    if parent.parent != runs or parent.name == "pretrain":
+        return 0, None
+    steps = [x["step"] for x in read_metrics(parent) if x.get("kind") == "train"]
+    return (max(steps) if steps else 0), parent.name
+
+
+def plot_curves(entries: list[dict[str, Any]], runs: Path) -> list[str]:
+    """One PNG per loss set (validation EPE vs step, warm-started runs continued after their
+    parent) and one with all runs; returns the written paths relative to the repository."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    groups: dict[str, list[tuple[str, np.ndarray, np.ndarray]]] = {}
+    for entry in entries:
+        row: Row = entry["row"]
+        if row.kind != "train":
+            continue
+        val = [x for x in read_metrics(runs / row.stem) if x.get("kind") == "val"]
+        if not val:
+            continue
+        offset, _ = chain_offset(row.stem, runs)
+        steps = np.array([x["step"] + offset for x in val], dtype=float)
+        epe = np.array([x["epe"] for x in val], dtype=float)
+        groups.setdefault(row.losses, []).append((row.name, steps, epe))
+    written = []
+    IMAGES.mkdir(parents=True, exist_ok=True)
+
+    def save(fig: Any, name: str) -> None:
+        target = IMAGES / name
+        with atomic_path(target) as tmp:
+            fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        written.append(str(target.relative_to(ROOT)))
+
+    everything = []
+    for losses, curves in groups.items():
+        fig, ax = plt.subplots(figsize=(5.5, 3.6))
+        for name, steps, epe in curves:
+            ax.plot(steps, epe, marker="o", ms=3, label=name)
+            everything.append((name, steps, epe))
+        ax.set_xlabel("step (warm-started runs continue their parent's count)")
+        ax.set_ylabel("validation EPE (px, first 16 test frames)")
+        ax.set_title(f"losses: {losses}")
+        ax.grid(alpha=0.3)
+        ax.legend()
+        slug = losses.split(" (")[0].replace("+", "-").replace(" ", "-")
+        save(fig, f"curve-{slug}.png")
+    if everything:
+        fig, ax = plt.subplots(figsize=(6.5, 4.0))
+        for name, steps, epe in everything:
+            ax.plot(steps, epe, marker="o", ms=3, label=name)
+        ax.set_xlabel("step")
+        ax.set_ylabel("validation EPE (px, first 16 test frames)")
+        ax.set_yscale("log")
+        ax.set_title("Table 1 runs: validation EPE vs step")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+        save(fig, "curves-all.png")
+    return written
+
+
+# -- writing ---------------------------------------------------------------------------------------
+def fmt(x: float | None, digits: int = 3, percent: bool = False) -> str:
+    if x is None:
+        return "—"
+    return f"{100 * x:.1f}" if percent else f"{x:.{digits}f}"
+
+
+def fragment(
+    rows: list[dict[str, Any]], data: str, sgbm: dict | None, images: list[str], script_command: str
+) -> str:
+    lines = [
+        "## Table 1 at the CPU scale",
+        "",
+        f"Written by `{script_command}` (do not edit). Test set `{data}` "
+        "(10 sequences, 100 frames, 128x160, every frame with a full 50 ms event window); EPE in "
+        "pixels and bad-pixel rates (>1, >3, >5 px, in %) over all valid ground-truth pixels. "
+        "AANet at CPU size (`configs/stereo/aanet-cpu.yaml` layout, 48 px range), one seed each, "
+        "trained for minutes on a shared 2-core CPU: these are not the paper's numbers and the "
+        "ranking is what was measured here. `pred std / gt std` is the disparity range check "
+        "(predicted against true disparity spread over the valid pixels).",
+        "",
+        "| row | right input | features | losses | EPE | >1 % | >3 % | >5 % | pred std / gt std "
+        "| train min | seed |",
+        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        if r["epe"] is None:
+            lines.append(
+                f"| {r['name']} | {r['details'].get('right_input', '—')} | {r['features']} | "
+                f"{r['losses']} | not run | | | | | | |"
+            )
+            continue
+        rng = r["details"].get("range") or {}
+        ratio = f"{rng['pred_std']:.2f} / {rng['gt_std']:.2f}" if "pred_std" in rng else "—"
+        lines.append(
+            f"| {r['name']} | {r['details'].get('right_input', '—')} | {r['features']} | "
+            f"{r['losses']} | {fmt(r['epe'])} | {fmt(r['bad1'], percent=True)} | "
+            f"{fmt(r['bad3'], percent=True)} | {fmt(r['bad5'], percent=True)} | {ratio} | "
+            f"{fmt(r['train_minutes'], 1)} | {r['seed'] if r['seed'] is not None else '—'} |"
+        )
+    lines += ["", "What each row is, and how it was made:", ""]
+    for r in rows:
+        about = r["details"].get("about", "")
+        if r["epe"] is None:
+            lines.append(f"- **{r['name']}**: {about}. Not run: {r['details']['reason']}.")
+        else:
+            extra = ""
+            if r["details"].get("warm_start_from"):
+                extra = (
+                    f" Warm start from `{r['details']['warm_start_from']}` "
+                    f"({r['details']['warm_start_steps']} steps before this run)."
+                )
+            lines.append(f"- **{r['name']}**: {about}.{extra} Command: `{r['command']}`")
+    if sgbm is not None:
+        lines += [
+            "",
+            "SGBM anchor (from `docs/results/sgbm.json`, voxel signed sum as the right image): "
+            f"EPE {fmt(sgbm['epe'])}, >1 {fmt(sgbm['bad1'], percent=True)} %, "
+            f">3 {fmt(sgbm['bad3'], percent=True)} %, >5 {fmt(sgbm['bad5'], percent=True)} %.",
+        ]
+    lines += [
+        "",
+        "### The paper's Table 1 (reference only, not measured here)",
+        "",
+        "Synthetic data, GPU-scale nets trained to convergence (EPE / >1 / >3 / >5 where given):",
+        "",
+        "| paper row | figures |",
+        "|---|---|",
+    ]
+    lines += [f"| {name} | {figures} |" for name, figures in PAPER]
+    if images:
+        lines += ["", "### Convergence curves", ""]
+        lines += [f"![{Path(p).stem}](../../{p})" for p in images]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", default="/work/runs/table1", help="folder of the run folders")
+    parser.add_argument("--data", default="/work/datasets/synth-target-test")
+    parser.add_argument("--refresh", action="store_true", help="re-evaluate cached rows")
+    args = parser.parse_args(argv)
+    os.environ.setdefault("EVSTEREO_NO_PROGRESS", "1")
+    import torch
+
+    torch.set_num_threads(1)
+    runs = Path(args.runs)
+    script_command = "uv run python scripts/results_table1.py"
+    if args.runs != "/work/runs/table1":
+        script_command += f" --runs {args.runs}"
+    if args.data != "/work/datasets/synth-target-test":
+        script_command += f" --data {args.data}"
+    entries, rows = [], []
+    for row in ROWS:
+        path = CONFIG_DIR / f"{row.stem}.yaml"
+        if not path.is_file():
+            continue
+        spec = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+        print(f"[table1] {row.name} ...", file=sys.stderr, flush=True)
+        result = evaluate_row(row, spec, runs, args.data, args.refresh)
+        entries.append({"row": row, "result": result})
+        ok = result.get("status") == "ok"
+        lines = read_metrics(runs / row.stem) if row.kind == "train" else []
+        offset, parent = chain_offset(row.stem, runs) if row.kind == "train" else (0, None)
+        if row.kind == "baseline":
+            command = shlex.join(["uv", "run", "python", "scripts/results_table1.py"]) + (
+                f"  # evaluates {spec['model']} with right input recon:{spec['recon']}"
+            )
+            seed = result.get("card_seed") if ok else None
+        else:
+            command = train_command(row.stem, runs)
+            seed = (yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("seed")
+        details: dict[str, Any] = {"about": row.about, "config": f"configs/table1/{row.stem}.yaml"}
+        if ok:
+            details.update(
+                right_input=result.get("right_input"),
+                range=result.get("range"),
+                d1=finite(result.get("d1")),
+                n_frames=result.get("n_frames"),
+                n_valid=result.get("n_valid"),
+                eval_seconds=result.get("seconds"),
+                steps=max((x["step"] for x in lines), default=None),
+                card_command=result.get("card_command"),
+            )
+            if parent:
+                details.update(warm_start_from=parent, warm_start_steps=offset)
+        else:
+            details.update(reason=result["reason"], right_input=None)
+        rows.append(
+            {
+                "name": row.name,
+                "recon": row.recon,
+                "network": "aanet",
+                "features": row.features,
+                "losses": row.losses,
+                "epe": finite(result.get("epe")) if ok else None,
+                "bad1": finite(result.get("bad1")) if ok else None,
+                "bad3": finite(result.get("bad3")) if ok else None,
+                "bad5": finite(result.get("bad5")) if ok else None,
+                "command": command,
+                "seed": seed,
+                "train_minutes": train_minutes(lines) if ok else None,
+                "status": "ok" if ok else "not run",
+                "details": details,
+            }
+        )
+    sgbm = None
+    if SGBM_JSON.is_file():
+        for r in json.loads(SGBM_JSON.read_text(encoding="utf-8")).get("rows", []):
+            if r.get("name") == "sgbm" and r.get("right_input") == "voxel":
+                sgbm = r
+    if sgbm is not None:
+        rows.append(
+            {
+                "name": "sgbm",
+                "recon": "none",
+                "network": "sgbm",
+                "features": "none",
+                "losses": "none (not learned)",
+                "epe": sgbm["epe"],
+                "bad1": sgbm["bad1"],
+                "bad3": sgbm["bad3"],
+                "bad5": sgbm["bad5"],
+                "command": sgbm["command"],
+                "seed": None,
+                "train_minutes": None,
+                "status": "ok",
+                "details": {
+                    "about": "OpenCV SGBM on the voxel grid's signed sum",
+                    "source": "docs/results/sgbm.json",
+                    "right_input": "voxel",
+                },
+            }
+        )
+    images = plot_curves(entries, runs)
+    table_rows = [r for r in rows if r["name"] != "sgbm"]
+    payload = {
+        "dataset": args.data,
+        "script": script_command,
+        "rows": rows,
+        "paper_reference": [{"row": n, "figures": f} for n, f in PAPER],
+        "images": images,
+    }
+    write_text_atomic(JSON_OUT, json.dumps(payload, indent=2) + "\n")
+    write_text_atomic(MD_OUT, fragment(table_rows, args.data, sgbm, images, script_command))
+    for r in rows:
+        print(f"{r['name']:>16}  epe={fmt(r['epe'])}  bad3={fmt(r['bad3'], percent=True)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
