@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from evstereo.events import Events
+from evstereo.testing import random_events
 
 SHARED_DATA = Path(
     os.environ.get("EVSTEREO_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
@@ -26,25 +27,6 @@ def shared_data() -> Path:
     if not SHARED_DATA.is_dir():
         pytest.skip(f"shared data folder {SHARED_DATA} is absent")
     return SHARED_DATA
-
-
-def random_events(
-    rng: np.random.Generator,
-    n: int = 1000,
-    height: int = 20,
-    width: int = 30,
-    span_us: int = 50_000,
-) -> Events:
-    """``n`` uniformly random events, sorted by time, on a ``height`` x ``width`` sensor."""
-    t = np.sort(rng.integers(0, span_us, n)).astype(np.int64)
-    return Events(
-        x=rng.integers(0, width, n),
-        y=rng.integers(0, height, n),
-        t=t,
-        p=rng.choice(np.array([-1, 1], dtype=np.int8), n),
-        height=height,
-        width=width,
-    )
 
 
 @pytest.fixture

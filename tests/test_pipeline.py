@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import random_events
+from evstereo.testing import random_events
 from evstereo.errors import ConfigError, EmptyWindowError, EvStereoError, ShapeError, WeightsError
 from evstereo.pipeline import ModelInputs, StereoPipeline, resolve_weights
 from evstereo.stereo import AANetOptions, Modality, StereoConfig, build

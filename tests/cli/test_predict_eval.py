@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import random_events
+from evstereo.testing import random_events
 from evstereo.cli import main
 from evstereo.cli import predict as _predict  # noqa: F401  (registers `predict`)
 from evstereo.events import write

@@ -8,7 +8,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import random_events
+from evstereo.testing import random_events
 from evstereo.errors import ShapeError
 from evstereo.events import (
     Events,

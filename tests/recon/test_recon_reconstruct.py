@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import random_events
+from evstereo.testing import random_events
 from evstereo.errors import EventsError, ShapeError
 from evstereo.events import Events
 from evstereo.recon import build

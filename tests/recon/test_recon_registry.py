@@ -33,12 +33,18 @@ def test_unknown_name_lists_known() -> None:
 
 
 @pytest.mark.parametrize("name", ["e2vid", "firenet"])
-def test_pretrained_without_weights_says_how_to_train(name) -> None:
+def test_pretrained_without_weights_says_how_to_train(name, tmp_path, monkeypatch) -> None:
+    import evstereo.recon.weights as weights
+
+    # weights ship with the package: point the lookup at a folder without them
+    monkeypatch.setattr(
+        weights, "shipped_weights_path", lambda n: tmp_path / f"recon-{n}.safetensors"
+    )
     with pytest.raises(WeightsError) as info:
         build(name)
     message = str(info.value)
     assert f"no trained weights for '{name}'" in message
-    assert f"evstereo train-recon {name}" in message
+    assert f"evstereo train-recon --config configs/recon/train-{name}.yaml" in message
     assert f"recon-{name}.safetensors" in message
     assert "pretrained=False" in message
     assert isinstance(info.value, OSError)

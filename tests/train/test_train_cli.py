@@ -6,12 +6,11 @@ import json
 
 import pytest
 import yaml
-from tests.train.train_helpers import tiny_config
 
 from evstereo.cli import main
 from evstereo.config import to_dict
+from tests.train.train_helpers import tiny_config
 
-pytest_plugins = ["tests.train.train_helpers"]
 pytestmark = pytest.mark.usefixtures("one_thread")
 
 

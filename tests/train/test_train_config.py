@@ -7,7 +7,6 @@ from pathlib import Path
 
 import pytest
 import yaml
-from tests.train.train_helpers import tiny_config, tiny_model
 
 from evstereo.config import from_dict, to_dict
 from evstereo.errors import ConfigError
@@ -15,8 +14,8 @@ from evstereo.stereo import StereoConfig
 from evstereo.train import TrainConfig, load_train_config
 from evstereo.train.config import OptimizerConfig, resume_config
 from evstereo.train.optim import lr_factor
+from tests.train.train_helpers import tiny_config, tiny_model
 
-pytest_plugins = ["tests.train.train_helpers"]
 pytestmark = pytest.mark.usefixtures("one_thread")
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -19,7 +19,6 @@ from evstereo.train.data import (
     to_gray,
 )
 
-pytest_plugins = ["tests.train.train_helpers"]
 pytestmark = pytest.mark.usefixtures("one_thread")
 
 

@@ -15,7 +15,6 @@ import pytest
 import torch
 import torch.multiprocessing as mp
 import yaml
-from tests.train.train_helpers import tiny_config, tiny_model
 
 from evstereo.config import to_dict
 from evstereo.train import (
@@ -27,8 +26,8 @@ from evstereo.train import (
     train,
 )
 from evstereo.train.logging import read_metrics
+from tests.train.train_helpers import tiny_config, tiny_model
 
-pytest_plugins = ["tests.train.train_helpers"]
 pytestmark = [
     pytest.mark.usefixtures("one_thread"),
     pytest.mark.skipif(not torch.distributed.is_available(), reason="torch.distributed is absent"),

@@ -6,7 +6,6 @@ import json
 
 import pytest
 import torch
-from tests.train.train_helpers import tiny_config, tiny_model
 
 from evstereo.config import from_dict
 from evstereo.errors import ConfigError, WeightsError
@@ -15,8 +14,8 @@ from evstereo.train import export_weights, load_stereo_weights, save_stereo_weig
 from evstereo.train.config import TrainConfig
 from evstereo.train.export import card_path, read_card
 from evstereo.train.model import initial_model
+from tests.train.train_helpers import tiny_config, tiny_model
 
-pytest_plugins = ["tests.train.train_helpers"]
 pytestmark = pytest.mark.usefixtures("one_thread")
 
 CARD = {"command": "evstereo train --config x.yaml", "data": {}, "seed": 0, "metrics": {}}

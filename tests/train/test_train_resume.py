@@ -8,14 +8,13 @@ import random
 import numpy as np
 import pytest
 import torch
-from tests.train.train_helpers import tiny_config, tiny_model
 
 from evstereo.errors import ConfigError, TrainingError
 from evstereo.train import checkpoint_path, load_checkpoint, stereo_steps, train
 from evstereo.train.checkpoint import capture_rng_state, restore_rng_state
 from evstereo.train.logging import read_metrics
+from tests.train.train_helpers import tiny_config, tiny_model
 
-pytest_plugins = ["tests.train.train_helpers"]
 pytestmark = pytest.mark.usefixtures("one_thread")
 
 

@@ -7,7 +7,6 @@ import math
 
 import pytest
 import torch
-from tests.train.train_helpers import tiny_config, tiny_model
 
 from evstereo.data.synthetic import GROUND_TRUTH_KEYS
 from evstereo.errors import TrainingError, WeightsError
@@ -16,8 +15,8 @@ from evstereo.stereo import build
 from evstereo.train import stereo_steps, train
 from evstereo.train.config import DataConfig
 from evstereo.train.logging import read_metrics
+from tests.train.train_helpers import tiny_config, tiny_model
 
-pytest_plugins = ["tests.train.train_helpers"]
 pytestmark = pytest.mark.usefixtures("one_thread")
 
 

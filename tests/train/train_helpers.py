@@ -12,8 +12,6 @@ import os
 from pathlib import Path
 from typing import Any
 
-import pytest
-
 from evstereo.config import from_dict
 from evstereo.train import TrainConfig
 
@@ -69,34 +67,3 @@ def tiny_config(data_dir: Path, out_dir: Path, **changes: Any) -> TrainConfig:
         else:
             base[key] = value
     return from_dict(TrainConfig, base)
-
-
-@pytest.fixture(scope="session")
-def tiny_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """2 sequences x 3 frames at 32x48 (6 samples), generated once per session."""
-    from evstereo.sim.dataset import SimConfig, generate_dataset
-
-    out = tmp_path_factory.mktemp("tiny_stereo")
-    config = SimConfig(
-        name="tiny",
-        family="pretrain",
-        sequences=2,
-        frames=3,
-        height=32,
-        width=48,
-        seed=5,
-        preview=False,
-    )
-    generate_dataset(config, out)
-    return out
-
-
-@pytest.fixture
-def one_thread():
-    """Tiny nets on a loaded 2-core machine run ~20x faster on one thread; restored after."""
-    import torch
-
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)

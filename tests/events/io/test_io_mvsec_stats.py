@@ -8,7 +8,7 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import random_events
+from evstereo.testing import random_events
 from evstereo.errors import FormatError
 from evstereo.events import Events
 from evstereo.events.io import detect_format, read

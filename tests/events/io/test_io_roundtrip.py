@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from conftest import random_events
+from evstereo.testing import random_events
 from evstereo.errors import EventsError
 from evstereo.events import Events
 from evstereo.events.io import (
