@@ -16,6 +16,7 @@ from evstereo.errors import (
     ShapeError,
     TrainingError,
     UnknownFormatError,
+    WeightsError,
 )
 
 __version__ = "0.1.0"
@@ -29,9 +30,10 @@ __all__ = [
     "FormatError",
     "MissingDependencyError",
     "ShapeError",
-    "TrainingError",
     "StereoPipeline",
+    "TrainingError",
     "UnknownFormatError",
+    "WeightsError",
     "__version__",
 ]
 
