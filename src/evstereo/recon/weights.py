@@ -22,8 +22,9 @@ CARD_KEYS = ("command", "data", "seed", "metrics")
 """Keys that the caller's card must hold (``save_weights`` adds the rest)."""
 
 TRAIN_HINT = (
-    "train them with `evstereo train-recon {name}` (it writes "
-    "src/evstereo/weights/recon-{name}.safetensors and its .json card), or build the model "
+    "train them with `evstereo train-recon --config configs/recon/train-{name}.yaml` (its "
+    "export writes src/evstereo/weights/recon-{name}.safetensors and its .json card), or "
+    "build the model "
     "with pretrained=False for random weights (for timing, or to train it yourself)"
 )
 
