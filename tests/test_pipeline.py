@@ -57,11 +57,11 @@ def voxel_run(tmp_path):
     return tmp_path
 
 
-def test_default_is_not_shipped_and_says_how_to_get_one():
+def test_an_unknown_name_is_not_shipped_and_says_how_to_get_one():
     with pytest.raises(WeightsError) as info:
-        StereoPipeline.load()
+        StereoPipeline.load("no-such-model")
     message = str(info.value)
-    assert "no stereo model named 'default' is shipped" in message
+    assert "no stereo model named 'no-such-model' is shipped" in message
     assert "evstereo train" in message and "run folder" in message
     assert isinstance(info.value, EvStereoError)
 

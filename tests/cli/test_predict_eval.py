@@ -120,6 +120,7 @@ def test_missing_files_and_bad_outputs(inputs, tmp_path, capsys):
     )
     assert code == 2 and ".npy or .png" in capsys.readouterr().err
     code = main(
-        ["predict", "--left", str(left), "--events", str(events), "--out", str(tmp_path / "d.npy")]
-    )
-    assert code == 2 and "no stereo model named 'default' is shipped" in capsys.readouterr().err
+        ["predict", "--left", str(left), "--events", str(events), "--model", "no-such-model",
+         "--out", str(tmp_path / "d.npy")]
+    )  # fmt: skip
+    assert code == 2 and "no stereo model named 'no-such-model'" in capsys.readouterr().err

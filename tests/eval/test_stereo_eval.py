@@ -163,7 +163,10 @@ def test_errors(root, tmp_path, capsys):
         evaluate_stereo("sgbm", root, right="gray", limit=0)
     with pytest.raises(FormatError, match="does not exist"):
         evaluate_stereo("sgbm", tmp_path / "nowhere", right="gray")
-    code = main(["eval", "stereo", "--data", str(root), "--json", str(tmp_path / "x.json")])
+    code = main(
+        ["eval", "stereo", "--model", "no-such-model", "--data", str(root),
+         "--json", str(tmp_path / "x.json")]
+    )  # fmt: skip
     assert code == 2
-    assert "no stereo model named 'default' is shipped" in capsys.readouterr().err
+    assert "no stereo model named 'no-such-model' is shipped" in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
