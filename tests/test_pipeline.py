@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import torch
 
-from evstereo.testing import random_events
 from evstereo.errors import ConfigError, EmptyWindowError, EvStereoError, ShapeError, WeightsError
 from evstereo.pipeline import ModelInputs, StereoPipeline, resolve_weights
 from evstereo.stereo import AANetOptions, Modality, StereoConfig, build
+from evstereo.testing import random_events
 from evstereo.train.export import WEIGHTS_NAME, save_stereo_weights
 
 H, W = 24, 40

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 import torch
 
-from evstereo.testing import random_events
 from evstereo.cli import main
 from evstereo.cli import predict as _predict  # noqa: F401  (registers `predict`)
 from evstereo.events import write
 from evstereo.stereo import AANetOptions, Modality, StereoConfig, build
+from evstereo.testing import random_events
 from evstereo.train.export import WEIGHTS_NAME, save_stereo_weights
 from evstereo.viz import read_disparity_png, read_png, save_png
 

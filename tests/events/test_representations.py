@@ -10,7 +10,6 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from evstereo.testing import random_events
 from evstereo.errors import ConfigError, EmptyWindowError, EventsError, ShapeError
 from evstereo.events import (
     CountImage,
@@ -24,6 +23,7 @@ from evstereo.events import (
     to_voxel_grid_torch_batched,
     voxel_grid_from_arrays,
 )
+from evstereo.testing import random_events
 
 
 def torch_fields(ev: Events) -> tuple[torch.Tensor, ...]:

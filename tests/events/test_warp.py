@@ -8,7 +8,6 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from evstereo.testing import random_events
 from evstereo.errors import ShapeError
 from evstereo.events import (
     Events,
@@ -19,6 +18,7 @@ from evstereo.events import (
     warp_by_disparity_subpixel,
 )
 from evstereo.geometry import warp_left_to_right
+from evstereo.testing import random_events
 
 
 def test_zero_disparity_is_identity(events):

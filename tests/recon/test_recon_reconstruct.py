@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from evstereo.testing import random_events
 from evstereo.errors import EventsError, ShapeError
 from evstereo.events import Events
 from evstereo.recon import build
+from evstereo.testing import random_events
 
 
 def _aedat_events(path: Path, max_events: int = 60_000) -> Events:

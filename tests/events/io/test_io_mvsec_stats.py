@@ -8,11 +8,11 @@ import h5py
 import numpy as np
 import pytest
 
-from evstereo.testing import random_events
 from evstereo.errors import FormatError
 from evstereo.events import Events
 from evstereo.events.io import detect_format, read
 from evstereo.events.stats import EventStats, describe
+from evstereo.testing import random_events
 
 
 def _write_mvsec(path, left: Events, right: Events) -> None:

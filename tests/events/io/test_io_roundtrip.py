@@ -11,7 +11,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from evstereo.testing import random_events
 from evstereo.errors import EventsError
 from evstereo.events import Events
 from evstereo.events.io import (
@@ -24,6 +23,7 @@ from evstereo.events.io import (
     write_dsec_events,
 )
 from evstereo.events.io.dsec import ms_to_idx
+from evstereo.testing import random_events
 
 WRITABLE = {"dsec": ".h5", "event_utils": ".h5", "text": ".txt", "npy": ".npy", "npz": ".npz"}
 
