@@ -41,7 +41,10 @@ JSON_OUT = ROOT / "docs" / "results" / "table1.json"
 MD_OUT = ROOT / "docs" / "results" / "table1.md"
 IMAGES = ROOT / "docs" / "images" / "table1"
 SGBM_JSON = ROOT / "docs" / "results" / "sgbm.json"
+RECIPE = ROOT / "docs" / "recipe.md"
+BEGIN, END = "<!-- table1:begin -->", "<!-- table1:end -->"
 EVAL_CACHE = "eval-table1.json"
+DIAG_FRAMES = 40
 
 
 @dataclass(frozen=True)
@@ -106,6 +109,27 @@ ROWS: tuple[Row, ...] = (
         "gd+sm+cc+itn",
         "train",
         "FireNet + AANet, all four losses, features per modality (warm start from gd+sm*)",
+        "firenet",
+    ),
+    Row(
+        "gd+sm-star-1scale",
+        "gd+sm* (L_gd 1 scale)",
+        "firenet",
+        "modality_specific",
+        "gd+sm",
+        "train",
+        "recipe ablation: as gd+sm* with L_gd at the paper's single scale",
+        "firenet",
+    ),
+    Row(
+        "all-star-noramp",
+        "all* (no ramp)",
+        "firenet",
+        "modality_specific",
+        "gd+sm+cc+itn",
+        "train",
+        "recipe ablation: all four losses at the paper's weights from step 0, straight from the "
+        "pre-trained net (no warm-up, no ramp)",
         "firenet",
     ),
     Row(
@@ -205,12 +229,17 @@ def train_command(stem: str, runs: Path) -> str:
 
 
 # -- evaluation ------------------------------------------------------------------------------------
-def make_recording_pipeline(pipe: Any, frames_for_range: int) -> Any:
+def make_recording_pipeline(pipe: Any, batch_stats: bool = False) -> Any:
     """A copy of ``pipe`` that keeps prediction and ground-truth statistics while it evaluates.
 
     The statistics (valid ground-truth pixels only) are the disparity range check of FACTS:
-    mean and standard deviation of predicted and true disparity.
+    mean and standard deviation of predicted and true disparity. With ``batch_stats`` every
+    BatchNorm layer normalises with the statistics of the current call (as in training; its
+    running statistics untouched): a diagnostic for shared-feature nets, whose training-mode
+    BatchNorm normalises the left and right views apart while the running statistics mix them.
     """
+    from torch.nn.modules.batchnorm import _BatchNorm
+
     from evstereo.pipeline import StereoPipeline
 
     class Recording(StereoPipeline):
@@ -219,7 +248,20 @@ def make_recording_pipeline(pipe: Any, frames_for_range: int) -> Any:
             return super().prepare_batch(batch)
 
         def predict_batch(self, left, right):  # type: ignore[override]
-            d_left, d_right = super().predict_batch(left, right)
+            if batch_stats:
+                norms = [m for m in self.net.modules() if isinstance(m, _BatchNorm)]
+                saved = [m.momentum for m in norms]
+                for m in norms:
+                    m.train()
+                    m.momentum = 0.0
+                try:
+                    d_left, d_right = super().predict_batch(left, right)
+                finally:
+                    for m, mom in zip(norms, saved, strict=True):
+                        m.eval()
+                        m.momentum = mom
+            else:
+                d_left, d_right = super().predict_batch(left, right)
             for pred, gt in zip(d_left, self._gt, strict=True):
                 p = pred[0].cpu().numpy()
                 valid = np.isfinite(gt) & np.isfinite(p)
@@ -293,9 +335,18 @@ def evaluate_row(
         pipe = StereoPipeline(net, inputs, card=card, source=str(run_dir))
     else:
         pipe = StereoPipeline.load(run_dir)
-    rec = make_recording_pipeline(pipe, 0)
+    rec = make_recording_pipeline(pipe)
     result = evaluate_stereo(rec, data)
     result["range"] = range_stats(rec.pairs)
+    if row.features == "shared":
+        diag = make_recording_pipeline(pipe, batch_stats=True)
+        figures = evaluate_stereo(diag, data, limit=DIAG_FRAMES)
+        result["batch_stats_diagnostic"] = {
+            "note": "BatchNorm with per-call statistics (left and right views apart), "
+            f"{DIAG_FRAMES} frames spread over the set, batches of 4",
+            **{k: figures[k] for k in ("epe", "bad1", "bad3", "bad5", "n_frames")},
+            "range": range_stats(diag.pairs),
+        }
     result.pop("per_sequence", None)
     result.update(
         status="ok",
@@ -310,6 +361,27 @@ def evaluate_row(
     with atomic_path(cache) as tmp:
         Path(tmp).write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
     return result
+
+
+def configured_right(spec: dict[str, Any]) -> str:
+    """The right input a row's config asks for: ``gray``, ``voxel`` or ``recon:<name>``."""
+    data = spec.get("data") or spec
+    kind = str(data.get("right_input", "gray"))
+    return f"recon:{data.get('recon', 'firenet')}" if kind == "recon" else kind
+
+
+def cached_row(row: Row, spec: dict[str, Any], runs: Path, data: str) -> dict[str, Any]:
+    """A row's cached evaluation when it matches the current weights, else "not run"."""
+    from evstereo.train.export import WEIGHTS_NAME
+
+    run_dir = Path(spec["model"]) if row.kind == "baseline" else runs / row.stem
+    cache = runs / row.stem / EVAL_CACHE
+    weights = run_dir / WEIGHTS_NAME
+    if cache.is_file() and weights.is_file():
+        cached = json.loads(cache.read_text(encoding="utf-8"))
+        if cached.get("weights_sha256") == sha256(weights) and cached.get("data_dir") == data:
+            return cached
+    return {"status": "not run", "reason": "not evaluated in this pass (--only)"}
 
 
 # -- curves ----------------------------------------------------------------------------------------
@@ -346,7 +418,7 @@ def plot_curves(entries: list[dict[str, Any]], runs: Path) -> list[str]:
         offset, _ = chain_offset(row.stem, runs)
         steps = np.array([x["step"] + offset for x in val], dtype=float)
         epe = np.array([x["epe"] for x in val], dtype=float)
-        groups.setdefault(row.losses, []).append((row.name, steps, epe))
+        groups.setdefault(row.losses.split(" (")[0], []).append((row.name, steps, epe))
     written = []
     IMAGES.mkdir(parents=True, exist_ok=True)
 
@@ -368,7 +440,7 @@ def plot_curves(entries: list[dict[str, Any]], runs: Path) -> list[str]:
         ax.set_title(f"losses: {losses}")
         ax.grid(alpha=0.3)
         ax.legend()
-        slug = losses.split(" (")[0].replace("+", "-").replace(" ", "-")
+        slug = losses.replace("+", "-").replace(" ", "-")
         save(fig, f"curve-{slug}.png")
     if everything:
         fig, ax = plt.subplots(figsize=(6.5, 4.0))
@@ -436,6 +508,14 @@ def fragment(
                     f" Warm start from `{r['details']['warm_start_from']}` "
                     f"({r['details']['warm_start_steps']} steps before this run)."
                 )
+            diag = r["details"].get("batch_stats_diagnostic")
+            if diag:
+                extra += (
+                    f" Diagnostic with per-call BatchNorm statistics ({diag['n_frames']} "
+                    f"frames): EPE {fmt(diag['epe'])}, >3 {fmt(diag['bad3'], percent=True)} %, "
+                    f"pred std / gt std {diag['range']['pred_std']:.2f} / "
+                    f"{diag['range']['gt_std']:.2f}."
+                )
             lines.append(f"- **{r['name']}**: {about}.{extra} Command: `{r['command']}`")
     if sgbm is not None:
         lines += [
@@ -460,11 +540,50 @@ def fragment(
     return "\n".join(lines) + "\n"
 
 
+def recipe_block(rows: list[dict[str, Any]], script_command: str) -> str:
+    """The evidence block of docs/recipe.md: each measured row's figures and range check."""
+    lines = [
+        BEGIN,
+        f"Written by `{script_command}` from the runs (do not edit); test set as in "
+        "`docs/results/table1.md`.",
+        "",
+        "| row | losses | features | EPE | >3 % | pred std / gt std | train min |",
+        "|---|---|---|---:|---:|---:|---:|",
+    ]
+    for r in rows:
+        if r["epe"] is None:
+            lines.append(f"| {r['name']} | {r['losses']} | {r['features']} | not run | | | |")
+            continue
+        rng = r["details"].get("range") or {}
+        ratio = f"{rng['std_ratio']:.2f}" if "std_ratio" in rng else "—"
+        lines.append(
+            f"| {r['name']} | {r['losses']} | {r['features']} | {fmt(r['epe'])} | "
+            f"{fmt(r['bad3'], percent=True)} | {ratio} | {fmt(r['train_minutes'], 1)} |"
+        )
+    lines.append(END)
+    return "\n".join(lines)
+
+
+def update_recipe(rows: list[dict[str, Any]], script_command: str) -> None:
+    """Replace the marked block of docs/recipe.md (when the file has the markers)."""
+    if not RECIPE.is_file():
+        return
+    text = RECIPE.read_text(encoding="utf-8")
+    if BEGIN not in text or END not in text:
+        return
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    write_text_atomic(RECIPE, head + recipe_block(rows, script_command) + tail)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", default="/work/runs/table1", help="folder of the run folders")
     parser.add_argument("--data", default="/work/datasets/synth-target-test")
     parser.add_argument("--refresh", action="store_true", help="re-evaluate cached rows")
+    parser.add_argument(
+        "--only", nargs="*", default=None, help="evaluate only these rows (others: from cache)"
+    )
     args = parser.parse_args(argv)
     os.environ.setdefault("EVSTEREO_NO_PROGRESS", "1")
     import torch
@@ -483,7 +602,10 @@ def main(argv: list[str] | None = None) -> int:
             continue
         spec = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
         print(f"[table1] {row.name} ...", file=sys.stderr, flush=True)
-        result = evaluate_row(row, spec, runs, args.data, args.refresh)
+        if args.only is not None and row.name not in args.only:
+            result = cached_row(row, spec, runs, args.data)
+        else:
+            result = evaluate_row(row, spec, runs, args.data, args.refresh)
         entries.append({"row": row, "result": result})
         ok = result.get("status") == "ok"
         lines = read_metrics(runs / row.stem) if row.kind == "train" else []
@@ -507,11 +629,12 @@ def main(argv: list[str] | None = None) -> int:
                 eval_seconds=result.get("seconds"),
                 steps=max((x["step"] for x in lines), default=None),
                 card_command=result.get("card_command"),
+                batch_stats_diagnostic=result.get("batch_stats_diagnostic"),
             )
             if parent:
                 details.update(warm_start_from=parent, warm_start_steps=offset)
         else:
-            details.update(reason=result["reason"], right_input=None)
+            details.update(reason=result["reason"], right_input=configured_right(spec))
         rows.append(
             {
                 "name": row.name,
@@ -569,6 +692,7 @@ def main(argv: list[str] | None = None) -> int:
     }
     write_text_atomic(JSON_OUT, json.dumps(payload, indent=2) + "\n")
     write_text_atomic(MD_OUT, fragment(table_rows, args.data, sgbm, images, script_command))
+    update_recipe(rows, script_command)
     for r in rows:
         print(f"{r['name']:>16}  epe={fmt(r['epe'])}  bad3={fmt(r['bad3'], percent=True)}")
     return 0

@@ -1,6 +1,6 @@
 # Table 1 row 'all': FireNet reconstruction + AANet (CPU size), all four self-supervised losses,
 # ONE shared feature branch for both modalities (no split). From the pre-trained shared net:
-# L_gd + L_sm alone for 300 steps, then L_cc and L_itn ramped in over 100 steps.
+# L_gd + L_sm alone for 200 steps, then L_cc and L_itn ramped in over 100 steps.
 #   uv run evstereo train --config configs/table1/all.yaml --out /work/runs/table1/all
 name: table1-all
 mode: self_supervised
@@ -26,12 +26,12 @@ loss:
   weight_itn: 0.005
   rho: 1.0
   scales: [1, 2, 4]
-  ramp_start_step: 300
+  ramp_start_step: 200
   ramp_steps: 100
 optimizer:
   lr: 0.0002
   grad_clip: 10.0
-steps: 450
+steps: 350
 checkpoint_every: 50
 eval_every: 50
 log_every: 10

@@ -18,7 +18,7 @@ optimizer:
   lr: 0.0003
   schedule: cosine
   grad_clip: 10.0
-steps: 800
+steps: 500
 checkpoint_every: 100
 eval_every: 100
 log_every: 20
