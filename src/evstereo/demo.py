@@ -179,9 +179,9 @@ def run_demo(
     metrics: list[dict[str, object]] = []
     notes: list[str] = []
 
-    def panel(name: str, title: str, image: np.ndarray, caption: str = "") -> None:
+    def panel(name: str, title: str, image: np.ndarray, caption: str = "", wide=False) -> None:
         save_png(out / f"{name}.png", image)
-        figures.append(Figure(title, f"{name}.png", caption))
+        figures.append(Figure(title, f"{name}.png", caption, wide=wide))
 
     with make_progress() as progress:
         task = progress.add_task("demo", total=len(steps))
@@ -202,7 +202,13 @@ def run_demo(
             render_events(window),
             f"{len(window)} events in the {WINDOW_MS:g} ms before the frame (ON red, OFF blue)",
         )
-        panel("voxel", "right voxel grid", voxel_to_image(to_voxel_grid(window, num_bins=5)))
+        panel(
+            "voxel",
+            "right voxel grid",
+            voxel_to_image(to_voxel_grid(window, num_bins=5)),
+            "5 time bins, oldest on the left (red positive, blue negative)",
+            wide=True,
+        )
         advance(steps[1])
 
         recon_image, recon_name = _reconstruction(data.events, data.t_us)
@@ -222,21 +228,22 @@ def run_demo(
             "disparity",
             "predicted disparity (left view)",
             colorize_disparity(d_left, max_disp=max_disp),
-            pipeline.describe(),
+            f"{pipeline.describe()}; colours 0 to {max_disp:.1f} px (magma)",
         )
         if data.disparity_left is not None:
             panel(
                 "disparity_gt",
                 "ground-truth disparity",
                 colorize_disparity(data.disparity_left, max_disp=max_disp),
+                "same colours",
             )
             scores = stereo_metrics(d_left, data.disparity_left)
             metrics.append(
                 {
                     "step": "disparity (left view)",
                     "EPE px": scores["epe"],
-                    ">1 px": scores["bad1"],
-                    ">3 px": scores["bad3"],
+                    ">1 px %": 100 * scores["bad1"],
+                    ">3 px %": 100 * scores["bad3"],
                     "PSNR dB": "",
                     "SSIM": "",
                 }
@@ -283,7 +290,7 @@ def run_demo(
                 ):
                     q = image_quality(data.left_sharp, image)
                     metrics.append(
-                        {"step": label, "EPE px": "", ">1 px": "", ">3 px": "",
+                        {"step": label, "EPE px": "", ">1 px %": "", ">3 px %": "",
                          "PSNR dB": q["psnr"], "SSIM": q["ssim"]}
                     )  # fmt: skip
         else:

@@ -18,13 +18,15 @@ class Figure:
     title: str
     path: str
     caption: str = ""
+    wide: bool = False
 
 
 _STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 72em; color: #222; }
 h1 { font-size: 1.5em; } h2 { font-size: 1.15em; margin-top: 1.6em; }
 .grid { display: flex; flex-wrap: wrap; gap: 1em; }
-figure { margin: 0; max-width: 22em; }
+figure { margin: 0; width: 16em; }
+figure.wide { width: 33em; }
 figure img { width: 100%; image-rendering: pixelated; border: 1px solid #ccc; }
 figcaption { font-size: 0.85em; color: #555; }
 table { border-collapse: collapse; margin-top: 0.5em; }
@@ -62,8 +64,10 @@ def write_report(
         '<div class="grid">',
     ]
     for fig in figures:
+        css = ' class="wide"' if fig.wide else ""
         parts.append(
-            f'<figure><img src="{esc(fig.path)}" alt="{esc(fig.title)}">'
+            f"<figure{css}>"
+            f'<img src="{esc(fig.path)}" alt="{esc(fig.title)}">'
             f"<figcaption><b>{esc(fig.title)}</b>"
             + (f"<br>{esc(fig.caption)}" if fig.caption else "")
             + "</figcaption></figure>"
