@@ -16,7 +16,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from evstereo.fileio import write_text_atomic  # noqa: E402
 
-ORDER = ["table1", "recon", "alignment", "rig"]
+ORDER = ["table1", "sgbm", "recon", "alignment", "rig"]
 
 HEADER = """# Results
 

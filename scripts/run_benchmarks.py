@@ -41,7 +41,8 @@ def run_one(script: Path) -> str:
     output = proc.stdout.strip() or "(no output)"
     if proc.returncode:
         output += f"\n(exit code {proc.returncode})\n{proc.stderr.strip()[-2000:]}"
-    doc = (script.read_text(encoding="utf-8").split('"""')[1].strip().splitlines() or [""])[0]
+    docstring = script.read_text(encoding="utf-8").split('"""')[1].strip()
+    doc = " ".join(docstring.split("\n\n")[0].split())
     return (
         f"<!-- bench:{script.stem} -->\n## {script.stem}\n\n{doc}\n\n"
         f"`{command}` ({time.strftime('%Y-%m-%d')}, {machine()}, {minutes:.1f} min):\n\n"
