@@ -87,8 +87,11 @@ def align(
         str, typer.Option(help="Rounding of aligned columns: nearest, floor or ceil.")
     ] = "nearest",
 ) -> None:
-    """Write the aligned events (DSEC layout) to OUT and PNG overlays of the events on the
-    image before and after alignment (aligned_before.png, aligned_after.png beside OUT)."""
+    """Move the right events into the intensity camera's view.
+
+    Writes the aligned events (DSEC layout) to OUT and PNG overlays of the events on the image
+    before and after alignment (aligned_before.png, aligned_after.png beside OUT).
+    """
     from evstereo.apps.align import align_events, left_to_right_disparity, load_disparity
     from evstereo.events.io import read as read_events
     from evstereo.events.io import write as write_events

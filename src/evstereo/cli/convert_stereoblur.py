@@ -32,8 +32,11 @@ def convert_stereoblur(
         typer.Option("--sequence", help="Convert only this sequence (repeatable)."),
     ] = None,
 ) -> None:
-    """Simulate the right view's events of each Stereo Blur sequence and write the sequences
-    in evstereo's synthetic layout (SyntheticStereo reads them)."""
+    """Turn the Stereo Blur data set into intensity-event sequences.
+
+    Simulates the right view's events of each sequence and writes the sequences in evstereo's
+    synthetic layout (SyntheticStereo reads them).
+    """
     import json
     import time
 

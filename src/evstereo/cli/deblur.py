@@ -63,8 +63,10 @@ def deblur(
         "tv+edge"
     ),
 ) -> None:
-    """Deblur IMAGE with the events of its exposure (EDI); write frame_000.png... and
-    deblur.json (c, frame times) into OUT."""
+    """Deblur an image with the events of its exposure (EDI).
+
+    Writes frame_000.png... and deblur.json (c, frame times) into OUT.
+    """
     from evstereo.apps.edi import deblur as edi_deblur
     from evstereo.apps.edi import frame_times
 
@@ -113,8 +115,11 @@ def interpolate(
     ] = None,
     gamma: Annotated[float, typer.Option(help="The camera's response exponent (1: linear).")] = 2.2,
 ) -> None:
-    """Write NUM frames at t0 + k (t1 - t0) / (NUM + 1), k = 1..NUM (frame_000.png...) and
-    interpolate.json into OUT."""
+    """Interpolate frames between two frames with the events between them.
+
+    Writes NUM frames at t0 + k (t1 - t0) / (NUM + 1), k = 1..NUM (frame_000.png...) and
+    interpolate.json into OUT.
+    """
     import numpy as np
 
     from evstereo.apps.interpolate import interpolate as ev_interpolate

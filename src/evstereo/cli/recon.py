@@ -31,8 +31,11 @@ def train_recon(
         bool, typer.Option("--resume", help="Continue from the run folder's checkpoint.")
     ] = False,
 ) -> None:
-    """Train E2VID or FireNet on synthetic sequences (events in, sharp right frames as targets);
-    writes checkpoint.pt, metrics.jsonl, tb/, model.safetensors + model.json."""
+    """Train E2VID or FireNet on synthetic sequences.
+
+    Events in, sharp right frames as targets; writes checkpoint.pt, metrics.jsonl, tb/,
+    model.safetensors + model.json.
+    """
     import shlex
     import sys
 
@@ -83,8 +86,10 @@ def eval_recon(
         int | None, typer.Option("--max-sequences", help="At most this many per folder.")
     ] = None,
 ) -> None:
-    """SSIM and MSE (plain and after a per-frame affine fit) of a reconstructor against the
-    ground-truth right gray frames of synthetic sequences."""
+    """Score a reconstructor against ground-truth gray frames (SSIM, MSE).
+
+    Plain and after a per-frame affine fit, on the right gray frames of synthetic sequences.
+    """
     import json
 
     from evstereo.fileio import write_text_atomic

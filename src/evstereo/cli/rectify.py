@@ -61,8 +61,11 @@ def rectify(
         bool, typer.Option(help="Also write the sub-pixel event positions (events_subpixel.npz).")
     ] = False,
 ) -> None:
-    """Write left_rectified.png, events_rectified.h5 (DSEC layout), epipolar_check.png and
-    rectification.json (K, R1, R2, P1, P2, Q, baseline) into OUT."""
+    """Rectify an intensity image and an event stream onto one stereo pair.
+
+    Writes left_rectified.png, events_rectified.h5 (DSEC layout), epipolar_check.png and
+    rectification.json (K, R1, R2, P1, P2, Q, baseline) into OUT.
+    """
     import numpy as np
 
     from evstereo.events.io import read as read_events

@@ -36,8 +36,11 @@ def sync(
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
-    """Estimate offset_us (t_frame = t_event + offset_us) from triggers if given, otherwise by
-    correlating the event rate with the frames' log-difference energy."""
+    """Estimate the clock offset between the event camera and the frame camera.
+
+    offset_us satisfies t_frame = t_event + offset_us; from triggers if given, otherwise by
+    correlating the event rate with the frames' log-difference energy.
+    """
     from evstereo.errors import FormatError
     from evstereo.events.io import read as read_events
     from evstereo.rig import estimate_offset, read_frames, read_timestamps
