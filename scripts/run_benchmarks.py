@@ -62,7 +62,10 @@ def main(argv: list[str]) -> int:
     header = (
         "# Benchmarks\n\nWritten by `uv run python scripts/run_benchmarks.py`: each section is the "
         "verbatim output of one script under `benchmarks/`, with the command and the machine. "
-        "Do not edit by hand.\n"
+        "Do not edit by hand.\n\n"
+        "Figures measured elsewhere by their own scripts: the generation time of each shipped "
+        "synthetic-data config ([synthetic-data.md](synthetic-data.md#generation-times)), the "
+        "training cost of each Table 1 row ([results.md](results.md)).\n"
     )
     body = "\n\n".join(sections[name] for name in sorted(sections))
     write_text_atomic(OUT, header + "\n" + body + "\n")
