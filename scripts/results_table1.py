@@ -576,11 +576,51 @@ def update_recipe(rows: list[dict[str, Any]], script_command: str) -> None:
     write_text_atomic(RECIPE, head + recipe_block(rows, script_command) + tail)
 
 
+def ship(name: str, rows: list[dict[str, Any]], runs: Path, data: str) -> None:
+    """Export row ``name`` as ``stereo-default`` with its benchmark figures in the card."""
+    from evstereo.errors import ConfigError
+    from evstereo.train.export import export_weights
+
+    row = next((r for r in ROWS if r.name == name), None)
+    measured = next((r for r in rows if r["name"] == name), None)
+    if row is None or measured is None or measured["epe"] is None:
+        raise ConfigError(f"--ship needs a measured row name, got {name!r}")
+    if row.kind != "train" or "supervised" in row.losses:
+        raise ConfigError(f"--ship takes a self-supervised row (no ground truth), got {name!r}")
+    target = export_weights(
+        runs / row.stem, ROOT / "src" / "evstereo" / "weights", "stereo-default"
+    )
+    card_file = target.with_suffix(".json")
+    card = json.loads(card_file.read_text(encoding="utf-8"))
+    card.setdefault("metrics", {})["benchmark"] = {
+        "dataset": data,
+        "table1_row": name,
+        "script": "uv run python scripts/results_table1.py --ship " + shlex.quote(name),
+        **{k: measured[k] for k in ("epe", "bad1", "bad3", "bad5")},
+        "range": measured["details"].get("range"),
+        "n_frames": measured["details"].get("n_frames"),
+    }
+    card["table1_row"] = {
+        "name": name,
+        "config": f"configs/table1/{row.stem}.yaml",
+        "about": row.about,
+        "command": measured["command"],
+    }
+    write_text_atomic(card_file, json.dumps(card, indent=2) + "\n")
+    print(f"shipped {name} as {target}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", default="/work/runs/table1", help="folder of the run folders")
     parser.add_argument("--data", default="/work/datasets/synth-target-test")
     parser.add_argument("--refresh", action="store_true", help="re-evaluate cached rows")
+    parser.add_argument(
+        "--ship",
+        default=None,
+        help="export this row's run as src/evstereo/weights/stereo-default (a never-ground-truth "
+        "row) with its test-set figures in the card's metrics",
+    )
     parser.add_argument(
         "--only", nargs="*", default=None, help="evaluate only these rows (others: from cache)"
     )
@@ -693,6 +733,8 @@ def main(argv: list[str] | None = None) -> int:
     write_text_atomic(JSON_OUT, json.dumps(payload, indent=2) + "\n")
     write_text_atomic(MD_OUT, fragment(table_rows, args.data, sgbm, images, script_command))
     update_recipe(rows, script_command)
+    if args.ship is not None:
+        ship(args.ship, rows, runs, args.data)
     for r in rows:
         print(f"{r['name']:>16}  epe={fmt(r['epe'])}  bad3={fmt(r['bad3'], percent=True)}")
     return 0

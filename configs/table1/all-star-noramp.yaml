@@ -1,6 +1,6 @@
 # Recipe ablation 'all* (no ramp)': FireNet reconstruction + AANet, all four losses at the paper's
 # weights from step 0 (no L_gd + L_sm warm-up, no ramp), features split per modality straight
-# from the pre-trained shared net; as many steps as gd+sm* and all* together. Never reads ground
+# from the pre-trained shared net; 200 steps (compare with gd+sm* at the same step). Never reads ground
 # truth for training.
 #   uv run evstereo train --config configs/table1/all-star-noramp.yaml \
 #       --out /work/runs/table1/all-star-noramp
@@ -31,7 +31,7 @@ loss:
 optimizer:
   lr: 0.0002
   grad_clip: 10.0
-steps: 400
+steps: 200
 checkpoint_every: 50
 eval_every: 50
 log_every: 10
