@@ -9,33 +9,33 @@ shipping into ``src/evstereo/weights/``); :func:`load_stereo_weights` rebuilds t
 
 from __future__ import annotations
 
-import hashlib
 import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from evstereo.config import from_dict, to_dict
+from evstereo.config import from_dict
 from evstereo.errors import ConfigError, WeightsError
-from evstereo.fileio import atomic_path, write_bytes_atomic, write_text_atomic
+from evstereo.fileio import write_bytes_atomic, write_text_atomic
+from evstereo.modelcard import CARD_KEYS, card_path, read_card, read_tensors, save_with_card
 from evstereo.stereo import StereoConfig, StereoNet, build
 
 WEIGHTS_NAME = "model.safetensors"
-CARD_KEYS = ("command", "data", "seed", "metrics")
-"""Keys the caller's part of a card must hold (:func:`save_stereo_weights` adds the rest)."""
-
-
-def card_path(weights_path: str | Path) -> Path:
-    """The model card beside a ``.safetensors`` file (same stem, ``.json``)."""
-    return Path(weights_path).with_suffix(".json")
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+__all__ = [
+    "CARD_KEYS",
+    "WEIGHTS_NAME",
+    "architecture_of",
+    "card_path",
+    "export_weights",
+    "load_stereo_weights",
+    "read_card",
+    "save_stereo_weights",
+]
 
 
 def save_stereo_weights(net: StereoNet, path: str | Path, card: Mapping[str, Any]) -> Path:
-    """Write ``net``'s tensors (parameters and buffers) to ``path`` and its card beside it.
+    """Write ``net``'s tensors to ``path`` and its card beside it
+    (:func:`evstereo.modelcard.save_with_card`).
 
     Args:
         net: the trained net (not wrapped in DDP).
@@ -48,46 +48,7 @@ def save_stereo_weights(net: StereoNet, path: str | Path, card: Mapping[str, Any
     Raises:
         ConfigError: a card without a required key, or a path that is not ``.safetensors``.
     """
-    from safetensors.torch import save_file
-
-    missing = [key for key in CARD_KEYS if key not in card]
-    if missing:
-        raise ConfigError(f"a model card needs the keys {list(CARD_KEYS)}; missing {missing}")
-    path = Path(path)
-    if path.suffix != ".safetensors":
-        raise ConfigError(f"weights must be saved to a .safetensors path, got {path}")
-    tensors = {k: v.detach().cpu().contiguous() for k, v in net.state_dict().items()}
-    architecture = to_dict(net.config)
-    with atomic_path(path) as tmp:
-        save_file(tensors, str(tmp), metadata={"architecture": json.dumps(architecture)})
-    full = {
-        **dict(card),
-        "architecture": architecture,
-        "parameters": net.num_parameters(),
-        "format": "safetensors",
-        "weights_file": path.name,
-        "sha256": _sha256(path),
-    }
-    write_text_atomic(card_path(path), json.dumps(full, indent=2) + "\n")
-    return path
-
-
-def read_card(path: str | Path) -> dict[str, Any]:
-    """The card beside the ``.safetensors`` file ``path``.
-
-    Raises:
-        WeightsError: a missing or unreadable card, or one without ``architecture``.
-    """
-    card_file = card_path(path)
-    if not card_file.is_file():
-        raise WeightsError(f"the model card {card_file} of the weights {path} is missing")
-    try:
-        card = json.loads(card_file.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise WeightsError(f"the model card {card_file} is not valid JSON: {exc}") from exc
-    if not isinstance(card, dict) or not isinstance(card.get("architecture"), dict):
-        raise WeightsError(f"the model card {card_file} has no 'architecture' mapping")
-    return card
+    return save_with_card(net, path, card, metadata_key="architecture")[0]
 
 
 def architecture_of(card: Mapping[str, Any], where: str = "model card") -> StereoConfig:
@@ -96,32 +57,6 @@ def architecture_of(card: Mapping[str, Any], where: str = "model card") -> Stere
         return from_dict(StereoConfig, card["architecture"], where=f"{where} architecture")
     except ConfigError as exc:
         raise WeightsError(str(exc)) from exc
-
-
-def read_stereo_tensors(path: str | Path) -> tuple[dict[str, Any], dict[str, Any]]:
-    """``(tensors, card)`` of a ``.safetensors`` file, its checksum checked against the card.
-
-    Raises:
-        WeightsError: a missing or corrupt file, or a checksum that differs.
-    """
-    from safetensors import SafetensorError
-    from safetensors.torch import load_file
-
-    path = Path(path)
-    if not path.is_file():
-        raise WeightsError(f"weights file {path} does not exist")
-    card = read_card(path)
-    expected = card.get("sha256")
-    if expected is not None and _sha256(path) != expected:
-        raise WeightsError(
-            f"{path} does not match the SHA-256 in its card {card_path(path)}; the file is "
-            "corrupt or the card belongs to other weights"
-        )
-    try:
-        tensors = load_file(str(path))
-    except (SafetensorError, OSError) as exc:
-        raise WeightsError(f"{path} is not a readable safetensors file: {exc}") from exc
-    return tensors, card
 
 
 def load_stereo_weights(path: str | Path) -> StereoNet:
@@ -137,7 +72,7 @@ def load_stereo_weights(path: str | Path) -> StereoNet:
         WeightsError: missing or corrupt files, an unknown architecture, tensors that do not
             fit it.
     """
-    tensors, card = read_stereo_tensors(path)
+    tensors, card = read_tensors(path)
     config = architecture_of(card, where=str(card_path(path)))
     try:
         net = build(config)
@@ -175,8 +110,7 @@ def export_weights(run_dir: str | Path, dest: str | Path, name: str) -> Path:
         raise WeightsError(
             f"{run_dir} has no {WEIGHTS_NAME}; the run has not finished (train it to the end)"
         )
-    read_stereo_tensors(source)  # checks the checksum
-    card = read_card(source)
+    _, card = read_tensors(source)  # checks the checksum
     target = Path(dest) / f"{name}.safetensors"
     write_bytes_atomic(target, source.read_bytes())
     card = {**card, "weights_file": target.name, "exported_from": str(Path(run_dir).resolve())}

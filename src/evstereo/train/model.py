@@ -64,9 +64,10 @@ def read_init_source(path: str | Path) -> tuple[StereoConfig, dict[str, torch.Te
     if not path.is_file():
         raise ConfigError(f"init_from.path {path} does not exist")
     if path.suffix == ".safetensors":
-        from evstereo.train.export import architecture_of, read_stereo_tensors
+        from evstereo.modelcard import read_tensors
+        from evstereo.train.export import architecture_of
 
-        tensors, card = read_stereo_tensors(path)
+        tensors, card = read_tensors(path)
         return architecture_of(card, where=str(path)), tensors
     if path.suffix == ".pt":
         from evstereo.train.checkpoint import load_checkpoint
