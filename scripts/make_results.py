@@ -8,6 +8,8 @@ JSON file beside it; this script joins the fragments in a fixed order. Run it af
 
 from __future__ import annotations
 
+import os
+import re
 import sys
 from pathlib import Path
 
@@ -25,11 +27,28 @@ each written by its own script (named in the fragment). Do not edit by hand.
 """
 
 
+LINK = re.compile(r"(\]\()([^)#:\s]+)(\))")
+
+
+def relink(text: str, fragment_dir: Path, page_dir: Path) -> str:
+    """Rewrite relative Markdown links of a fragment so that they work from the page."""
+
+    def fix(match: re.Match[str]) -> str:
+        target = (fragment_dir / match.group(2)).resolve()
+        return f"{match.group(1)}{os.path.relpath(target, page_dir)}{match.group(3)}"
+
+    return LINK.sub(fix, text)
+
+
 def main() -> int:
     fragments = sorted((ROOT / "docs" / "results").glob("*.md"))
     by_name = {p.stem: p for p in fragments}
     names = [n for n in ORDER if n in by_name] + sorted(set(by_name) - set(ORDER))
-    parts = [HEADER] + [by_name[n].read_text(encoding="utf-8").strip() + "\n" for n in names]
+    docs = ROOT / "docs"
+    parts = [HEADER] + [
+        relink(by_name[n].read_text(encoding="utf-8").strip(), docs / "results", docs) + "\n"
+        for n in names
+    ]
     write_text_atomic(ROOT / "docs" / "results.md", "\n".join(parts))
     print(f"docs/results.md: {len(names)} sections ({', '.join(names) or 'none'})")
     return 0
