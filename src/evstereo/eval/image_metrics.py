@@ -14,7 +14,8 @@ def image_quality(reference: np.ndarray, image: np.ndarray) -> dict[str, float]:
         reference, image: ``(H, W)`` gray or ``(H, W, 3)`` RGB, float in ``[0, 1]``, one shape.
 
     Returns:
-        ``{"psnr": ..., "ssim": ...}``; SSIM is the mean over channels for RGB.
+        ``{"psnr": ..., "ssim": ...}``; SSIM is the mean over channels for RGB; PSNR is
+        ``inf`` for identical images.
 
     Examples:
         >>> a = np.linspace(0, 1, 64 * 64).reshape(64, 64)
@@ -31,8 +32,10 @@ def image_quality(reference: np.ndarray, image: np.ndarray) -> dict[str, float]:
             f"{reference.shape} and {image.shape}"
         )
     channel_axis = -1 if reference.ndim == 3 else None
+    with np.errstate(divide="ignore"):
+        psnr = float(peak_signal_noise_ratio(reference, image, data_range=1.0))
     return {
-        "psnr": float(peak_signal_noise_ratio(reference, image, data_range=1.0)),
+        "psnr": psnr,
         "ssim": float(
             structural_similarity(reference, image, channel_axis=channel_axis, data_range=1.0)
         ),
