@@ -73,6 +73,16 @@ ROWS: tuple[Row, ...] = (
         "firenet",
     ),
     Row(
+        "baseline-e2vid",
+        "baseline (E2VID)",
+        "e2vid",
+        "shared",
+        "none (pre-trained only)",
+        "baseline",
+        "E2VID reconstruction + pre-trained intensity-intensity AANet, no fine-tuning",
+        "e2vid",
+    ),
+    Row(
         "baseline-filter",
         "baseline-filter",
         "filter",
@@ -540,6 +550,12 @@ def fragment(
     return "\n".join(lines) + "\n"
 
 
+def diag_epe(r: dict[str, Any]) -> str:
+    """The per-call BatchNorm diagnostic EPE of a shared row, or a dash."""
+    diag = r["details"].get("batch_stats_diagnostic")
+    return fmt(diag["epe"]) if diag else "—"
+
+
 def recipe_block(rows: list[dict[str, Any]], script_command: str) -> str:
     """The evidence block of docs/recipe.md: each measured row's figures and range check."""
     lines = [
@@ -547,18 +563,20 @@ def recipe_block(rows: list[dict[str, Any]], script_command: str) -> str:
         f"Written by `{script_command}` from the runs (do not edit); test set as in "
         "`docs/results/table1.md`.",
         "",
-        "| row | losses | features | EPE | >3 % | pred std / gt std | train min |",
-        "|---|---|---|---:|---:|---:|---:|",
+        "| row | losses | features | EPE | >3 % | pred std / gt std | EPE, per-call BN "
+        "(diagnostic) | train min |",
+        "|---|---|---|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         if r["epe"] is None:
-            lines.append(f"| {r['name']} | {r['losses']} | {r['features']} | not run | | | |")
+            lines.append(f"| {r['name']} | {r['losses']} | {r['features']} | not run | | | | |")
             continue
         rng = r["details"].get("range") or {}
         ratio = f"{rng['std_ratio']:.2f}" if "std_ratio" in rng else "—"
         lines.append(
             f"| {r['name']} | {r['losses']} | {r['features']} | {fmt(r['epe'])} | "
-            f"{fmt(r['bad3'], percent=True)} | {ratio} | {fmt(r['train_minutes'], 1)} |"
+            f"{fmt(r['bad3'], percent=True)} | {ratio} | {diag_epe(r)} | "
+            f"{fmt(r['train_minutes'], 1)} |"
         )
     lines.append(END)
     return "\n".join(lines)
