@@ -487,15 +487,30 @@ def fragment(
         "ranking is what was measured here. `pred std / gt std` is the disparity range check "
         "(predicted against true disparity spread over the valid pixels).",
         "",
+        "Training data: supervised pre-training on `/work/datasets/synth-pretrain-small` (15 "
+        "procedural-texture sequences of `configs/sim/synth-pretrain.yaml`), fine-tuning on "
+        "`/work/datasets/synth-target-train-small` (the first 20 sequences of "
+        "`configs/sim/synth-target-train.yaml`); the self-supervised rows read no ground truth "
+        "in training (the logged validation curves use the first 16 test frames and select "
+        "nothing: every row is its run's last step). The upper bound here is AANet (CPU), not "
+        "the paper's DeepPruner.",
+        "",
+        "**BatchNorm and shared features.** A shared feature branch sees the left and right "
+        "views in separate calls, so in training each view is normalised by its own batch "
+        "statistics while the running statistics used at evaluation mix both; the shared rows "
+        "(baselines, `upper`, `pretrain`, `all`) then degrade badly at evaluation. Their last "
+        "column re-evaluates them (on 40 frames) with per-call batch statistics, as in "
+        "training: a diagnostic, not the model's figure. Split (`*`) rows are unaffected.",
+        "",
         "| row | right input | features | losses | EPE | >1 % | >3 % | >5 % | pred std / gt std "
-        "| train min | seed |",
-        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        "| train min | seed | EPE, per-call BN (diagnostic) |",
+        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         if r["epe"] is None:
             lines.append(
                 f"| {r['name']} | {r['details'].get('right_input', '—')} | {r['features']} | "
-                f"{r['losses']} | not run | | | | | | |"
+                f"{r['losses']} | not run | | | | | | | |"
             )
             continue
         rng = r["details"].get("range") or {}
@@ -504,7 +519,8 @@ def fragment(
             f"| {r['name']} | {r['details'].get('right_input', '—')} | {r['features']} | "
             f"{r['losses']} | {fmt(r['epe'])} | {fmt(r['bad1'], percent=True)} | "
             f"{fmt(r['bad3'], percent=True)} | {fmt(r['bad5'], percent=True)} | {ratio} | "
-            f"{fmt(r['train_minutes'], 1)} | {r['seed'] if r['seed'] is not None else '—'} |"
+            f"{fmt(r['train_minutes'], 1)} | {r['seed'] if r['seed'] is not None else '—'} | "
+            f"{diag_epe(r)} |"
         )
     lines += ["", "What each row is, and how it was made:", ""]
     for r in rows:
