@@ -149,7 +149,7 @@ def test_cli_writes_the_json(root, tmp_path):
         "right_input",
         "command",
     } <= set(result)
-    assert result["command"].startswith("evstereo ")
+    assert result["command"].startswith("evstereo eval stereo --model sgbm")
     assert result["data_dir"] == str(root) and result["n_frames"] == 3
     check_figures(result)
 

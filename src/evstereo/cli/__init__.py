@@ -26,7 +26,7 @@ from evstereo.cli import simulate as _simulate  # noqa: E402, F401
 from evstereo.cli import simulate_video as _simulate_video  # noqa: E402, F401
 from evstereo.cli import sync as _sync  # noqa: E402, F401
 from evstereo.cli import train as _train  # noqa: E402, F401
-from evstereo.cli.app import app
+from evstereo.cli.app import app, set_invocation
 from evstereo.errors import EvStereoError
 
 USER_ERROR_EXIT_CODE = 2
@@ -39,6 +39,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     line on stderr, without a traceback, and returns 2.
     """
     args = list(sys.argv[1:] if argv is None else argv)
+    set_invocation(args)
     try:
         app(args=args, prog_name="evstereo", standalone_mode=True)
     except SystemExit as exc:  # typer exits on success, --help and usage errors (code 2)

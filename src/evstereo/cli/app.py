@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shlex
+from collections.abc import Sequence
 from typing import Annotated
 
 import typer
@@ -17,6 +19,20 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     context_settings={"help_option_names": ["-h", "--help"]},
 )
+_invocation: list[str] = []
+
+
+def set_invocation(args: Sequence[str]) -> None:
+    """Remember the arguments :func:`evstereo.cli.main` was called with."""
+    _invocation[:] = list(args)
+
+
+def command_line() -> str:
+    """The command as the user gave it (``evstereo`` and the arguments), for model cards and
+    result files."""
+    return shlex.join(["evstereo", *_invocation])
+
+
 eval_app = typer.Typer(help="Evaluate models against ground truth.", no_args_is_help=True)
 app.add_typer(eval_app, name="eval")
 

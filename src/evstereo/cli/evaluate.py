@@ -2,19 +2,12 @@
 
 from __future__ import annotations
 
-import shlex
-import sys
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from evstereo.cli.app import eval_app
-
-
-def _command_line() -> str:
-    """The command as the user typed it (``evstereo`` and the arguments)."""
-    return shlex.join(["evstereo", *sys.argv[1:]])
+from evstereo.cli.app import command_line, eval_app
 
 
 @eval_app.command("stereo")
@@ -65,7 +58,7 @@ def eval_stereo(
         typer.echo(
             f"sgbm right input: {result['right_input']} ({result['right_input_note']})", err=True
         )
-    result = {"command": _command_line(), **result}
+    result = {"command": command_line(), **result}
     write_text_atomic(json_out, json.dumps(result, indent=2, allow_nan=True) + "\n")
     typer.echo(
         f"{result['model']} on {data} ({result['n_frames']} frames, right {result['right_input']}): "

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from evstereo.cli.app import app, eval_app
+from evstereo.cli.app import app, command_line, eval_app
 
 
 @app.command("train-recon")
@@ -36,8 +36,6 @@ def train_recon(
     Events in, sharp right frames as targets; writes checkpoint.pt, metrics.jsonl, tb/,
     model.safetensors + model.json.
     """
-    import shlex
-    import sys
 
     from evstereo.errors import ConfigError
     from evstereo.recon.training import load_train_config
@@ -48,7 +46,7 @@ def train_recon(
     if config is None and overrides:
         raise ConfigError("--set needs --config")
     cfg = load_train_config(config, tuple(overrides or ())) if config is not None else None
-    command = shlex.join(["evstereo", *sys.argv[1:]]) if sys.argv[1:] else "evstereo train-recon"
+    command = command_line()
     result = run(cfg, run_dir=out, resume=resume, command=command)
     parts = [f"{result.steps} steps", f"run {result.run_dir}"]
     if result.resumed_from is not None:

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from evstereo.cli.app import app
+from evstereo.cli.app import app, command_line
 
 
 @app.command("train")
@@ -42,8 +42,6 @@ def train(
     Launch on several GPUs (or CPU processes) with
     `torchrun --nproc_per_node K -m evstereo.train --config ...`.
     """
-    import shlex
-    import sys
 
     from evstereo.errors import ConfigError
     from evstereo.train import load_train_config
@@ -56,7 +54,7 @@ def train(
     cfg = load_train_config(config, tuple(overrides or ())) if config is not None else None
     if cfg is None and out is None:
         raise ConfigError("--resume without --config needs --out, the run folder")
-    command = shlex.join(["evstereo", *sys.argv[1:]]) if sys.argv else "evstereo train"
+    command = command_line()
     result = run_training(cfg, run_dir=out, resume=True if resume else None, command=command)
     parts = [f"{result.steps} steps", f"weights {result.weights}"]
     if result.resumed_from is not None:
