@@ -2,7 +2,7 @@
 docs/results/recon.json, docs/results/recon.md and the results block of docs/reconstruction.md.
 
     uv run python scripts/results_recon.py \
-        --data /work/datasets/synth-target-test --data /work/datasets/recon-test
+        --data data/synth-target-test --data data/recon-test
 
 For every data set and model it runs `evstereo eval recon` twice: over the whole stream
 (recurrently, one window between consecutive frames: the goal figure) and with every frame

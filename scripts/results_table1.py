@@ -1,8 +1,8 @@
 """Collect the Table 1 ablation (CPU scale) and write docs/results/table1.json, table1.md and the
 convergence curves under docs/images/table1/.
 
-    uv run python scripts/results_table1.py [--runs /work/runs/table1] \
-        [--data /work/datasets/synth-target-test] [--refresh]
+    uv run python scripts/results_table1.py [--runs runs/table1] \
+        [--data data/synth-target-test] [--refresh]
 
 For every row config present under configs/table1/ (one YAML per row, see ROWS) it finds the run
 folder ``<runs>/<stem>``, evaluates the run's final weights on the test set with
@@ -180,7 +180,7 @@ ROWS: tuple[Row, ...] = (
     ),
 )
 
-# The paper's Table 1 (synthetic; EPE / >1 / >3 / >5), a reference only (/work/shared/FACTS.md).
+# The paper's Table 1 (synthetic; EPE / >1 / >3 / >5), a reference only (../shared/FACTS.md).
 PAPER = (
     ("upper bound (DeepPruner, both views intensity)", "0.712 / 0.123 / 0.027 / 0.015"),
     ("baselines (reconstruction + pre-trained stereo)", "EPE 4.8-10.3"),
@@ -487,9 +487,9 @@ def fragment(
         "ranking is what was measured here. `pred std / gt std` is the disparity range check "
         "(predicted against true disparity spread over the valid pixels).",
         "",
-        "Training data: supervised pre-training on `/work/datasets/synth-pretrain-small` (15 "
+        "Training data: supervised pre-training on `data/synth-pretrain-small` (15 "
         "procedural-texture sequences of `configs/sim/synth-pretrain.yaml`), fine-tuning on "
-        "`/work/datasets/synth-target-train-small` (the first 20 sequences of "
+        "`data/synth-target-train-small` (the first 20 sequences of "
         "`configs/sim/synth-target-train.yaml`); the self-supervised rows read no ground truth "
         "in training (the logged validation curves use the first 16 test frames and select "
         "nothing: every row is its run's last step). The upper bound here is AANet (CPU), not "
@@ -646,8 +646,8 @@ def ship(name: str, rows: list[dict[str, Any]], runs: Path, data: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--runs", default="/work/runs/table1", help="folder of the run folders")
-    parser.add_argument("--data", default="/work/datasets/synth-target-test")
+    parser.add_argument("--runs", default="runs/table1", help="folder of the run folders")
+    parser.add_argument("--data", default="data/synth-target-test")
     parser.add_argument("--refresh", action="store_true", help="re-evaluate cached rows")
     parser.add_argument(
         "--ship",
@@ -665,9 +665,9 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     runs = Path(args.runs)
     script_command = "uv run python scripts/results_table1.py"
-    if args.runs != "/work/runs/table1":
+    if args.runs != "runs/table1":
         script_command += f" --runs {args.runs}"
-    if args.data != "/work/datasets/synth-target-test":
+    if args.data != "data/synth-target-test":
         script_command += f" --data {args.data}"
     entries, rows = [], []
     for row in ROWS:

@@ -1,14 +1,14 @@
 # FireNet trained on the reconstruction sets (three event presets concatenated), CPU scale.
 #   nohup uv run evstereo train-recon --config configs/recon/train-firenet.yaml \
-#       --out /work/runs/recon-firenet > /work/runs/recon-firenet.log 2>&1 &
+#       --out runs/recon-firenet > runs/recon-firenet.log 2>&1 &
 name: train-firenet
 model: configs/recon/firenet.yaml
 model_overrides: []
 train_dirs:
-  - /work/datasets/recon-train-clean
-  - /work/datasets/recon-train-v2e
-  - /work/datasets/recon-train-noisy
-val_dir: /work/datasets/recon-test
+  - data/recon-train-clean
+  - data/recon-train-v2e
+  - data/recon-train-noisy
+val_dir: data/recon-test
 val_max_sequences: 3
 crop: [48, 64]
 frame_strides: [1, 2, 3]
@@ -33,5 +33,5 @@ val_every: 0
 seed: 0
 threads: 1  # one thread: on the shared 2-core machine two threads ran ~20x slower (OpenMP under contention)
 max_minutes: 18.0
-out_dir: /work/runs/recon-firenet
+out_dir: runs/recon-firenet
 export: src/evstereo/weights/recon-firenet.safetensors

@@ -1,7 +1,7 @@
 # Reconstruction test set (unseen seeds): target-family scenes at 128x160, 30 right gray frames
 # per sequence at 50 fps, the v2e_default event preset (threshold mismatch, low-pass, leak, shot
 # noise, refractory period).
-#   uv run evstereo simulate --config configs/sim/recon-test.yaml --out /work/datasets/recon-test
+#   uv run evstereo simulate --config configs/sim/recon-test.yaml --out data/recon-test
 name: recon-test
 family: target
 rig: cpu

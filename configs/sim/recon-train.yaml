@@ -3,10 +3,10 @@
 # The left camera is not used by the reconstruction trainer: supersample 1, short exposure.
 # Generated three times with a different event preset (and seed) per part, then concatenated by
 # listing the three folders in configs/recon/train-*.yaml (simulator augmentation):
-#   uv run evstereo simulate --config configs/sim/recon-train.yaml --out /work/datasets/recon-train-clean
-#   uv run evstereo simulate --config configs/sim/recon-train.yaml --out /work/datasets/recon-train-v2e \
+#   uv run evstereo simulate --config configs/sim/recon-train.yaml --out data/recon-train-clean
+#   uv run evstereo simulate --config configs/sim/recon-train.yaml --out data/recon-train-v2e \
 #       --set event_preset=v2e_default --set seed=611
-#   uv run evstereo simulate --config configs/sim/recon-train.yaml --out /work/datasets/recon-train-noisy \
+#   uv run evstereo simulate --config configs/sim/recon-train.yaml --out data/recon-train-noisy \
 #       --set event_preset=noisy --set seed=612
 name: recon-train
 family: target

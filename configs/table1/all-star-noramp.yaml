@@ -3,12 +3,12 @@
 # from the pre-trained shared net; 200 steps (compare with gd+sm* at the same step). Never reads ground
 # truth for training.
 #   uv run evstereo train --config configs/table1/all-star-noramp.yaml \
-#       --out /work/runs/table1/all-star-noramp
+#       --out runs/table1/all-star-noramp
 name: table1-all-star-noramp
 mode: self_supervised
 data:
-  train_dir: /work/datasets/synth-target-train-small
-  val_dir: /work/datasets/synth-target-test
+  train_dir: data/synth-target-train-small
+  val_dir: data/synth-target-test
   val_max_samples: 16
   right_input: recon
   recon: firenet
@@ -19,7 +19,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: /work/runs/table1/pretrain/model.safetensors
+  path: runs/table1/pretrain/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

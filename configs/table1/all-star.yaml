@@ -1,12 +1,12 @@
 # Table 1 row 'all*': FireNet reconstruction + AANet (CPU size), all four self-supervised losses,
 # features per modality. Warm start from the final weights of the 'gd+sm*' run (its L_gd + L_sm
 # warm-up), then L_cc and L_itn ramped in from 0 to the paper's weights over 100 steps.
-#   uv run evstereo train --config configs/table1/all-star.yaml --out /work/runs/table1/all-star
+#   uv run evstereo train --config configs/table1/all-star.yaml --out runs/table1/all-star
 name: table1-all-star
 mode: self_supervised
 data:
-  train_dir: /work/datasets/synth-target-train-small
-  val_dir: /work/datasets/synth-target-test
+  train_dir: data/synth-target-train-small
+  val_dir: data/synth-target-test
   val_max_samples: 16
   right_input: recon
   recon: firenet
@@ -17,7 +17,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: /work/runs/table1/gd+sm-star/model.safetensors
+  path: runs/table1/gd+sm-star/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

@@ -1,12 +1,12 @@
 # Table 1 row 'all': FireNet reconstruction + AANet (CPU size), all four self-supervised losses,
 # ONE shared feature branch for both modalities (no split). From the pre-trained shared net:
 # L_gd + L_sm alone for 200 steps, then L_cc and L_itn ramped in over 100 steps.
-#   uv run evstereo train --config configs/table1/all.yaml --out /work/runs/table1/all
+#   uv run evstereo train --config configs/table1/all.yaml --out runs/table1/all
 name: table1-all
 mode: self_supervised
 data:
-  train_dir: /work/datasets/synth-target-train-small
-  val_dir: /work/datasets/synth-target-test
+  train_dir: data/synth-target-train-small
+  val_dir: data/synth-target-test
   val_max_samples: 16
   right_input: recon
   recon: firenet
@@ -17,7 +17,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: /work/runs/table1/pretrain/model.safetensors
+  path: runs/table1/pretrain/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

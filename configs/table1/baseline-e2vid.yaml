@@ -2,6 +2,6 @@
 # voxel grid fed to the pre-trained intensity-intensity stereo net as it is (shared features, no
 # fine-tuning). Read by scripts/results_table1.py.
 row: baseline-e2vid
-model: /work/runs/table1/pretrain
+model: runs/table1/pretrain
 right_input: recon
 recon: e2vid

@@ -3,6 +3,6 @@
 # Not a TrainConfig: scripts/results_table1.py reads it and evaluates the pre-trained weights
 # with this right input.
 row: baseline
-model: /work/runs/table1/pretrain
+model: runs/table1/pretrain
 right_input: recon
 recon: firenet

@@ -1,12 +1,12 @@
 # Recipe ablation 'gd+sm* (1 scale)': as 'gd+sm*' but L_gd at the paper's single scale. Row 'gd+sm*': FireNet reconstruction of the right voxel grid (shipped recon-firenet
 # weights, run without gradients) + AANet (CPU size), self-supervised L_gd + L_sm only, features
 # split per modality from the pre-trained shared net. Never reads ground truth for training.
-#   uv run evstereo train --config configs/table1/gd+sm-star-1scale.yaml --out /work/runs/table1/gd+sm-star-1scale
+#   uv run evstereo train --config configs/table1/gd+sm-star-1scale.yaml --out runs/table1/gd+sm-star-1scale
 name: table1-gd+sm-star-1scale
 mode: self_supervised
 data:
-  train_dir: /work/datasets/synth-target-train-small
-  val_dir: /work/datasets/synth-target-test
+  train_dir: data/synth-target-train-small
+  val_dir: data/synth-target-test
   val_max_samples: 16
   right_input: recon
   recon: firenet
@@ -17,7 +17,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: /work/runs/table1/pretrain/model.safetensors
+  path: runs/table1/pretrain/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

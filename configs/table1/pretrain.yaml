@@ -2,14 +2,14 @@
 # shared-feature AANet at CPU size on procedural-texture scenes (synth-pretrain family), the
 # foundation of every other row. Data (15 sequences, generated for this study):
 #   uv run evstereo simulate --config configs/sim/synth-pretrain.yaml \
-#       --out /work/datasets/synth-pretrain-small --sequences 15 --set preview=false
+#       --out data/synth-pretrain-small --sequences 15 --set preview=false
 # Run:
-#   uv run evstereo train --config configs/table1/pretrain.yaml --out /work/runs/table1/pretrain
+#   uv run evstereo train --config configs/table1/pretrain.yaml --out runs/table1/pretrain
 name: table1-pretrain
 mode: supervised
 data:
-  train_dir: /work/datasets/synth-pretrain-small
-  val_dir: /work/datasets/synth-target-test
+  train_dir: data/synth-pretrain-small
+  val_dir: data/synth-target-test
   val_max_samples: 16
   right_input: gray
   crop: [96, 128]

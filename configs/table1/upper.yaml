@@ -1,18 +1,18 @@
 # Table 1 row 'upper': the upper bound. Both views intensity (the right sensor's sharp gray
 # frame), the pre-trained shared net fine-tuned WITH ground truth on the target training split.
-#   uv run evstereo train --config configs/table1/upper.yaml --out /work/runs/table1/upper
+#   uv run evstereo train --config configs/table1/upper.yaml --out runs/table1/upper
 name: table1-upper
 mode: supervised
 data:
-  train_dir: /work/datasets/synth-target-train-small
-  val_dir: /work/datasets/synth-target-test
+  train_dir: data/synth-target-train-small
+  val_dir: data/synth-target-test
   val_max_samples: 16
   right_input: gray
   crop: [96, 128]
   batch_size: 4
   workers: 0
 init_from:
-  path: /work/runs/table1/pretrain/model.safetensors
+  path: runs/table1/pretrain/model.safetensors
   split_features: false
 optimizer:
   lr: 0.0003

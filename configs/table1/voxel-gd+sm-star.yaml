@@ -3,12 +3,12 @@
 # split per modality from the pre-trained shared net (the paper's '*'). Never reads ground truth
 # for training (val_dir only feeds the logged validation curve).
 #   uv run evstereo train --config configs/table1/voxel-gd+sm-star.yaml \
-#       --out /work/runs/table1/voxel-gd+sm-star
+#       --out runs/table1/voxel-gd+sm-star
 name: table1-voxel-gd+sm-star
 mode: self_supervised
 data:
-  train_dir: /work/datasets/synth-target-train-small
-  val_dir: /work/datasets/synth-target-test
+  train_dir: data/synth-target-train-small
+  val_dir: data/synth-target-test
   val_max_samples: 16
   right_input: voxel
   num_bins: 5
@@ -17,7 +17,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: /work/runs/table1/pretrain/model.safetensors
+  path: runs/table1/pretrain/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

@@ -2,12 +2,12 @@
 # self-supervised losses, features per modality. Warm start: the final weights of the
 # 'voxel-gd+sm*' run (its L_gd + L_sm warm-up), then L_cc and L_itn ramped in from 0 to the paper's
 # weights over 100 steps. Never reads ground truth for training.
-#   uv run evstereo train --config configs/table1/voxel-star.yaml --out /work/runs/table1/voxel-star
+#   uv run evstereo train --config configs/table1/voxel-star.yaml --out runs/table1/voxel-star
 name: table1-voxel-star
 mode: self_supervised
 data:
-  train_dir: /work/datasets/synth-target-train-small
-  val_dir: /work/datasets/synth-target-test
+  train_dir: data/synth-target-train-small
+  val_dir: data/synth-target-test
   val_max_samples: 16
   right_input: voxel
   num_bins: 5
@@ -16,7 +16,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: /work/runs/table1/voxel-gd+sm-star/model.safetensors
+  path: runs/table1/voxel-gd+sm-star/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0
