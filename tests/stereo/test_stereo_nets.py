@@ -100,7 +100,9 @@ def test_split_shared_gives_identical_outputs(tiny, name, combo) -> None:
     left, right = _inputs(config, h=37, w=53)
     with torch.no_grad():
         a, b = shared.predict_both(left, right), split.predict_both(left, right)
-    assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
+    # equal up to float rounding: the shared trunk runs both views as one batch
+    torch.testing.assert_close(a[0], b[0], rtol=1e-5, atol=1e-5)
+    torch.testing.assert_close(a[1], b[1], rtol=1e-5, atol=1e-5)
     # the branches are independent copies now
     p = next(split.features.trunks[left_m.kind].parameters())
     q = next(split.features.trunks[right_m.kind].parameters())
@@ -159,3 +161,17 @@ def test_output_is_frozen(tiny) -> None:
     out = net(*_inputs(net.config))
     with pytest.raises(dataclasses.FrozenInstanceError):
         out.disparity = out.disparity  # type: ignore[misc]
+
+
+def test_shared_branch_normalises_both_views_together(tiny) -> None:
+    """In training, a shared trunk's BatchNorm sees both views in one batch, so its running
+    statistics describe what the net was trained on (two separate calls made eval collapse)."""
+    config = tiny("aanet", feature_sharing="shared")
+    net = build(config).train()
+    calls = []
+    trunk = net.features.trunks["shared"]
+    handle = trunk.register_forward_hook(lambda module, inputs, output: calls.append(inputs[0]))
+    left, right = _inputs(config, h=32, w=48)
+    net(left, right)
+    handle.remove()
+    assert len(calls) == 1 and calls[0].shape[0] == 2 * left.shape[0]

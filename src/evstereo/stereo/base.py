@@ -120,8 +120,7 @@ class StereoNet(nn.Module):
         if pad_h or pad_w:
             left = F.pad(left, (0, pad_w, 0, pad_h), mode="replicate")
             right = F.pad(right, (0, pad_w, 0, pad_h), mode="replicate")
-        left_feat = self.features(left, left_kind)
-        right_feat = self.features(right, right_kind)
+        left_feat, right_feat = self.features.pair(left, left_kind, right, right_kind)
         disparities, scales, extras = self._predict(left_feat, right_feat)
         size = left.shape[-2:]
 

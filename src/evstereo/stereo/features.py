@@ -153,14 +153,49 @@ class FeatureBranches(nn.Module):
             )
         return self.modalities[kind]
 
-    def forward(self, x: torch.Tensor, kind: str) -> BranchFeatures:
+    def _checked(self, x: torch.Tensor, kind: str) -> Modality:
         m = self.modality(kind)
         if x.ndim != 4 or x.shape[1] != m.channels:
             raise ShapeError(
                 f"a '{kind}' input must be (N, {m.channels}, H, W), got {tuple(x.shape)}"
             )
+        return m
+
+    def forward(self, x: torch.Tensor, kind: str) -> BranchFeatures:
+        m = self._checked(x, kind)
         stem = self.stems[_stem_key(m, self.sharing)](x)
         return BranchFeatures(stem=stem, pyramid=self.trunks[_trunk_key(m, self.sharing)](stem))
+
+    def pair(
+        self, left: torch.Tensor, left_kind: str, right: torch.Tensor, right_kind: str
+    ) -> tuple[BranchFeatures, BranchFeatures]:
+        """Features of both views; a stem or trunk that both views use runs once on both.
+
+        Running a shared module on the two views as one batch makes BatchNorm's training
+        statistics those of both views together, like the running statistics used at
+        evaluation; two separate calls would normalise each view by its own statistics in
+        training and by a mix at evaluation, and the net collapses in eval mode.
+
+        Args:
+            left, right: ``(N, C_l, H, W)`` and ``(N, C_r, H, W)`` inputs.
+            left_kind, right_kind: their modality kinds.
+        """
+        ml, mr = self._checked(left, left_kind), self._checked(right, right_kind)
+        N = left.shape[0]
+        stem_l, stem_r = _stem_key(ml, self.sharing), _stem_key(mr, self.sharing)
+        if stem_l == stem_r:
+            s_left, s_right = self.stems[stem_l](torch.cat([left, right])).split(N)
+        else:
+            s_left, s_right = self.stems[stem_l](left), self.stems[stem_r](right)
+        trunk_l, trunk_r = _trunk_key(ml, self.sharing), _trunk_key(mr, self.sharing)
+        if trunk_l == trunk_r:
+            both = self.trunks[trunk_l](torch.cat([s_left, s_right]))
+            p_left, p_right = [p[:N] for p in both], [p[N:] for p in both]
+        else:
+            p_left, p_right = self.trunks[trunk_l](s_left), self.trunks[trunk_r](s_right)
+        return BranchFeatures(stem=s_left, pyramid=p_left), BranchFeatures(
+            stem=s_right, pyramid=p_right
+        )
 
 
 def split_branches(branches: FeatureBranches) -> FeatureBranches:
