@@ -41,14 +41,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     set_invocation(args)
     try:
-        app(args=args, prog_name="evstereo", standalone_mode=True)
-    except SystemExit as exc:  # typer exits on success, --help and usage errors (code 2)
-        code = exc.code
-        return code if isinstance(code, int) else (0 if code is None else 1)
+        result = app(args=args, prog_name="evstereo", standalone_mode=False)
+    except typer.Exit as exc:  # --help, --version and commands that stop early
+        return int(exc.exit_code)
+    except typer.Abort:
+        typer.echo("aborted", err=True)
+        return 1
+    except typer.TyperException as exc:  # usage mistakes: unknown command, bad option, ...
+        if type(exc).__name__ == "NoArgsIsHelpError":
+            typer.echo(exc.format_message(), err=True)
+        else:
+            ctx = getattr(exc, "ctx", None)
+            where = ctx.command_path if ctx is not None else "evstereo"
+            typer.echo(f"error: {exc.format_message()} (see '{where} --help')", err=True)
+        return int(getattr(exc, "exit_code", USER_ERROR_EXIT_CODE))
     except EvStereoError as exc:
         typer.echo(f"error: {exc}", err=True)
         return USER_ERROR_EXIT_CODE
-    return 0
+    return int(result) if isinstance(result, int) and not isinstance(result, bool) else 0
 
 
 def run() -> None:
