@@ -495,12 +495,16 @@ def fragment(
         "nothing: every row is its run's last step). The upper bound here is AANet (CPU), not "
         "the paper's DeepPruner.",
         "",
-        "**BatchNorm and shared features.** A shared feature branch sees the left and right "
-        "views in separate calls, so in training each view is normalised by its own batch "
-        "statistics while the running statistics used at evaluation mix both; the shared rows "
-        "(baselines, `upper`, `pretrain`, `all`) then degrade badly at evaluation. Their last "
-        "column re-evaluates them (on 40 frames) with per-call batch statistics, as in "
-        "training: a diagnostic, not the model's figure. Split (`*`) rows are unaffected.",
+        "**BatchNorm and shared features.** Until commit 'stereo: a shared stem/trunk runs both "
+        "views as one batch', a shared feature branch saw the two views in separate calls, so "
+        "in training each view was normalised by its own batch statistics while the running "
+        "statistics used at evaluation mixed both, and shared nets collapsed at evaluation "
+        "(`upper` 9.27 EPE before the fix). `pretrain`, `upper` and `all` (and so the baselines, "
+        "which evaluate `pretrain`) were retrained with the fix; the `*` rows and the voxel rows "
+        "were fine-tuned from the earlier, affected `pretrain` (split per modality, so their own "
+        "evaluation is not affected, but their starting point was weaker) and are not rerun yet. "
+        "The last column re-evaluates shared rows (on 40 frames) with per-call batch statistics: "
+        "a diagnostic, not the model's figure.",
         "",
         "| row | right input | features | losses | EPE | >1 % | >3 % | >5 % | pred std / gt std "
         "| train min | seed | EPE, per-call BN (diagnostic) |",
