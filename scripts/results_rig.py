@@ -31,9 +31,9 @@ from evstereo.rig import (
     rectify_events,
     rectify_image,
     rectify_pair,
-    rectify_points,
 )
 from evstereo.rig.calibration import make_transform
+from evstereo.rig.checks import check_rectification
 from evstereo.rig.overlay import encode_png, epipolar_check_image
 from evstereo.rig.rectify import undistort_points
 from evstereo.rig.sync import _interval_correlation, frame_difference_energy
@@ -42,40 +42,13 @@ from evstereo.rig.toy import ToyScene, simulate_events
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def project(camera: CameraModel, points: np.ndarray) -> np.ndarray:
-    if camera.is_fisheye:
-        out = cv2.fisheye.projectPoints(
-            points.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), camera.K, camera.distortion
-        )[0]
-    else:
-        out = cv2.projectPoints(points, np.zeros(3), np.zeros(3), camera.K, camera.distortion)[0]
-    return out.reshape(-1, 2)
-
-
 def rectification_errors(rig: Rig, rect, n: int, seed: int, depth: tuple[float, float]) -> dict:
-    rng = np.random.default_rng(seed)
-    pair = rig.pair(rect.left.name, rect.right.name)
-    Z = rng.uniform(*depth, n)
-    X = np.stack([rng.uniform(-0.8, 0.8, n) * Z, rng.uniform(-0.6, 0.6, n) * Z, Z], 1)
-    uv_l, uv_r = project(pair.left, X), project(pair.right, X @ pair.R.T + pair.T)
-
-    def inside(uv, cam):
-        return (
-            (uv[:, 0] >= 0)
-            & (uv[:, 0] <= cam.width - 1)
-            & (uv[:, 1] >= 0)
-            & (uv[:, 1] <= cam.height - 1)
-        )
-
-    ok = inside(uv_l, pair.left) & inside(uv_r, pair.right)
-    rl, rr = rectify_points(uv_l[ok], rect, "left"), rectify_points(uv_r[ok], rect, "right")
-    rows = np.abs(rl[:, 1] - rr[:, 1])
-    disp = np.abs((rl[:, 0] - rr[:, 0]) - rect.disparity_from_depth((X[ok] @ rect.R1.T)[:, 2]))
+    check = check_rectification(rig, rect, n=n, seed=seed, depth_m=depth)
     return {
-        "points": int(ok.sum()),
-        "row_max_px": float(rows.max()),
-        "row_mean_px": float(rows.mean()),
-        "disparity_max_px": float(disp.max()),
+        "points": check.points,
+        "row_max_px": check.row_max_px,
+        "row_mean_px": check.row_mean_px,
+        "disparity_max_px": check.disparity_max_px,
         "focal_px": rect.focal_px,
         "size": [rect.height, rect.width],
     }

@@ -24,6 +24,7 @@ from evstereo.rig import (
     rectify_points,
 )
 from evstereo.rig.calibration import make_transform
+from evstereo.rig.checks import check_rectification
 
 
 def synthetic_rig(fisheye_right: bool = False) -> Rig:
@@ -64,39 +65,10 @@ def synthetic_rig(fisheye_right: bool = False) -> Rig:
     )
 
 
-def project(camera: CameraModel, points: np.ndarray) -> np.ndarray:
-    """``(N, 3)`` points in the camera frame -> ``(N, 2)`` distorted pixels."""
-    if camera.is_fisheye:
-        out = cv2.fisheye.projectPoints(
-            points.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), camera.K, camera.distortion
-        )[0]
-    else:
-        out = cv2.projectPoints(points, np.zeros(3), np.zeros(3), camera.K, camera.distortion)[0]
-    return out.reshape(-1, 2)
-
-
 def row_and_disparity_errors(rig: Rig, rect, n: int = 3000, seed: int = 0, depth=(1.0, 20.0)):
     """Max row disagreement and max |d - f B / Z| over random 3-D points seen by both cameras."""
-    rng = np.random.default_rng(seed)
-    pair = rig.pair()
-    Z = rng.uniform(*depth, n)
-    X = np.stack([rng.uniform(-0.8, 0.8, n) * Z, rng.uniform(-0.6, 0.6, n) * Z, Z], 1)
-    uv_l, uv_r = project(pair.left, X), project(pair.right, X @ pair.R.T + pair.T)
-
-    def inside(uv, cam):
-        return (
-            (uv[:, 0] >= 0)
-            & (uv[:, 0] <= cam.width - 1)
-            & (uv[:, 1] >= 0)
-            & (uv[:, 1] <= cam.height - 1)
-        )
-
-    ok = inside(uv_l, pair.left) & inside(uv_r, pair.right) & (X[:, 2] > 0)
-    rl, rr = rectify_points(uv_l[ok], rect, "left"), rectify_points(uv_r[ok], rect, "right")
-    z_rect = (X[ok] @ rect.R1.T)[:, 2]
-    rows = np.abs(rl[:, 1] - rr[:, 1])
-    disp = np.abs((rl[:, 0] - rr[:, 0]) - rect.disparity_from_depth(z_rect))
-    return int(ok.sum()), float(rows.max()), float(disp.max()), rl[:, 0] - rr[:, 0]
+    check = check_rectification(rig, rect, n=n, seed=seed, depth_m=depth)
+    return check.points, check.row_max_px, check.disparity_max_px, check.disparity_px
 
 
 @pytest.mark.parametrize("fisheye", [False, True])
