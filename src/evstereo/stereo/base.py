@@ -8,6 +8,7 @@ shared feature branches (:meth:`StereoNet.split_shared_features`).
 
 from __future__ import annotations
 
+import abc
 import copy
 import dataclasses
 from dataclasses import dataclass, field
@@ -47,7 +48,7 @@ def mirror(x: torch.Tensor) -> torch.Tensor:
     return torch.flip(x, dims=(-1,))
 
 
-class StereoNet(nn.Module):
+class StereoNet(nn.Module, abc.ABC):
     """Base of the multi-modal stereo nets.
 
     Args:
@@ -64,6 +65,7 @@ class StereoNet(nn.Module):
         self.features = FeatureBranches(config, self.pyramid_outputs)
 
     # -- subclasses --------------------------------------------------------------------------
+    @abc.abstractmethod
     def _predict(
         self,
         left: BranchFeatures,
@@ -74,7 +76,6 @@ class StereoNet(nn.Module):
         Each disparity is ``(N, 1, H / s, W / s)`` in pixels of its own scale ``s``; extras
         are ``(N, 1, h, w)`` in pixels of their own grid.
         """
-        raise NotImplementedError
 
     # -- public ------------------------------------------------------------------------------
     def forward(
