@@ -54,8 +54,10 @@ def frames_per_second(step: Callable[[int], object], steps: int, repeats: int) -
     return rates
 
 
-def net_step(name: str, voxels: torch.Tensor) -> Callable[[int], object]:
-    rec = build(name, pretrained=False)
+def net_step(
+    name: str, voxels: torch.Tensor, precision: str = "float32"
+) -> Callable[[int], object]:
+    rec = build(name, pretrained=False, precision=precision)
     rec.reset()
     return lambda k: rec.step(voxels[k % len(voxels)])
 
@@ -146,6 +148,24 @@ def filter_events_step(rng: np.random.Generator) -> Callable[[int], object]:
     return step
 
 
+def _goal(frames_per_s: float) -> str:
+    return "met" if frames_per_s >= 30 else "not met"
+
+
+def _bf16_hardware() -> str:
+    """Which bfloat16 units this CPU has (from /proc/cpuinfo's flags; Linux only)."""
+    try:
+        flags = Path("/proc/cpuinfo").read_text().split("flags", 2)[1].split("\n", 1)[0].split()
+    except (OSError, IndexError):
+        return "unknown"
+    units = [
+        name
+        for flag, name in (("avx512_bf16", "AVX-512 BF16"), ("amx_bf16", "AMX"))
+        if flag in flags
+    ]
+    return " + ".join(units) or "none (bfloat16 is emulated and slow)"
+
+
 def wait_for_quiet(max_load: float, timeout_s: float) -> None:
     """Poll the 1-minute load average until it falls below ``max_load`` (or time runs out)."""
     deadline = time.monotonic() + timeout_s
@@ -159,13 +179,15 @@ def run(threads: int, steps: int, repeats: int, jit: bool) -> list[str]:
     voxels = torch.from_numpy(rng.standard_normal((4, BINS, HEIGHT, WIDTH)).astype(np.float32))
     cases: list[tuple[str, Callable[[], Callable[[int], object]], int]] = [
         ("firenet", lambda: net_step("firenet", voxels), steps),
+        ("firenet bfloat16", lambda: net_step("firenet", voxels, "bfloat16"), steps),
         ("e2vid", lambda: net_step("e2vid", voxels), max(3, steps // 5)),
+        ("e2vid bfloat16", lambda: net_step("e2vid", voxels, "bfloat16"), max(3, steps // 5)),
         ("filter (voxel)", lambda: filter_voxel_step(voxels), steps),
         ("filter (events)", lambda: filter_events_step(rng), steps),
     ]
     if jit:
         cases.insert(1, ("firenet+jit", lambda: jit_step("firenet", voxels), steps))
-        cases.insert(3, ("e2vid+jit", lambda: jit_step("e2vid", voxels), max(3, steps // 5)))
+        cases.insert(4, ("e2vid+jit", lambda: jit_step("e2vid", voxels), max(3, steps // 5)))
     load_before = os.getloadavg()[0]
     lines = [
         f"{HEIGHT}x{WIDTH}, {BINS} bins, {threads} CPU threads, torch {torch.__version__}, "
@@ -191,7 +213,10 @@ def run(threads: int, steps: int, repeats: int, jit: bool) -> list[str]:
         "in convolutions (torch.profiler), the rest in element-wise gate arithmetic and "
         "concatenations.",
         f"FireNet / E2VID speed ratio: {medians['firenet'] / medians['e2vid']:.1f}x; "
-        f"goal FireNet >= 30 frames/s: {'met' if medians['firenet'] >= 30 else 'not met'}.",
+        f"Goal FireNet >= 30 frames/s: {_goal(medians['firenet'])} in float32, "
+        f"{_goal(medians['firenet bfloat16'])} in bfloat16 "
+        f"({medians['firenet bfloat16'] / medians['firenet']:.1f}x float32; "
+        f"CPU bfloat16 support: {_bf16_hardware()}).",
         f"Load average (1 min) {load_before:.1f} before, {os.getloadavg()[0]:.1f} after "
         f"(a shared machine: other jobs compete for the cores).",
     ]

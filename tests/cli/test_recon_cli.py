@@ -89,6 +89,21 @@ def test_cli_errors(tiny_set, tmp_path, capsys):
     assert "not both" in capsys.readouterr().err
     assert main(["eval", "recon", "--model", "nope", "--data", str(tiny_set)]) == 2
     assert "unknown model 'nope'" in capsys.readouterr().err
+    args = ["eval", "recon", "--model", "firenet", "--data", str(tiny_set)]
+    assert main([*args, "--precision", "half"]) == 2
+    assert "unknown precision 'half'" in capsys.readouterr().err
+
+
+def test_eval_recon_bfloat16_agrees_with_float32(tiny_set, tmp_path, one_thread):
+    figures = {}
+    for precision in ("float32", "bfloat16"):
+        out = tmp_path / f"{precision}.json"
+        args = ["eval", "recon", "--model", "firenet", "--data", str(tiny_set)]
+        assert main([*args, "--precision", precision, "--json", str(out)]) == 0
+        figures[precision] = json.loads(out.read_text())
+    assert figures["bfloat16"]["precision"] == "bfloat16"
+    assert figures["float32"]["precision"] == "float32"
+    assert abs(figures["bfloat16"]["ssim"] - figures["float32"]["ssim"]) < 0.01
 
 
 @pytest.mark.parametrize("model", ["filter", "firenet"])

@@ -83,6 +83,14 @@ def eval_recon(
     max_sequences: Annotated[
         int | None, typer.Option("--max-sequences", help="At most this many per folder.")
     ] = None,
+    precision: Annotated[
+        str,
+        typer.Option(
+            "--precision",
+            help="float32, or bfloat16 (learned nets; several times faster on CPUs with "
+            "AVX-512 BF16 or AMX).",
+        ),
+    ] = "float32",
 ) -> None:
     """Score a reconstructor against ground-truth gray frames (SSIM, MSE).
 
@@ -99,6 +107,7 @@ def eval_recon(
         window_ms=window_ms,
         max_sequences=max_sequences,
         progress=True,
+        precision=precision,
     )
     if json_out is not None:
         write_text_atomic(json_out, json.dumps(summary, indent=2) + "\n")
@@ -127,6 +136,14 @@ def reconstruct(
     sheet_frames: Annotated[
         int, typer.Option("--sheet-frames", help="Frames on the contact sheet.")
     ] = 12,
+    precision: Annotated[
+        str,
+        typer.Option(
+            "--precision",
+            help="float32, or bfloat16 (learned nets; several times faster on CPUs with "
+            "AVX-512 BF16 or AMX).",
+        ),
+    ] = "float32",
 ) -> None:
     """Reconstruct intensity frames from events: frame_000000.png, ... and contact_sheet.png."""
     from evstereo.recon.video import reconstruct_file
@@ -141,6 +158,7 @@ def reconstruct(
         width=width,
         sheet_frames=sheet_frames,
         progress=True,
+        precision=precision,
     )
     typer.echo(
         f"{result.frames} frames ({result.height}x{result.width}, {result.model}) written to "

@@ -102,6 +102,10 @@ class ReconNet(nn.Module, abc.ABC):
         return sum(p.numel() for p in self.parameters() if p.requires_grad)
 
 
+PRECISIONS: dict[str, torch.dtype] = {"float32": torch.float32, "bfloat16": torch.bfloat16}
+"""The precisions a learned reconstructor runs in (:class:`NetReconstructor`)."""
+
+
 class Reconstructor(abc.ABC):
     """A streaming event-to-image reconstructor that holds one stream's state.
 
@@ -203,11 +207,33 @@ class NetReconstructor(Reconstructor):
         name: registry name.
         net: the module; it is put in eval mode.
         device: where to run; voxels are moved there.
+        precision: ``"float32"`` (the default), or ``"bfloat16"``: weights, activations and
+            the recurrent state in bfloat16, channels-last (on a CPU with AVX-512 BF16 or AMX,
+            oneDNN runs such convolutions several times faster; the images returned are still
+            float32). Bfloat16 keeps 8 bits of mantissa: the images differ from float32 ones by
+            about 1e-3 (docs/reconstruction.md measures it).
+
+    Raises:
+        ConfigError: an unknown ``precision``.
     """
 
-    def __init__(self, name: str, net: ReconNet, *, device: str | torch.device = "cpu") -> None:
+    def __init__(
+        self,
+        name: str,
+        net: ReconNet,
+        *,
+        device: str | torch.device = "cpu",
+        precision: str = "float32",
+    ) -> None:
+        if precision not in PRECISIONS:
+            raise ConfigError(f"unknown precision {precision!r}; known: {', '.join(PRECISIONS)}")
         self.name = name
-        self.net = net.to(device).eval()
+        self.precision = precision
+        self._dtype = PRECISIONS[precision]
+        self._memory_format = (
+            torch.channels_last if precision == "bfloat16" else torch.contiguous_format
+        )
+        self.net = net.to(device, self._dtype).to(memory_format=self._memory_format).eval()
         self.config = net.config
         self.num_bins = net.num_bins
         self.device = torch.device(device)
@@ -219,7 +245,8 @@ class NetReconstructor(Reconstructor):
         self._size = None
 
     def step(self, voxel: Tensor, *, duration_us: float | None = None) -> Tensor:
-        voxel = check_voxel(voxel, self.num_bins).to(self.device, torch.float32)
+        voxel = check_voxel(voxel, self.num_bins).to(self.device, self._dtype)
+        voxel = voxel.contiguous(memory_format=self._memory_format)
         size = (voxel.shape[0], voxel.shape[2], voxel.shape[3])
         if self._size is not None and size != self._size:
             raise ShapeError(
@@ -229,7 +256,7 @@ class NetReconstructor(Reconstructor):
         with torch.no_grad():
             image, self._state = self.net(voxel, self._state)
         self._size = size
-        return image
+        return image.float().contiguous()
 
     def __repr__(self) -> str:
         return f"NetReconstructor({self.name!r}, {self.net.num_parameters()} parameters)"

@@ -146,17 +146,20 @@ def evaluate_sequences(
     return summary
 
 
-def resolve_reconstructor(model: str, *, device: str = "cpu") -> Reconstructor:
-    """A reconstructor from a registry name (shipped weights) or a ``.safetensors`` path."""
+def resolve_reconstructor(
+    model: str, *, device: str = "cpu", precision: str = "float32"
+) -> Reconstructor:
+    """A reconstructor from a registry name (shipped weights) or a ``.safetensors`` path, run
+    in ``precision`` (``"float32"`` or ``"bfloat16"``; the filter ignores it)."""
     from evstereo.recon.registry import NAMES, build, from_config
     from evstereo.recon.weights import load_weights
 
     if model in NAMES:
-        return build(model, pretrained=True, device=device)
+        return build(model, pretrained=True, device=device, precision=precision)
     path = Path(model)
     if path.suffix == ".safetensors" or path.is_file():
         net = load_weights(path)
-        return from_config(net.config, weights=path, device=device)
+        return from_config(net.config, weights=path, device=device, precision=precision)
     raise ConfigError(
         f"unknown model {model!r}: give one of {', '.join(NAMES)} or a .safetensors file"
     )
@@ -169,18 +172,24 @@ def evaluate(
     window_ms: float | None = None,
     max_sequences: int | None = None,
     progress: bool = False,
+    precision: str = "float32",
 ) -> dict[str, Any]:
     """Evaluate a reconstructor (name, weights path or object) on a synthetic data set folder.
+
+    ``precision`` applies to a model given by name or path (see :func:`resolve_reconstructor`).
 
     Returns:
         :func:`evaluate_sequences`'s summary with ``"model"`` and ``"data"`` added.
     """
-    reconstructor = resolve_reconstructor(model) if isinstance(model, str) else model
+    reconstructor = (
+        resolve_reconstructor(model, precision=precision) if isinstance(model, str) else model
+    )
     sequences = load_sequences(data, limit=max_sequences)
     summary = evaluate_sequences(reconstructor, sequences, window_ms=window_ms, progress=progress)
     data_list = [str(d) for d in data] if isinstance(data, list) else str(data)
     return {
         "model": str(model if isinstance(model, str) else model.name),
+        "precision": getattr(reconstructor, "precision", "float32"),
         "data": data_list,
         **summary,
     }

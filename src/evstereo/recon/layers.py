@@ -129,7 +129,8 @@ class ConvGRUCell(nn.Module):
             state = x.new_zeros(x.shape[0], self.hidden_channels, *x.shape[2:])
         update, reset = torch.sigmoid(self.gates(torch.cat([x, state], dim=1))).chunk(2, dim=1)
         candidate = torch.tanh(self.candidate(torch.cat([x, reset * state], dim=1)))
-        return state + update * (candidate - state)
+        # lerp: state + update * (candidate - state) in one pass over memory
+        return torch.lerp(state, candidate, update)
 
 
 def recurrent_cell(

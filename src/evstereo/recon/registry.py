@@ -81,8 +81,12 @@ def from_config(
     *,
     weights: str | Path | None = None,
     device: str | torch.device = "cpu",
+    precision: str = "float32",
 ) -> Reconstructor:
     """The reconstructor of a config, with random weights or those of a ``.safetensors`` file.
+
+    ``precision`` is :class:`NetReconstructor`'s (``"float32"`` or ``"bfloat16"``); the filter
+    ignores it.
 
     Raises:
         WeightsError: ``weights`` does not load, or its card's architecture differs from
@@ -91,7 +95,7 @@ def from_config(
     if isinstance(config, FilterConfig):
         return FilterReconstructor(config)
     if weights is None:
-        return NetReconstructor(config.arch, build_net(config), device=device)
+        return NetReconstructor(config.arch, build_net(config), device=device, precision=precision)
     from evstereo.recon.weights import load_weights
 
     net = load_weights(weights)
@@ -99,7 +103,7 @@ def from_config(
         raise WeightsError(
             f"the weights {weights} are for {net.config}, not the requested {config}"
         )
-    return NetReconstructor(config.arch, net, device=device)
+    return NetReconstructor(config.arch, net, device=device, precision=precision)
 
 
 def build(
@@ -108,6 +112,7 @@ def build(
     *,
     device: str | torch.device = "cpu",
     weights: str | Path | None = None,
+    precision: str = "float32",
     **overrides: Any,
 ) -> Reconstructor:
     """Build the reconstructor ``name`` ("e2vid", "firenet" or "filter").
@@ -118,6 +123,8 @@ def build(
             or, when false, start from random weights. Ignored by ``"filter"``.
         device: where the net runs.
         weights: a ``.safetensors`` file to load instead of the shipped one.
+        precision: ``"float32"`` or ``"bfloat16"`` (:class:`NetReconstructor`; several times
+            faster on CPUs with AVX-512 BF16 or AMX). Ignored by ``"filter"``.
         **overrides: config fields to change (with ``pretrained``, they must agree with the
             weights' card).
 
@@ -140,7 +147,7 @@ def build(
     if name == "filter":
         return FilterReconstructor(make_config(name, **overrides))
     if weights is None and not pretrained:
-        return from_config(make_config(name, **overrides), device=device)
+        return from_config(make_config(name, **overrides), device=device, precision=precision)
     path = Path(weights) if weights is not None else shipped_weights_path(name)
     if weights is None and not path.is_file():
         raise WeightsError(
@@ -156,4 +163,4 @@ def build(
             f"overrides {overrides} contradict the architecture of the weights {path} "
             f"({net.config}); drop them or build with pretrained=False"
         )
-    return NetReconstructor(name, net, device=device)
+    return NetReconstructor(name, net, device=device, precision=precision)

@@ -48,6 +48,7 @@ def reconstruct_file(
     width: int | None = None,
     sheet_frames: int = 12,
     progress: bool = False,
+    precision: str = "float32",
 ) -> ReconstructionResult:
     """Read an event file, reconstruct frames at a fixed rate, write them as PNGs.
 
@@ -60,6 +61,7 @@ def reconstruct_file(
         model: ``filter``, ``firenet``, ``e2vid`` or a ``.safetensors`` file.
         fps, window_ms: the frame rate, or the interval in ms (one of them; default 50 fps).
         height, width: the sensor size, overriding the file's.
+        precision: ``"float32"`` or ``"bfloat16"`` for the learned nets (the filter ignores it).
 
     Raises:
         ConfigError: both ``fps`` and ``window_ms``, or a non-positive one.
@@ -80,7 +82,7 @@ def reconstruct_file(
     events = read(events_path, height=height, width=width)
     if len(events) == 0:
         raise EmptyWindowError(f"{events_path} holds no events")
-    rec = resolve_reconstructor(model)
+    rec = resolve_reconstructor(model, precision=precision)
     times = frame_times_us(int(events.t[0]), int(events.t[-1]), round(interval_ms * 1e3))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
