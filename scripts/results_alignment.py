@@ -117,6 +117,7 @@ def main(argv=None) -> int:
             generate_dataset(config, data, sequences=args.sequences, seed=args.seed)
         gen_seconds = time.time() - start
         scores: dict[tuple[str, str], list[tuple[float, float, float]]] = {}
+        disparity_errors: list[np.ndarray] = []
         label = None
         example = None
         for path in sorted(data.glob("seq_*.h5")):
@@ -134,6 +135,8 @@ def main(argv=None) -> int:
                     d_pred, label = predicted_disparity(
                         args.disparity_source, blurred, f["right/gray"][k], events, int(frame_t[k])
                     )
+                    valid = np.isfinite(d_true)
+                    disparity_errors.append(np.abs(d_pred[valid] - d_true[valid]))
                     span = (0, last_t)
                     variants = {
                         "unaligned": events,
@@ -179,12 +182,26 @@ def main(argv=None) -> int:
         "seconds": round(seconds, 1),
         "generation_seconds": round(gen_seconds, 1),
         "rows": rows,
+        "predicted_disparity": disparity_accuracy(disparity_errors),
     }
     write_results(args.out_dir, result)
     if args.images is not None and example is not None:
         write_images(args.images, example)
     print(json.dumps(result, indent=2))
     return 0
+
+
+def disparity_accuracy(errors: list[np.ndarray]) -> dict:
+    """EPE and >1 / >3 px rates (over all valid pixels of all frames) of the predicted D^r."""
+    e = np.concatenate(errors) if errors else np.zeros(0)
+    if e.size == 0:
+        return {}
+    return {
+        "epe": round(float(e.mean()), 3),
+        "bad1": round(float((e > 1).mean()), 4),
+        "bad3": round(float((e > 3).mean()), 4),
+        "n_valid": int(e.size),
+    }
 
 
 def write_results(out_dir: Path, result: dict) -> None:
@@ -213,6 +230,14 @@ def write_results(out_dir: Path, result: dict) -> None:
             f"{r['frames']} | {r.get('source', '')} |"
         )
     lines.append("")
+    acc = result.get("predicted_disparity") or {}
+    if acc:
+        lines += [
+            f"The predicted D^r on these frames (blurred left input) against the simulator's: "
+            f"EPE {acc['epe']:.2f} px, >1 px {100 * acc['bad1']:.1f} %, >3 px "
+            f"{100 * acc['bad3']:.1f} % over {acc['n_valid']} valid pixels.",
+            "",
+        ]
     for mode in ("searched", "threshold"):
         by = {r["events"]: r["psnr"] for r in result["rows"] if r["c_mode"] == mode}
         a, b, c = by.get("unaligned"), by.get("predicted"), by.get("ground_truth")

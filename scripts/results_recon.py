@@ -1,4 +1,4 @@
-"""Evaluate the reconstructors (filter, firenet, e2vid) on unseen synthetic sequences and write
+"""Evaluate the reconstructors (filter, firenet, e2vid; firenet also in bfloat16) on unseen synthetic sequences and write
 docs/results/recon.json, docs/results/recon.md and the results block of docs/reconstruction.md.
 
     uv run python scripts/results_recon.py \
@@ -28,14 +28,18 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from evstereo.fileio import write_text_atomic  # noqa: E402
 
-MODELS = ("filter", "firenet", "e2vid")
+MODELS = ("filter", "firenet", "e2vid", "firenet@bfloat16")
+"""Models to evaluate; ``NAME@PRECISION`` runs NAME with ``--precision PRECISION``."""
 MODES = {"stream": None, "window_50ms": 50.0}
 GOAL_MARGIN = 0.10
 BEGIN, END = "<!-- results_recon:begin -->", "<!-- results_recon:end -->"
 
 
 def run_eval(model: str, data: str, window_ms: float | None, out: Path) -> tuple[dict, str]:
-    command = ["evstereo", "eval", "recon", "--model", model, "--data", data]
+    name, _, precision = model.partition("@")
+    command = ["evstereo", "eval", "recon", "--model", name, "--data", data]
+    if precision:
+        command += ["--precision", precision]
     if window_ms is not None:
         command += ["--window-ms", f"{window_ms:g}"]
     command += ["--json", out.name]
@@ -46,6 +50,7 @@ def run_eval(model: str, data: str, window_ms: float | None, out: Path) -> tuple
 
 
 def card_summary(model: str) -> dict:
+    model = model.partition("@")[0]
     if model == "filter":
         return {"parameters": 0, "architecture": "non-learned high-pass filter"}
     from evstereo.recon.weights import read_card, shipped_weights_path
@@ -114,21 +119,21 @@ def write_previews(data: str, out_dir: Path) -> None:
     from evstereo.viz import contact_sheet, save_png
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    recs = {m: resolve_reconstructor(m) for m in MODELS}
+    recs = {m: resolve_reconstructor(m) for m in MODELS if "@" not in m}
     tiles = []
     for seq in load_sequences(data, limit=2):
         tiles.append(seq.targets[-1])
         for rec in recs.values():
             tiles.append(reconstruct_sequence(rec, seq)[-1])
-    save_png(out_dir / "synthetic.png", contact_sheet(tiles, columns=1 + len(MODELS)))
+    save_png(out_dir / "synthetic.png", contact_sheet(tiles, columns=1 + len(recs)))
     real = ROOT.parent / "shared" / "data" / "real-events" / "sample.aedat4"
     if real.is_file():
         from evstereo.events import read
 
         events = read(real)
         t = np.arange(int(events.t[0]) + 50_000, int(events.t[-1]), 50_000)
-        tiles = [recs[m].reconstruct(events, t)[-1] for m in MODELS]
-        save_png(out_dir / "real-dvxplorer.png", contact_sheet(tiles, columns=len(MODELS)))
+        tiles = [rec.reconstruct(events, t)[-1] for rec in recs.values()]
+        save_png(out_dir / "real-dvxplorer.png", contact_sheet(tiles, columns=len(recs)))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -150,11 +155,13 @@ def main(argv: list[str] | None = None) -> int:
                 for model in args.models:
                     out = Path(tmp) / f"recon-{model}-{Path(data).name}-{mode}.json"
                     result, command = run_eval(model, data, window_ms, out)
-                    rows.append({**result, "data": data, "mode": mode, "command": command})
+                    rows.append(
+                        {**result, "model": model, "data": data, "mode": mode, "command": command}
+                    )
     goal = []
     for data in args.data:
         stream = {r["model"]: r for r in rows if r["data"] == data and r["mode"] == "stream"}
-        for model in ("firenet", "e2vid"):
+        for model in ("firenet", "e2vid", "firenet@bfloat16"):
             if model in stream and "filter" in stream:
                 gain = stream[model]["ssim"] - stream["filter"]["ssim"]
                 goal.append(
@@ -171,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
         "goal_margin": GOAL_MARGIN,
         "rows": rows,
         "goal": goal,
-        "models": {m: card_summary(m) for m in args.models},
+        "models": {m: card_summary(m) for m in args.models if "@" not in m},
         "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, load average {load:.1f}",
         "git_revision": subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True

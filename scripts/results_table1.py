@@ -59,6 +59,7 @@ class Row:
     kind: str  # "train" (a run folder) or "baseline" (pre-trained weights, no training)
     about: str
     needs_recon: str | None = None  # shipped reconstruction weights the row needs
+    net: str = "aanet"  # the stereo net: "aanet" or "deeppruner"
 
 
 ROWS: tuple[Row, ...] = (
@@ -143,6 +144,60 @@ ROWS: tuple[Row, ...] = (
         "firenet",
     ),
     Row(
+        "gd+sm-star-e2vid",
+        "gd+sm* (E2VID)",
+        "e2vid",
+        "modality_specific",
+        "gd+sm",
+        "train",
+        "E2VID + AANet, self-supervised L_gd + L_sm, features split per modality",
+        "e2vid",
+    ),
+    Row(
+        "all-star-e2vid",
+        "all* (E2VID)",
+        "e2vid",
+        "modality_specific",
+        "gd+sm+cc+itn",
+        "train",
+        "E2VID + AANet, all four losses, features per modality (warm start from gd+sm* (E2VID))",
+        "e2vid",
+    ),
+    Row(
+        "dp-baseline",
+        "baseline (DeepPruner)",
+        "firenet",
+        "shared",
+        "none (pre-trained only)",
+        "baseline",
+        "FireNet reconstruction + pre-trained intensity-intensity DeepPruner, no fine-tuning",
+        "firenet",
+        net="deeppruner",
+    ),
+    Row(
+        "dp-gd+sm-star",
+        "gd+sm* (DeepPruner)",
+        "firenet",
+        "modality_specific",
+        "gd+sm",
+        "train",
+        "FireNet + DeepPruner, self-supervised L_gd + L_sm, features split per modality",
+        "firenet",
+        net="deeppruner",
+    ),
+    Row(
+        "dp-all-star",
+        "all* (DeepPruner)",
+        "firenet",
+        "modality_specific",
+        "gd+sm+cc+itn",
+        "train",
+        "FireNet + DeepPruner, all four losses, features per modality (warm start from "
+        "gd+sm* (DeepPruner))",
+        "firenet",
+        net="deeppruner",
+    ),
+    Row(
         "voxel-gd+sm-star",
         "voxel-gd+sm*",
         "none",
@@ -178,7 +233,19 @@ ROWS: tuple[Row, ...] = (
         "train",
         "extra: the pre-trained net itself on gray-gray input (stage 1, no target data)",
     ),
+    Row(
+        "dp-pretrain",
+        "pretrain (DeepPruner)",
+        "none",
+        "shared",
+        "supervised (ground truth, pretrain set)",
+        "train",
+        "extra: the pre-trained DeepPruner on gray-gray input (stage 1, no target data)",
+        net="deeppruner",
+    ),
 )
+
+NET_NAMES = {"aanet": "AANet", "deeppruner": "DeepPruner"}
 
 # The paper's Table 1 (synthetic; EPE / >1 / >3 / >5), a reference only (../shared/FACTS.md).
 PAPER = (
@@ -403,7 +470,7 @@ def chain_offset(stem: str, runs: Path) -> tuple[int, str | None]:
     if not init:
         return 0, None
     parent = Path(init).parent
-    if parent.parent != runs or parent.name == "pretrain":
+    if parent.parent != runs or parent.name.endswith("pretrain"):
         return 0, None
     steps = [x["step"] for x in read_metrics(parent) if x.get("kind") == "train"]
     return (max(steps) if steps else 0), parent.name
@@ -482,7 +549,8 @@ def fragment(
         f"Written by `{script_command}` (do not edit). Test set `{data}` "
         "(10 sequences, 100 frames, 128x160, every frame with a full 50 ms event window); EPE in "
         "pixels and bad-pixel rates (>1, >3, >5 px, in %) over all valid ground-truth pixels. "
-        "AANet at CPU size (`configs/stereo/aanet-cpu.yaml` layout, 48 px range), one seed each, "
+        "AANet at CPU size (`configs/stereo/aanet-cpu.yaml` layout, 48 px range) unless the "
+        "`net` column says DeepPruner, one seed each, "
         "trained for minutes on a shared 2-core CPU: these are not the paper's numbers and the "
         "ranking is what was measured here. `pred std / gt std` is the disparity range check "
         "(predicted against true disparity spread over the valid pixels).",
@@ -499,28 +567,34 @@ def fragment(
         "views as one batch', a shared feature branch saw the two views in separate calls, so "
         "in training each view was normalised by its own batch statistics while the running "
         "statistics used at evaluation mixed both, and shared nets collapsed at evaluation "
-        "(`upper` 9.27 EPE before the fix). `pretrain`, `upper` and `all` (and so the baselines, "
-        "which evaluate `pretrain`) were retrained with the fix; the `*` rows and the voxel rows "
-        "were fine-tuned from the earlier, affected `pretrain` (split per modality, so their own "
-        "evaluation is not affected, but their starting point was weaker) and are not rerun yet. "
-        "The last column re-evaluates shared rows (on 40 frames) with per-call batch statistics: "
-        "a diagnostic, not the model's figure.",
+        "(`upper` 9.27 EPE before the fix). Every row here was trained after the fix, and every "
+        "fine-tuned row starts from a pre-trained net trained after it. The last column "
+        "re-evaluates shared rows (on 40 frames) with per-call batch statistics: a diagnostic, "
+        "not the model's figure.",
         "",
-        "| row | right input | features | losses | EPE | >1 % | >3 % | >5 % | pred std / gt std "
-        "| train min | seed | EPE, per-call BN (diagnostic) |",
-        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "**DeepPruner rows** use the DeepPruner-style net at CPU size "
+        "(`configs/stereo/deeppruner-cpu.yaml` layout: PatchMatch with 8 samples and one "
+        "iteration, a confidence range, 5 pruned samples, aggregation over them), pre-trained "
+        "on the same data and schedule as the AANet (`dp-pretrain`) and fine-tuned by the same "
+        "recipe.",
+        "",
+        "| row | net | right input | features | losses | EPE | >1 % | >3 % | >5 % "
+        "| pred std / gt std | train min | seed | EPE, per-call BN (diagnostic) |",
+        "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         if r["epe"] is None:
             lines.append(
-                f"| {r['name']} | {r['details'].get('right_input', '—')} | {r['features']} | "
+                f"| {r['name']} | {NET_NAMES[r['network']]} | "
+                f"{r['details'].get('right_input', '—')} | {r['features']} | "
                 f"{r['losses']} | not run | | | | | | | |"
             )
             continue
         rng = r["details"].get("range") or {}
         ratio = f"{rng['pred_std']:.2f} / {rng['gt_std']:.2f}" if "pred_std" in rng else "—"
         lines.append(
-            f"| {r['name']} | {r['details'].get('right_input', '—')} | {r['features']} | "
+            f"| {r['name']} | {NET_NAMES[r['network']]} | "
+            f"{r['details'].get('right_input', '—')} | {r['features']} | "
             f"{r['losses']} | {fmt(r['epe'])} | {fmt(r['bad1'], percent=True)} | "
             f"{fmt(r['bad3'], percent=True)} | {fmt(r['bad5'], percent=True)} | {ratio} | "
             f"{fmt(r['train_minutes'], 1)} | {r['seed'] if r['seed'] is not None else '—'} | "
@@ -717,7 +791,7 @@ def main(argv: list[str] | None = None) -> int:
             {
                 "name": row.name,
                 "recon": row.recon,
-                "network": "aanet",
+                "network": row.net,
                 "features": row.features,
                 "losses": row.losses,
                 "epe": finite(result.get("epe")) if ok else None,
