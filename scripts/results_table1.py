@@ -216,6 +216,27 @@ ROWS: tuple[Row, ...] = (
         "voxel grid fed directly + AANet, all four losses (warm start from voxel-gd+sm*)",
     ),
     Row(
+        "all-star-long",
+        "all* (longer)",
+        "firenet",
+        "modality_specific",
+        "gd+sm+cc+itn",
+        "train",
+        "recipe: all* continued for 750 more steps on the full target train set (30 sequences), "
+        "cosine lr decay",
+        "firenet",
+    ),
+    Row(
+        "voxel-star-long",
+        "voxel* (longer)",
+        "none",
+        "modality_specific",
+        "gd+sm+cc+itn",
+        "train",
+        "recipe: voxel* continued for 750 more steps on the full target train set (30 "
+        "sequences), cosine lr decay",
+    ),
+    Row(
         "upper",
         "upper",
         "none",
@@ -473,7 +494,10 @@ def chain_offset(stem: str, runs: Path) -> tuple[int, str | None]:
     if parent.parent != runs or parent.name.endswith("pretrain"):
         return 0, None
     steps = [x["step"] for x in read_metrics(parent) if x.get("kind") == "train"]
-    return (max(steps) if steps else 0), parent.name
+    grand_offset = (
+        chain_offset(parent.name, runs)[0] if (CONFIG_DIR / f"{parent.name}.yaml").is_file() else 0
+    )
+    return (max(steps) if steps else 0) + grand_offset, parent.name
 
 
 def plot_curves(entries: list[dict[str, Any]], runs: Path) -> list[str]:
