@@ -185,3 +185,33 @@ def test_simulators_in_several_threads_share_the_pool(rng):
     for w in workers:
         w.join()
     assert results == [expected] * 3
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    n_px=st.integers(1, 200_000),
+    n_blocks=st.integers(2, 9),
+    data=st.data(),
+)
+def test_balanced_edges_cover_every_pixel(n_px, n_blocks, data):
+    n_blocks = min(n_blocks, n_px) if n_px > 1 else 2
+    if n_px < n_blocks:
+        return
+    edges = [n_px * b // n_blocks for b in range(n_blocks + 1)]
+    events = data.draw(st.lists(st.integers(0, 10**6), min_size=n_blocks, max_size=n_blocks))
+    new = simulator_module._balanced_edges(edges, events)
+    assert new[0] == 0 and new[-1] == n_px and len(new) == n_blocks + 1
+    assert all(b > a for a, b in zip(new[:-1], new[1:], strict=True))  # no empty block
+    if n_px >= 64 * n_blocks:
+        assert all(e % 16 == 0 for e in new[1:-1])
+
+
+def test_balanced_edges_move_work_off_the_busy_block():
+    # the second half fires 20k events, the first none: it gets fewer pixels
+    new = simulator_module._balanced_edges([0, 50_000, 100_000], [0, 20_000])
+    busy = 50_000 + simulator_module._EVENT_COST * 20_000  # the second block's work
+    # half the work lies left of the new edge, at the second block's work per pixel
+    expected = 50_000 + ((50_000 + busy) / 2 - 50_000) / (busy / 50_000)
+    assert new[1] > 50_000
+    assert abs(new[1] - expected) <= 8
+    assert simulator_module._balanced_edges([0, 50_000, 100_000], [7, 7]) == [0, 50_000, 100_000]

@@ -1,8 +1,13 @@
 """Compiled (numba) kernels of :class:`evstereo.sim.EventSimulator`'s ``"numba"`` backend.
 
-One frame interval is one pass over the pixels that lists the crossing ones, one pass over
-those that emits their events into preallocated buffers (the caller grows them when the pass
-stops for room), then one counting sort of the interval's events by time offset. The arithmetic is the numpy reference path's,
+The pixels are cut into contiguous blocks, independent over the whole stream, each run by one
+thread at a time (the kernels release the GIL). Per frame interval a block makes one pass over
+its pixels that lists the crossing ones, one pass over those that emits their events into
+the block's buffers (the caller grows them when the pass stops for room) and counts them per
+microsecond offset. From the blocks' counts the caller computes every event's place in a
+stable counting sort of the blocks' lists one after the other (block 0 first), and each block
+then writes its events there: the order of one block over all pixels (by time, ties in pixel
+order), whatever the blocks. The arithmetic is the numpy reference path's,
 operation for operation in float32 (fastmath off, so no reassociation and no fused
 multiply-adds), so the two backends give the same bytes. The log response is computed by numpy
 outside the kernel and passed in (numpy's vectorised ``log`` and the C library's ``logf`` may
@@ -154,16 +159,16 @@ def block_events(
     x, log_x, p0, p1, log_knee, log_state, ref, c_on, c_off, leak_slope, knee, log_slope,
     filter_on, gain255, gain20, leak_on, leak_old, leak_new, rebase, last_us, refractory_us,
     t0, dt_us, xy_table, bin_start, keyed, hist, cand, d0s, d1s, out_xy, out_off, out_pol,
-    ends, f, j, n_cand, n_out,
+    ends, f, f_end, j, n_cand, n_out,
 ):  # fmt: skip
-    """The events of the pixels ``p0..p1`` (one block) over frame intervals ``f..F`` of a
+    """The events of the pixels ``p0..p1`` (one block) over frame intervals ``f..f_end`` of a
     chunk: per interval :func:`find_crossings` then :func:`emit_events` on the block's slices,
     then the histogram of the interval's offsets. Resumable: it stops when the event buffers
     are full or a frame is out of range, and the caller continues from what it returns.
 
     Args:
         x, log_x: ``(F, P)`` float32 frames of the chunk (the intervals' end frames) and numpy's
-            ``ln`` of them (of this block's columns at least).
+            ``ln`` of them (of this block's pixels of intervals ``f..f_end`` at least).
         p0, p1: the block's pixel range.
         log_knee ... log_slope: as in :func:`find_crossings`; the state arrays are ``(P,)``
             (all pixels), only ``p0..p1`` is read and written.
@@ -180,12 +185,12 @@ def block_events(
         ends: ``(F,)`` int64 output, end of each interval's events in the buffers.
         f, j, n_cand, n_out: where to continue (``j < 0``: the interval's crossings are not
             listed yet; else ``n_cand`` of them are, from candidate ``j`` on).
+        f_end: the interval to stop before.
 
     Returns:
-        ``(f, j, n_cand, n_out, status)``: ``status`` 0 done (``f == F``), 1 buffers full,
+        ``(f, j, n_cand, n_out, status)``: ``status`` 0 done (``f == f_end``), 1 buffers full,
         2 frame ``f`` holds values outside ``[0, 1]`` (or NaN; its state moved already).
     """
-    n_frames = t0.size
     ref_b = ref[p0:p1]
     c_on_b = c_on[p0:p1]
     c_off_b = c_off[p0:p1]
@@ -193,7 +198,7 @@ def block_events(
     xy_b = xy_table[p0:p1]
     log_b = log_state[p0:p1]
     slope_b = leak_slope[p0:p1]
-    while f < n_frames:
+    while f < f_end:
         if j < 0:
             n_cand, in_range = find_crossings(
                 x[f, p0:p1], log_x[f, p0:p1], log_knee, log_b, ref_b, c_on_b, c_off_b,
@@ -235,6 +240,22 @@ def count_bins(off, ends, bin_start, keyed, hist):
         else:
             hist[b0] += ends[f] - start
         start = ends[f]
+
+
+@numba.njit(cache=True, nogil=True)
+def bin_places(hist, base, pos, first):
+    """The slots of a stable counting sort from the blocks' histograms ``hist`` ``(B, bins)``
+    int64: ``pos[b, k]`` (int64, same shape) is the first slot of block ``b``'s events in bin
+    ``k`` (after all events of earlier bins and of earlier blocks in bin ``k``, from ``base``
+    on); ``first`` ``(bins + 1,)`` int64 gets each bin's first slot, then the end."""
+    n_blocks, n_bins = hist.shape
+    acc = base
+    for k in range(n_bins):
+        first[k] = acc
+        for b in range(n_blocks):
+            pos[b, k] = acc
+            acc += hist[b, k]
+    first[n_bins] = acc
 
 
 @numba.njit(cache=True, nogil=True)

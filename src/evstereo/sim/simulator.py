@@ -29,7 +29,7 @@ import itertools
 import math
 import os
 import threading
-from concurrent.futures import ThreadPoolExecutor, wait
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,9 +49,10 @@ _WIDEN = 4e-6  # relative widening of the intensity bounds, well above float32 r
 _TINY = np.float32(1e-12)
 _ZERO = np.float32(0.0)
 _MIN_BLOCK_PX = 8192  # pixels per block at least: below, a thread costs more than it saves
-_BLOCKS_PER_THREAD = 2
-_CHUNK_FRAMES = 8  # intervals per pass of the numba backend (a block's frames stay in cache)
+_BLOCKS_PER_THREAD = 1
+_CHUNK_FRAMES = 16  # intervals per pass of the numba backend (two thread hand-offs a pass)
 _CHUNK_BINS = 1 << 18  # histogram bins per chunk at most
+_EVENT_COST = 6.0  # an event's work (emit, sort) in units of one pixel's pass (log, compare)
 _KEYED_US = 1 << 16  # shorter intervals are sorted by a histogram of their offsets
 
 
@@ -87,9 +88,10 @@ class EventSimulator:
             fresh environment compiles them, a few seconds, then they load from the cache) or
             ``"numpy"`` (the reference). Both give identical events.
         threads: threads of the numba backend (``None``: ``os.cpu_count()``): the calling
-            one and shared workers. The pixels are split into contiguous blocks, two per
-            thread, taken in turn, but never of fewer than 8192 pixels (a small sensor runs
-            on the calling thread alone). The events are the same bytes whatever the number.
+            one and shared workers. The pixels are split into that many contiguous blocks
+            (never of fewer than 8192 pixels: a small sensor runs on the calling thread
+            alone), whose edges move between chunks of intervals so that they share the work
+            evenly. The events are the same bytes whatever the number.
             Ignored by the numpy backend.
 
     Raises:
@@ -185,8 +187,8 @@ class EventSimulator:
 
     @property
     def n_blocks(self) -> int:
-        """Pixel blocks of the numba backend: a few per thread (taken in turn, which balances
-        the threads' loads), one if ``threads`` is 1, fewer on a small sensor."""
+        """Pixel blocks of the numba backend: one per thread (taken in turn by the threads
+        that are free), one if ``threads`` is 1, fewer on a small sensor."""
         if self.threads == 1:
             return 1
         blocks = self.threads * self._blocks_per_thread
@@ -220,6 +222,7 @@ class EventSimulator:
             n_blocks = self.n_blocks
             edges = [x.size * b // n_blocks for b in range(n_blocks + 1)]
             self._blocks = [_Block(edges[b], edges[b + 1]) for b in range(n_blocks)]
+            self._block_events: list[int] | None = None  # per block, in the last chunk
             self._log_x = np.empty((_CHUNK_FRAMES, x.size), np.float32)
         self._started = True
 
@@ -538,26 +541,34 @@ class EventSimulator:
             self._log_x = np.empty((n_frames, x.shape[1]), np.float32)
         log_x = self._log_x[:n_frames]
         blocks = self._blocks
+        if len(blocks) > 1 and self._block_events is not None:  # share the work evenly
+            edges = _balanced_edges([b.p0 for b in blocks] + [x.shape[1]], self._block_events)
+            for b, blk in enumerate(blocks):
+                blk.move(edges[b], edges[b + 1])
         hist = np.zeros((len(blocks) + 1, int(n_bins.sum())), np.int64)
         period = int(c.refractory_us)
         filter_on = c.cutoff_hz > 0
 
         def block_pass(b: int) -> int | None:
             blk = blocks[b]
+            p0, p1 = blk.p0, blk.p1
+            # the buffers grow in place: the same objects throughout
+            args = (
+                x, log_x, p0, p1, self._log_knee, self._log, self._ref, self._c_on, self._c_off,
+                self._leak_slope, self._knee, self._log_slope, filter_on, gains[0], gains[1],
+                self._has_leak, leak[0], leak[1], rebase, self._last_us, period, t0, dt_us,
+                self._xy, bin_start, keyed, hist[b], blk.cand, blk.d0, blk.d1, blk.xy, blk.off,
+                blk.pol, blk.ends,
+            )  # fmt: skip
+            f, j, k, n, status = 0, -1, 0, 0, 0
             with np.errstate(divide="ignore"):  # ln(0) = -inf is replaced below the knee
-                np.log(x[:, blk.p0 : blk.p1], out=log_x[:, blk.p0 : blk.p1])
-            f, j, k, n = 0, -1, 0, 0
-            while True:
-                f, j, k, n, status = kernels.block_events(
-                    x, log_x, blk.p0, blk.p1, self._log_knee, self._log, self._ref, self._c_on,
-                    self._c_off, self._leak_slope, self._knee, self._log_slope, filter_on,
-                    gains[0], gains[1], self._has_leak, leak[0], leak[1], rebase,
-                    self._last_us, period, t0, dt_us, self._xy, bin_start, keyed, hist[b],
-                    blk.cand, blk.d0, blk.d1, blk.xy, blk.off, blk.pol, blk.ends, f, j, k, n,
-                )  # fmt: skip
-                if status != 1:
-                    return f if status == 2 else None
-                blk.grow()  # the pass stopped for room
+                while f < n_frames and status != 2:
+                    if j < 0:  # frame by frame: the log is read back while in cache
+                        np.log(x[f, p0:p1], out=log_x[f, p0:p1])
+                    f, j, k, n, status = kernels.block_events(*args, f, f + 1, j, k, n)
+                    if status == 1:
+                        blk.grow()  # the pass stopped for room
+            return f if status == 2 else None
 
         noise: list[tuple[np.ndarray, ...]] = []
 
@@ -574,7 +585,8 @@ class EventSimulator:
         if bad:
             self._started = False
             self._check_values(x[min(bad)], "frame")  # raises ShapeError, naming the values
-        total = sum(int(blk.ends[n_frames - 1]) for blk in blocks)
+        self._block_events = [int(blk.ends[n_frames - 1]) for blk in blocks]
+        total = sum(self._block_events)
         if noise:
             pix, off, pol = (np.concatenate([part[i] for part in noise]) for i in range(3))
             ends = np.cumsum([len(part[0]) for part in noise])
@@ -591,10 +603,9 @@ class EventSimulator:
         order, then shot noise). Intervals of 65.536 ms or more are binned whole, then sorted
         by numpy's stable argsort (the same order)."""
         hist, n_frames = plan.hist, plan.n_frames
-        per_bin = hist.sum(axis=0)
-        first = np.cumsum(per_bin) - per_bin + base  # the first slot of each bin
-        pos = np.cumsum(hist, axis=0) - hist
-        pos += first
+        pos = np.empty_like(hist)
+        first = np.empty(hist.shape[1] + 1, np.int64)  # the first slot of each bin, the end
+        kernels.bin_places(hist, base, pos, first)
         blocks = self._blocks
         args = (plan.bin_start, plan.keyed, plan.t0)
 
@@ -610,7 +621,7 @@ class EventSimulator:
         _concurrently(block_write, len(blocks), noise_write, self.threads)
         for f in np.flatnonzero(~plan.keyed):
             b = plan.bin_start[f]
-            lo, hi = first[b], first[b] + per_bin[b]
+            lo, hi = first[b], first[b + 1]
             if hi - lo > 1:
                 order = np.argsort(out[2][lo:hi], kind="stable")
                 for a in out:
@@ -661,6 +672,14 @@ class _Block:
         for a in (self.xy, self.off, self.pol):
             a.resize(2 * a.size, refcheck=False)  # keeps the contents
 
+    def move(self, p0: int, p1: int) -> None:
+        """Cover pixels ``p0..p1`` from the next chunk on (the candidate lists are scratch)."""
+        self.p0, self.p1 = p0, p1
+        if p1 - p0 > self.cand.size:
+            n = p1 - p0 + (p1 - p0) // 4
+            self.d0, self.d1 = (np.empty(n, np.float32) for _ in range(2))
+            self.cand = np.empty(n, np.int64)
+
 
 @dataclass(frozen=True)
 class _Plan:
@@ -693,36 +712,61 @@ if hasattr(os, "register_at_fork"):
 
 
 def _concurrently(fn, n: int, extra, threads: int) -> list:
-    """``[fn(0), ..., fn(n - 1)]``, the blocks taken in turn by this thread and ``threads - 1``
-    of the shared worker threads (a thread the system deschedules holds up only the block it
-    is on), after ``extra()`` on this thread; waits for all before returning or raising."""
+    """``[fn(0), ..., fn(n - 1)]``, the blocks taken in turn by this thread and up to
+    ``threads - 1`` of the shared worker threads, after ``extra()`` on this thread. Waits for
+    the blocks only, not for the workers: one the system has not scheduled yet finds no block
+    left and does nothing (on a busy machine this thread then does all the work rather than
+    waiting). Raises the first exception of a block, once all blocks are done."""
     global _POOL
-    results = [None] * n
+    results: list = [None] * n
     counter = itertools.count()  # next() is atomic (one C call under the GIL)
+    done = [threading.Event() for _ in range(n)]
+    errors: list[BaseException] = []
 
     def runner() -> None:
         while (b := next(counter)) < n:
-            results[b] = fn(b)
+            try:
+                results[b] = fn(b)
+            except BaseException as exc:  # noqa: BLE001 - raised again by the caller
+                errors.append(exc)
+            finally:
+                done[b].set()
 
     helpers = min(threads, n) - 1
-    if helpers <= 0:
-        extra()
-        runner()
-        return results
-    with _POOL_LOCK:
-        if _POOL is None:
-            workers = max(1, (os.cpu_count() or 1) - 1)
-            _POOL = ThreadPoolExecutor(workers, thread_name_prefix="evstereo-sim")
-        pool = _POOL
-    futures = [pool.submit(runner) for _ in range(helpers)]
+    if helpers > 0:
+        with _POOL_LOCK:
+            if _POOL is None:
+                workers = max(1, (os.cpu_count() or 1) - 1)
+                _POOL = ThreadPoolExecutor(workers, thread_name_prefix="evstereo-sim")
+            pool = _POOL
+        for _ in range(helpers):
+            pool.submit(runner)
     try:
         extra()
-        runner()
     finally:
-        wait(futures)
-    for f in futures:
-        f.result()  # raises a helper's exception
+        runner()
+        for event in done:
+            event.wait()
+    if errors:
+        raise errors[0]
     return results
+
+
+def _balanced_edges(edges: list[int], events: list[int]) -> list[int]:
+    """Block edges (pixel indices, ``B + 1`` increasing, from 0 to ``P``) that share the work
+    evenly, from the current ``edges`` and each block's event count in the last chunk: a
+    block's work is estimated as its pixels plus :data:`_EVENT_COST` per event, spread evenly
+    over its pixels. Inner edges are rounded to 16 pixels (64-byte lines of the float32 state)
+    where the blocks are large enough; every block keeps at least one pixel."""
+    n_blocks, n_px = len(events), edges[-1]
+    work = np.diff(edges) + _EVENT_COST * np.asarray(events, np.float64)
+    cum = np.concatenate([[0.0], np.cumsum(work)])
+    inner = np.interp(cum[-1] * np.arange(1, n_blocks) / n_blocks, cum, edges)
+    align = 16 if n_px >= 64 * n_blocks else 1
+    new = [0, *(int(round(e / align)) * align for e in inner), n_px]
+    for b in range(1, n_blocks):
+        new[b] = min(max(new[b], new[b - 1] + 1), n_px - (n_blocks - b))
+    return new
 
 
 def _chunks(dt_us: np.ndarray) -> list[tuple[int, int]]:
