@@ -140,6 +140,38 @@ def compile_seconds() -> tuple[float, float]:
     return runs[0], runs[1]
 
 
+def parallel_capacity(threads: int, seconds: float = 0.2) -> float:
+    """How many cores this run could use: the work of ``threads`` threads spinning a
+    GIL-free numba loop, per wall second, over one thread's (``threads`` on a quiet machine
+    with that many cores, less when other jobs hold them)."""
+    import threading
+
+    import numba
+
+    @numba.njit(nogil=True)
+    def spin(n: int) -> float:
+        s = 0.0
+        for i in range(n):
+            s += np.sqrt(i + 0.5)
+        return s
+
+    spin(10)
+    n = 1_000_000
+    start = time.perf_counter()
+    spin(n)
+    n = max(n, int(n * seconds / max(time.perf_counter() - start, 1e-6)))
+    walls = []
+    for k in (1, threads):
+        workers = [threading.Thread(target=spin, args=(n,)) for _ in range(k)]
+        start = time.perf_counter()
+        for w in workers:
+            w.start()
+        for w in workers:
+            w.join()
+        walls.append(time.perf_counter() - start)
+    return threads * walls[0] / walls[1]
+
+
 def _load() -> float:
     return os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
 
@@ -157,6 +189,7 @@ def run(
     # (backend, threads): the numba backend on all threads, then on one
     variants = [("numba", threads), ("numba", 1), ("numpy", 1)]
     load_before = _load()
+    capacity = parallel_capacity(threads)
     compiled_s, cached_s = compile_seconds()
     rows, goal = [], None
     for height, width in ((260, 346), (128, 160)):
@@ -210,6 +243,8 @@ def run(
         f"before / {_load():.1f} after, numpy {np.__version__}; {n_frames} frames per run "
         f"({speed_px} px/frame, contrast {contrast}), best of {repeats}, {timer_name} time; "
         f"numba on {threads} threads (pixel blocks; a small sensor gets fewer) and on 1",
+        f"cores usable in this run: {capacity:.2f} of {threads} ({threads} threads of GIL-free "
+        "compute against one; below the thread count, other jobs held cores)",
         f"numba first use (import + both kinds of settings, fresh process): {compiled_s:.1f} s "
         f"compiling into an empty cache, {cached_s:.1f} s loading from the cache",
         "",
