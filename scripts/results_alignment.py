@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "sim" / "synth-target-test.yaml"
 OVERRIDES = {"fps": 5.0, "exposure_ms": 150.0, "lead_ms": 100.0, "frames": 3, "preview": False}
 THRESHOLD = 0.2  # the simulator's nominal contrast threshold (event preset "clean")
+LR_CHECK_PX = 1.0  # the left-right check of row (b'): |D^r - D^l(x + D^r)| < 1 px
 
 
 def sgbm_right_disparity(left_gray: np.ndarray, right_gray: np.ndarray, max_disp: int = 32):
@@ -48,15 +49,19 @@ def sgbm_right_disparity(left_gray: np.ndarray, right_gray: np.ndarray, max_disp
 
 
 def predicted_disparity(source, left, right_gray, events, t_us, window_ms=50.0):
-    """``(D^r, label)`` of the ``--disparity-source``."""
+    """``(D^r, D^l or None, label)`` of the ``--disparity-source``."""
     from evstereo.apps.edi import to_gray
 
     if source == "sgbm":
         gray_left = to_gray(left)
         gray_right = np.power(np.clip(right_gray / 0.8, 0, 1), 1 / 2.2)  # to the left's response
-        return sgbm_right_disparity(gray_left, gray_right), (
-            "OpenCV StereoSGBM, blurred left gray vs the right sensor's gray frame (simulator "
-            "ground truth; a real event camera gives no such frame), right view as reference"
+        return (
+            sgbm_right_disparity(gray_left, gray_right),
+            None,
+            (
+                "OpenCV StereoSGBM, blurred left gray vs the right sensor's gray frame (simulator "
+                "ground truth; a real event camera gives no such frame), right view as reference"
+            ),
         )
     if source.startswith("model:"):
         from evstereo.pipeline import StereoPipeline
@@ -64,8 +69,8 @@ def predicted_disparity(source, left, right_gray, events, t_us, window_ms=50.0):
         name = source.removeprefix("model:")
         pipe = StereoPipeline.load(name)
         window = events.window(t_us - round(window_ms * 1e3), t_us)
-        _, d_right = pipe.predict(left, window, t_end_us=t_us, window_ms=window_ms)
-        return d_right, f"stereo model {name} ({pipe.describe()})"
+        d_left, d_right = pipe.predict(left, window, t_end_us=t_us, window_ms=window_ms)
+        return d_right, d_left, f"stereo model {name} ({pipe.describe()})"
     if source == "ground_truth":
         raise ValueError("ground_truth is row (c) already; pick sgbm or model:<name>")
     raise ValueError(f"--disparity-source must be sgbm or model:<name>, got {source!r}")
@@ -98,7 +103,7 @@ def main(argv=None) -> int:
 
     import h5py
 
-    from evstereo.apps import align_events, deblur
+    from evstereo.apps import align_events, consistent_right_disparity, deblur
     from evstereo.config import load_config
     from evstereo.events.io.dsec import read_dsec
     from evstereo.sim.dataset import SimConfig, generate_dataset
@@ -118,6 +123,7 @@ def main(argv=None) -> int:
         gen_seconds = time.time() - start
         scores: dict[tuple[str, str], list[tuple[float, float, float]]] = {}
         disparity_errors: list[np.ndarray] = []
+        kept_fraction: list[float] = []
         label = None
         example = None
         for path in sorted(data.glob("seq_*.h5")):
@@ -132,7 +138,7 @@ def main(argv=None) -> int:
                     sharp = f["left/sharp"][k] / 255.0
                     blurred = (f["left/blurred"][k] / 255.0).astype(np.float32)
                     d_true = f["disparity/right"][k]
-                    d_pred, label = predicted_disparity(
+                    d_pred, d_pred_left, label = predicted_disparity(
                         args.disparity_source, blurred, f["right/gray"][k], events, int(frame_t[k])
                     )
                     valid = np.isfinite(d_true)
@@ -143,6 +149,12 @@ def main(argv=None) -> int:
                         "predicted": align_events(events, d_pred),
                         "ground_truth": align_events(events, d_true),
                     }
+                    if d_pred_left is not None:
+                        checked = consistent_right_disparity(
+                            d_pred, d_pred_left, threshold_px=LR_CHECK_PX
+                        )
+                        variants["predicted_lr_checked"] = align_events(events, checked)
+                        kept_fraction.append(float(np.isfinite(checked).mean()))
                     psnr, ssim = metrics(sharp, blurred)
                     scores.setdefault(("blurred_input", "-"), []).append((psnr, ssim, np.nan))
                     for name, ev in variants.items():
@@ -168,6 +180,11 @@ def main(argv=None) -> int:
         }
         if name == "predicted":
             row["source"] = f"{args.disparity_source}: {label}"
+        elif name == "predicted_lr_checked":
+            row["source"] = (
+                f"{args.disparity_source}, events kept where |D^r - D^l(x + D^r)| < "
+                f"{LR_CHECK_PX:g} px ({100 * np.mean(kept_fraction):.0f} % of the pixels)"
+            )
         elif name == "ground_truth":
             row["source"] = "simulator D^r"
         rows.append(row)
@@ -240,12 +257,15 @@ def write_results(out_dir: Path, result: dict) -> None:
         ]
     for mode in ("searched", "threshold"):
         by = {r["events"]: r["psnr"] for r in result["rows"] if r["c_mode"] == mode}
-        a, b, c = by.get("unaligned"), by.get("predicted"), by.get("ground_truth")
-        if None not in (a, b, c) and c != a:
-            lines.append(
-                f"Gap recovered by the predicted disparity (c {mode}), (b - a) / (c - a) in PSNR: "
-                f"{100 * (b - a) / (c - a):.1f} %."
-            )
+        a, c = by.get("unaligned"), by.get("ground_truth")
+        for name, what in (("predicted", "the predicted disparity"),
+                           ("predicted_lr_checked", "the left-right-checked prediction")):  # fmt: skip
+            b = by.get(name)
+            if None not in (a, b, c) and c != a:
+                lines.append(
+                    f"Gap recovered by {what} (c {mode}), (b - a) / (c - a) in PSNR: "
+                    f"{100 * (b - a) / (c - a):.1f} %."
+                )
     lines.append(
         "\n`threshold` uses the simulator's nominal contrast threshold c = 0.2; `searched` "
         "searches c per frame (energy `tv+edge`)."

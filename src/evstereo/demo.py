@@ -18,6 +18,8 @@ from evstereo.events import Events
 
 WINDOW_MS = 50.0
 """The events window before the left frame that the stereo model and the pictures use."""
+LR_CHECK_PX = 1.0
+"""The left-right check (pixels) of the events used for the second deblurred frame."""
 
 
 @dataclass(frozen=True)
@@ -162,7 +164,7 @@ def run_demo(
         WeightsError: the stereo ``model`` is not shipped and is not a path.
         ShapeError: the image and the event sensor differ in size.
     """
-    from evstereo.apps import align_events, deblur
+    from evstereo.apps import align_events, consistent_right_disparity, deblur
     from evstereo.eval.image_metrics import image_quality
     from evstereo.eval.metrics import stereo_metrics
     from evstereo.events import to_voxel_grid, write
@@ -272,6 +274,15 @@ def run_demo(
             sharp_aligned, c_aligned = deblur(
                 data.left_blurred, aligned, t_start, t_end, span_us=span
             )
+            # events kept only where the two predicted views agree (apps.align): misplaced
+            # events draw false edges, missing ones leave blur
+            checked = align_events(
+                data.events,
+                consistent_right_disparity(d_right, d_left, threshold_px=LR_CHECK_PX),
+            )
+            sharp_checked, c_checked = deblur(
+                data.left_blurred, checked, t_start, t_end, span_us=span
+            )
             panel(
                 "blurred", "blurred left frame", data.left_blurred, f"exposure {t_end - t_start} us"
             )
@@ -281,12 +292,20 @@ def run_demo(
                 sharp_aligned[0],
                 f"c = {c_aligned:.3f}",
             )
+            panel(
+                "deblurred_checked",
+                "deblurred, left-right-checked events",
+                sharp_checked[0],
+                f"c = {c_checked:.3f}; {100 * len(checked) / max(len(aligned), 1):.0f} % of the "
+                f"aligned events pass the {LR_CHECK_PX:g} px check",
+            )
             if data.left_sharp is not None:
                 sharp_raw, _ = deblur(data.left_blurred, data.events, t_start, t_end, span_us=span)
                 for label, image in (
                     ("blurred input", data.left_blurred),
                     ("EDI, unaligned events", sharp_raw[0]),
                     ("EDI, aligned events", sharp_aligned[0]),
+                    ("EDI, left-right-checked events", sharp_checked[0]),
                 ):
                     q = image_quality(data.left_sharp, image)
                     metrics.append(

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from evstereo.apps import (
     align_events,
     align_events_from_left_disparity,
+    consistent_right_disparity,
     left_to_right_disparity,
     load_disparity,
 )
@@ -113,3 +114,43 @@ def test_load_disparity(tmp_path):
     np.save(tmp_path / "bad.npy", np.zeros((2, 2, 2)))
     with pytest.raises(FormatError, match=r"\(H, W\)"):
         load_disparity(tmp_path / "bad.npy")
+
+
+def test_consistent_right_disparity_hand_case():
+    d_r = np.array([[1.0, 1.0, 0.5, 1.0, np.nan]])
+    d_l = np.array([[9.0, 5.0, 1.0, 1.0, 1.0]])
+    # x_r = 0 meets D^l = 5 (off by 4); 1 meets 1; 2 meets the mean of columns 2 and 3 (1,
+    # off by 0.5); 3 looks at column 4 (1, off by 0); 4 has no disparity
+    got = consistent_right_disparity(d_r, d_l, threshold_px=1.0)
+    np.testing.assert_array_equal(got, np.array([[np.nan, 1.0, 0.5, 1.0, np.nan]], np.float32))
+    assert got.dtype == np.float32
+    tight = consistent_right_disparity(d_r, d_l, threshold_px=0.4)
+    np.testing.assert_array_equal(tight, np.array([[np.nan, 1.0, np.nan, 1.0, np.nan]]))
+
+
+def test_consistent_right_disparity_nan_neighbour_and_errors():
+    # x_l = 1.25 between a finite column (1) and a NaN one (2): the nearest (finite) is used
+    got = consistent_right_disparity(np.array([[0.0, 0.25, 0.0]]), np.array([[0.0, 0.25, np.nan]]))
+    np.testing.assert_array_equal(got, np.array([[0.0, 0.25, np.nan]], np.float32))
+    with pytest.raises(ShapeError, match="one shape"):
+        consistent_right_disparity(np.zeros((2, 3)), np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="threshold_px must be > 0"):
+        consistent_right_disparity(np.zeros((2, 3)), np.zeros((2, 3)), threshold_px=0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    d=st.floats(0, 6),
+    width=st.integers(8, 24),
+    seed=st.integers(0, 1000),
+)
+def test_consistent_pair_passes_and_shifted_pair_fails(d, width, seed):
+    """A constant disparity agrees with itself wherever the partner is inside the image, and
+    never with a D^l larger by 2 px."""
+    rng = np.random.default_rng(seed)
+    height = int(rng.integers(1, 5))
+    d_r = np.full((height, width), d)
+    got = consistent_right_disparity(d_r, np.full((height, width), d))
+    inside = np.arange(width) + d <= width - 1
+    assert np.array_equal(np.isfinite(got), np.broadcast_to(inside, (height, width)))
+    assert np.isnan(consistent_right_disparity(d_r, d_r + 2.0)).all()

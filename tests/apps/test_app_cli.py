@@ -54,6 +54,9 @@ def test_align_errors(files, capsys):
     assert "exactly one of --disparity" in capsys.readouterr().err
     assert main([*base, "--left", str(files / "blurred.png"), "--model", "nonexistent"]) == 2
     assert "no stereo model" in capsys.readouterr().err
+    assert main([*base, "--left", str(files / "blurred.png"), "--disparity",
+                 str(files / "d.npy"), "--lr-check", "1"]) == 2  # fmt: skip
+    assert "--lr-check needs --model" in capsys.readouterr().err
 
 
 def test_deblur_writes_frames(files):
@@ -89,3 +92,17 @@ def test_interpolate_writes_frames(files):
     assert summary["times_us"] == [40_000, 60_000, 80_000]
     assert summary["c"] == pytest.approx(0.2, rel=0.1)
     assert sorted(p.name for p in out.glob("*.png")) == [f"frame_00{k}.png" for k in range(3)]
+
+
+def test_align_with_model_and_lr_check(files):
+    out = files / "m" / "aligned.h5"
+    base = ["align", "--left", str(files / "blurred.png"), "--events", str(files / "events.h5"),
+            "--model", "default"]  # fmt: skip
+    assert main([*base, "--out", str(out)]) == 0
+    all_events = json.loads(out.with_suffix(".json").read_text())
+    assert main([*base, "--lr-check", "1", "--out", str(out)]) == 0
+    checked = json.loads(out.with_suffix(".json").read_text())
+    assert checked["lr_check_px"] == 1.0 and all_events["lr_check_px"] is None
+    assert checked["events_in"] == all_events["events_in"]
+    assert checked["events_aligned"] <= all_events["events_aligned"]
+    assert len(read(out)) == checked["events_aligned"]

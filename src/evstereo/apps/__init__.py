@@ -4,6 +4,7 @@ deblurring (EDI) and frame interpolation (``docs/applications.md``)."""
 from evstereo.apps.align import (
     align_events,
     align_events_from_left_disparity,
+    consistent_right_disparity,
     left_to_right_disparity,
     load_disparity,
 )
@@ -13,6 +14,7 @@ from evstereo.apps.interpolate import fit_contrast, interpolate
 __all__ = [
     "align_events",
     "align_events_from_left_disparity",
+    "consistent_right_disparity",
     "deblur",
     "event_sums",
     "exposure_mean_exp",

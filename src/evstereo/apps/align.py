@@ -164,6 +164,67 @@ def align_events_from_left_disparity(
     return align_events(events, left_to_right_disparity(d, fill=fill), rounding=rounding)
 
 
+def consistent_right_disparity(
+    disparity_right: np.ndarray,
+    disparity_left: np.ndarray,
+    *,
+    threshold_px: float = 1.0,
+) -> np.ndarray:
+    """``D^r`` with NaN wherever the left-right check fails, so that :func:`align_events`
+    drops those events instead of moving them to a wrong place.
+
+    A right pixel ``(y, x_r)`` passes when its partner ``x_l = x_r + D^r(y, x_r)`` lies inside
+    the left image and ``|D^r(y, x_r) - D^l(y, x_l)| < threshold_px``, with ``D^l`` sampled
+    linearly between the two nearest columns (nearest where a neighbour is NaN). Occluded
+    pixels and wrong matches rarely pass: for EDI, an event left out leaves its pixel blurred,
+    while an event moved to a wrong pixel writes a false edge there.
+
+    Args:
+        disparity_right: ``(H, W)`` float ``D^r`` on the right grid, pixels, NaN = invalid.
+        disparity_left: ``(H, W)`` float ``D^l`` on the left grid, pixels, NaN = invalid.
+        threshold_px: the largest disagreement kept, pixels (> 0).
+
+    Returns:
+        ``(H, W)`` float32 ``D^r``, NaN where the check fails or either input is invalid.
+
+    Raises:
+        ShapeError: the two maps are not real 2-D arrays of one shape.
+        ValueError: a non-positive threshold.
+
+    Examples:
+        >>> d_r = np.array([[1.0, 1.0, 0.5, 1.0]])
+        >>> d_l = np.array([[9.0, 5.0, 1.0, 1.0]])
+        >>> consistent_right_disparity(d_r, d_l).tolist()  # x_r = 0 disagrees, 3 looks out
+        [[nan, 1.0, 0.5, nan]]
+    """
+    d_r = np.asarray(disparity_right, dtype=np.float64)
+    d_l = np.asarray(disparity_left, dtype=np.float64)
+    if d_r.ndim != 2 or d_r.shape != d_l.shape:
+        raise ShapeError(
+            f"disparity_right and disparity_left must be (H, W) maps of one shape, got "
+            f"{d_r.shape} and {d_l.shape}"
+        )
+    if not threshold_px > 0:
+        raise ValueError(f"threshold_px must be > 0, got {threshold_px}")
+    height, width = d_r.shape
+    x_l = np.arange(width, dtype=np.float64)[None, :] + d_r  # NaN where D^r is
+    inside = np.isfinite(x_l) & (x_l >= 0) & (x_l <= width - 1)
+    x = np.where(inside, x_l, 0.0)
+    x0 = np.floor(x).astype(np.int64)
+    x1 = np.minimum(x0 + 1, width - 1)
+    frac = x - x0
+    rows = np.arange(height)[:, None]
+    left0, left1 = d_l[rows, x0], d_l[rows, x1]
+    # linear between the two columns; the finite one alone when the other is NaN
+    sampled = np.where(
+        np.isfinite(left0) & np.isfinite(left1),
+        (1 - frac) * left0 + frac * left1,
+        np.where(frac < 0.5, left0, left1),
+    )
+    keep = inside & (np.abs(d_r - sampled) < threshold_px)  # NaN compares false
+    return np.where(keep, d_r, np.nan).astype(np.float32)
+
+
 def load_disparity(path: str | os.PathLike[str]) -> np.ndarray:
     """A disparity map from a file: ``.npy`` (float, NaN invalid) or a 16-bit DSEC PNG
     (``value / 256``, 0 invalid).

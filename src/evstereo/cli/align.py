@@ -37,7 +37,7 @@ def check_frame_size(image, sensor_size: tuple[int, int], name: str) -> None:
 
 
 def model_disparity(model: str, image, events, t_end_us: int | None, window_ms: float):
-    """``D^r`` predicted by a stereo model (:class:`evstereo.pipeline.StereoPipeline`).
+    """``(D^l, D^r)`` predicted by a stereo model (:class:`evstereo.pipeline.StereoPipeline`).
 
     Raises:
         EvStereoError: the pipeline is not part of this copy of evstereo.
@@ -51,8 +51,7 @@ def model_disparity(model: str, image, events, t_end_us: int | None, window_ms: 
             "is missing); give a disparity map with --disparity instead"
         ) from exc
     pipeline = StereoPipeline.load(model)
-    _, disparity_right = pipeline.predict(image, events, t_end_us=t_end_us, window_ms=window_ms)
-    return disparity_right
+    return pipeline.predict(image, events, t_end_us=t_end_us, window_ms=window_ms)
 
 
 @app.command("align")
@@ -86,13 +85,27 @@ def align(
     rounding: Annotated[
         str, typer.Option(help="Rounding of aligned columns: nearest, floor or ceil.")
     ] = "nearest",
+    lr_check: Annotated[
+        float | None,
+        typer.Option(
+            "--lr-check",
+            help="With --model: drop the events where the predicted D^r and D^l disagree by "
+            "this many pixels or more (left-right check), instead of moving them to a wrong "
+            "place; 1.0 is a good start for deblurring.",
+        ),
+    ] = None,
 ) -> None:
     """Move the right events into the intensity camera's view.
 
     Writes the aligned events (DSEC layout) to OUT and PNG overlays of the events on the image
     before and after alignment (aligned_before.png, aligned_after.png beside OUT).
     """
-    from evstereo.apps.align import align_events, left_to_right_disparity, load_disparity
+    from evstereo.apps.align import (
+        align_events,
+        consistent_right_disparity,
+        left_to_right_disparity,
+        load_disparity,
+    )
     from evstereo.events.io import read as read_events
     from evstereo.events.io import write as write_events
     from evstereo.fileio import write_text_atomic
@@ -104,6 +117,11 @@ def align(
         raise ConfigError("give exactly one of --disparity FILE and --model NAME")
     if window_ms <= 0:
         raise ConfigError(f"--window-ms must be > 0, got {window_ms}")
+    if lr_check is not None and (model is None or not lr_check > 0):
+        raise ConfigError(
+            f"--lr-check needs --model (both views' disparities) and a value > 0, got "
+            f"{lr_check} with {'--model' if model else '--disparity'}"
+        )
     image = load_frame(left)
     if t_end_us is None:
         raw = read_events(events)
@@ -111,7 +129,9 @@ def align(
         raw = read_events(events, t_start_us=t_end_us - round(window_ms * 1e3), t_end_us=t_end_us)
     check_frame_size(image, raw.sensor_size, f"the left image {left}")
     if model is not None:
-        d = model_disparity(model, image, raw, t_end_us, window_ms)
+        d_left, d = model_disparity(model, image, raw, t_end_us, window_ms)
+        if lr_check is not None:
+            d = consistent_right_disparity(d, d_left, threshold_px=lr_check)
     else:
         d = load_disparity(disparity)
         if tuple(d.shape) != raw.sensor_size:
@@ -130,6 +150,7 @@ def align(
         "events_in": len(raw),
         "events_aligned": len(aligned),
         "disparity_view": disparity_view,
+        "lr_check_px": lr_check,
     }
     write_text_atomic(out.with_suffix(".json"), json.dumps(summary, indent=2) + "\n")
     typer.echo(
