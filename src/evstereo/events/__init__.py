@@ -9,10 +9,9 @@ from evstereo.events.representations import (
     to_count_image,
     to_event_frame,
     to_voxel_grid,
-    to_voxel_grid_torch,
-    to_voxel_grid_torch_batched,
     voxel_grid_from_arrays,
 )
+from evstereo.events.voxel_torch import to_voxel_grid_torch, to_voxel_grid_torch_batched
 from evstereo.events.warp import SubpixelEvents, warp_by_disparity, warp_by_disparity_subpixel
 
 __all__ = [
