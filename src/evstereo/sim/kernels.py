@@ -167,8 +167,10 @@ def block_events(
     are full or a frame is out of range, and the caller continues from what it returns.
 
     Args:
-        x, log_x: ``(F, P)`` float32 frames of the chunk (the intervals' end frames) and numpy's
-            ``ln`` of them (of this block's pixels of intervals ``f..f_end`` at least).
+        x: ``(F, P)`` float32 frames of the chunk (the intervals' end frames).
+        log_x: ``(P,)`` float32 numpy's ``ln`` of frame ``f`` (of this block's pixels at
+            least), so that the caller runs one interval per call (``f_end = f + 1``) and
+            the log stays in cache.
         p0, p1: the block's pixel range.
         log_knee ... log_slope: as in :func:`find_crossings`; the state arrays are ``(P,)``
             (all pixels), only ``p0..p1`` is read and written.
@@ -201,7 +203,7 @@ def block_events(
     while f < f_end:
         if j < 0:
             n_cand, in_range = find_crossings(
-                x[f, p0:p1], log_x[f, p0:p1], log_knee, log_b, ref_b, c_on_b, c_off_b,
+                x[f, p0:p1], log_x[p0:p1], log_knee, log_b, ref_b, c_on_b, c_off_b,
                 slope_b, knee, log_slope, filter_on, gain255[f], gain20[f], leak_on,
                 leak_old[f], leak_new[f], rebase[f], cand, d0s, d1s,
             )  # fmt: skip

@@ -221,9 +221,13 @@ class EventSimulator:
         if self.backend == "numba":
             n_blocks = self.n_blocks
             edges = [x.size * b // n_blocks for b in range(n_blocks + 1)]
-            self._blocks = [_Block(edges[b], edges[b + 1]) for b in range(n_blocks)]
+            if len(getattr(self, "_blocks", ())) == n_blocks:  # keep the grown buffers
+                for b, blk in enumerate(self._blocks):
+                    blk.move(edges[b], edges[b + 1])
+            else:
+                self._blocks = [_Block(edges[b], edges[b + 1]) for b in range(n_blocks)]
+                self._log_x = np.empty(x.size, np.float32)
             self._block_events: list[int] | None = None  # per block, in the last chunk
-            self._log_x = np.empty((_CHUNK_FRAMES, x.size), np.float32)
         self._started = True
 
     def step(self, frame: np.ndarray, t_us: int) -> Events:
@@ -537,9 +541,7 @@ class EventSimulator:
             leak[1, f] = self._leak_s
             if rebase[f]:
                 self._leak_s = 0.0
-        if self._log_x.shape[0] < n_frames:
-            self._log_x = np.empty((n_frames, x.shape[1]), np.float32)
-        log_x = self._log_x[:n_frames]
+        log_x = self._log_x  # (P,): frame by frame, the same (cached) memory
         blocks = self._blocks
         if len(blocks) > 1 and self._block_events is not None:  # share the work evenly
             edges = _balanced_edges([b.p0 for b in blocks] + [x.shape[1]], self._block_events)
@@ -564,7 +566,7 @@ class EventSimulator:
             with np.errstate(divide="ignore"):  # ln(0) = -inf is replaced below the knee
                 while f < n_frames and status != 2:
                     if j < 0:  # frame by frame: the log is read back while in cache
-                        np.log(x[f, p0:p1], out=log_x[f, p0:p1])
+                        np.log(x[f, p0:p1], out=log_x[p0:p1])
                     f, j, k, n, status = kernels.block_events(*args, f, f + 1, j, k, n)
                     if status == 1:
                         blk.grow()  # the pass stopped for room
