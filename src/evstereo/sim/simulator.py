@@ -29,6 +29,7 @@ import itertools
 import math
 import os
 import threading
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -482,7 +483,7 @@ class EventSimulator:
         if plan.total == 0:
             return self._empty
         out = _event_arrays(plan.total)
-        self._chunk_write(plan, out, 0)
+        self._write(self._writer(plan, out, 0))
         return _trusted(*out, self.height, self.width)
 
     def _simulate_numba(self, frames: np.ndarray, times: np.ndarray) -> Events:
@@ -491,27 +492,34 @@ class EventSimulator:
         extrapolated from the events so far (``np.empty`` only reserves address space, and
         large arrays get huge pages), regrown when full, and shrunk in place at the end
         (``ndarray.resize``: no copy)."""
-        out, total = _event_arrays(0), 0
+        out, total, pending = _event_arrays(0), 0, None
         for i0, i1 in _chunks(np.diff(times)):
-            plan = self._chunk_events(frames[i0 + 1 : i1 + 1], times[i0 + 1 : i1 + 1])
+            # the previous chunk's events are written during this chunk's pass
+            plan = self._chunk_events(frames[i0 + 1 : i1 + 1], times[i0 + 1 : i1 + 1], pending)
             n = plan.total
             if total + n > out[0].size:
                 guess = 2 * (total + n) * (len(frames) - 1) // i1
                 cap = max(2 * out[0].size, guess, 1 << 16)
                 out = tuple(_grown(a, total, cap) for a in out)
-            self._chunk_write(plan, out, total)
+            pending = self._writer(plan, out, total)
             total += n
+        if pending is not None:
+            self._write(pending)
         if total == 0:
             return self._empty
         for a in out:
             a.resize(total, refcheck=False)  # owned, unshared arrays
         return _trusted(*out, self.height, self.width)
 
-    def _chunk_events(self, frames: np.ndarray, t_end: np.ndarray) -> _Plan:
+    def _chunk_events(
+        self, frames: np.ndarray, t_end: np.ndarray, pending: _Writer | None = None
+    ) -> _Plan:
         """Pass one over ``F`` frame intervals (``frames`` ``(F, H, W)`` or ``(F, P)`` float,
         the intervals' end frames at ``t_end`` ``(F,)`` int64 µs): each pixel block lists its
         events (signal events in pixel order within an interval) and their histogram by offset,
         concurrently; shot noise is drawn meanwhile, in interval order. Advances the stream.
+        With ``pending`` (the previous chunk's :meth:`_writer`), each block first writes its
+        events of that chunk out (one hand-off between threads per chunk, not two).
 
         Raises:
             ShapeError: a frame holds values outside [0, 1] or NaN (the stream must then be
@@ -562,6 +570,8 @@ class EventSimulator:
                 self._xy, bin_start, keyed, hist[b], blk.cand, blk.d0, blk.d1, blk.xy, blk.off,
                 blk.pol, blk.ends,
             )  # fmt: skip
+            if pending is not None:
+                pending.block(b)  # its buffers' previous contents, before they are reused
             f, j, k, n, status = 0, -1, 0, 0, 0
             with np.errstate(divide="ignore"):  # ln(0) = -inf is replaced below the knee
                 while f < n_frames and status != 2:
@@ -575,6 +585,8 @@ class EventSimulator:
         noise: list[tuple[np.ndarray, ...]] = []
 
         def draw_noise() -> None:
+            if pending is not None:
+                pending.noise()
             if c.shot_noise_rate_hz > 0:
                 noise.extend(self._shot_noise(int(t0[f]), int(dt_us[f])) for f in range(n_frames))
 
@@ -584,6 +596,8 @@ class EventSimulator:
             if f is not None
         ]
         self._t_us = int(t_end[-1])
+        if pending is not None:
+            pending.finish()
         if bad:
             self._started = False
             self._check_values(x[min(bad)], "frame")  # raises ShapeError, naming the values
@@ -597,13 +611,14 @@ class EventSimulator:
             total += len(pix)
         return _Plan(t0, bin_start, keyed, hist, noise, total, n_frames)
 
-    def _chunk_write(self, plan: _Plan, out: tuple[np.ndarray, ...], base: int) -> None:
-        """Pass two: every block (and the shot noise, a last block) writes its events of the
-        chunk at their sorted places ``out[i][base:base + plan.total]``, concurrently. The
-        places come from the histograms: a stable counting sort by (interval, offset) of the
-        blocks' lists one after the other, which is the single-block order (ties in pixel
-        order, then shot noise). Intervals of 65.536 ms or more are binned whole, then sorted
-        by numpy's stable argsort (the same order)."""
+    def _writer(self, plan: _Plan, out: tuple[np.ndarray, ...], base: int) -> _Writer:
+        """Pass two, as three steps: every block (:attr:`_Writer.block`, concurrently) and the
+        shot noise (a last block) write their events of the chunk at their sorted places
+        ``out[i][base:base + plan.total]``, then :attr:`_Writer.finish`. The places come
+        from the histograms: a stable counting sort by (interval, offset) of the blocks' lists
+        one after the other, which is the single-block order (ties in pixel order, then shot
+        noise). Intervals of 65.536 ms or more are binned whole, then sorted by numpy's stable
+        argsort (the same order)."""
         hist, n_frames = plan.hist, plan.n_frames
         pos = np.empty_like(hist)
         first = np.empty(hist.shape[1] + 1, np.int64)  # the first slot of each bin, the end
@@ -620,14 +635,21 @@ class EventSimulator:
             for xy, off, pol, ends in plan.noise:
                 kernels.scatter_events(xy, off, pol, ends, *args, pos[-1], *out)
 
-        _concurrently(block_write, len(blocks), noise_write, self.threads)
-        for f in np.flatnonzero(~plan.keyed):
-            b = plan.bin_start[f]
-            lo, hi = first[b], first[b + 1]
-            if hi - lo > 1:
-                order = np.argsort(out[2][lo:hi], kind="stable")
-                for a in out:
-                    a[lo:hi] = a[lo:hi][order]
+        def finish() -> None:
+            for f in np.flatnonzero(~plan.keyed):
+                b = plan.bin_start[f]
+                lo, hi = first[b], first[b + 1]
+                if hi - lo > 1:
+                    order = np.argsort(out[2][lo:hi], kind="stable")
+                    for a in out:
+                        a[lo:hi] = a[lo:hi][order]
+
+        return _Writer(block_write, noise_write, finish)
+
+    def _write(self, writer: _Writer) -> None:
+        """All of pass two (:meth:`_writer`) now."""
+        _concurrently(writer.block, len(self._blocks), writer.noise, self.threads)
+        writer.finish()
 
     def _check_frame(self, frame: np.ndarray, name: str, values: bool = True) -> np.ndarray:
         frame = np.asarray(frame)
@@ -697,6 +719,16 @@ class _Plan:
     noise: list
     total: int
     n_frames: int
+
+
+@dataclass(frozen=True)
+class _Writer:
+    """Pass two of a chunk (:meth:`EventSimulator._writer`): ``block(b)`` writes block ``b``'s
+    events, ``noise()`` the shot noise's, ``finish()`` sorts the long intervals after both."""
+
+    block: Callable[[int], None]
+    noise: Callable[[], None]
+    finish: Callable[[], None]
 
 
 _POOL: ThreadPoolExecutor | None = None
