@@ -3,6 +3,8 @@ bytes, which are the numpy path's, in batch and streaming form, with every effec
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import threading
 
 import numpy as np
@@ -215,3 +217,25 @@ def test_balanced_edges_move_work_off_the_busy_block():
     assert new[1] > 50_000
     assert abs(new[1] - expected) <= 8
     assert simulator_module._balanced_edges([0, 50_000, 100_000], [7, 7]) == [0, 50_000, 100_000]
+
+
+def _forked_bytes(queue) -> None:  # runs in a forked child
+    frames = _frames(np.random.default_rng(4), 10, 8, 9)
+    sim = _sim(SimulatorConfig(threshold_on=0.1, threshold_off=0.1), 8, 9, 3)
+    queue.put(_bytes(sim.simulate(frames, np.arange(10, dtype=np.int64) * 900)))
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs os.fork")
+def test_forked_child_simulates_on_its_own_threads():
+    """The shared worker threads do not survive fork: a child gets its own."""
+    frames = _frames(np.random.default_rng(4), 10, 8, 9)
+    sim = _sim(SimulatorConfig(threshold_on=0.1, threshold_off=0.1), 8, 9, 3)
+    expected = _bytes(sim.simulate(frames, np.arange(10, dtype=np.int64) * 900))  # pool up
+    ctx = multiprocessing.get_context("fork")
+    queue = ctx.Queue()
+    child = ctx.Process(target=_forked_bytes, args=(queue,))
+    child.start()
+    got = queue.get(timeout=60)
+    child.join(timeout=60)
+    assert child.exitcode == 0
+    assert got == expected
