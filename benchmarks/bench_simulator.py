@@ -197,6 +197,7 @@ def run(
         times = np.arange(n_frames, dtype=np.int64) * 1000
         peer_fps = None
         for preset in ("clean", "v2e_default"):
+            first_events = None
             for backend, n_threads in variants:
                 sim = EventSimulator.from_preset(
                     preset, height, width, seed=0, backend=backend, threads=n_threads
@@ -208,6 +209,12 @@ def run(
                 )
                 fps = (n_frames - 1) / seconds
                 mevs = len(events) / seconds / 1e6
+                if first_events is None:
+                    first_events = events
+                else:  # every thread count and backend: the same events, byte for byte
+                    assert events.to_structured().tobytes() == (
+                        first_events.to_structured().tobytes()
+                    ), f"{backend} on {n_threads} threads differs"
                 if preset == "clean" and peer_fps is None:
                     c_on, c_off = sim.thresholds
                     peer_s, peer = best_time(
@@ -253,9 +260,11 @@ def run(
         *rows,
         "",
         "peer: the plain numpy ESIM above, measured in this run (clean model: same thresholds,",
-        "no noise or filter). v2e: QUOTED, not run (not installable here): FACTS.md, 260x346 on",
-        "this kind of 2-core machine, its own input: clean 308 frames/s and 5.4 Mev/s (~17.5k",
-        "events/frame); command-line defaults 130 frames/s. 10x v2e = 3080 frames/s and 54 Mev/s.",
+        "no noise or filter). Per preset, the numba rows (any threads) and the numpy row gave",
+        "the same events, byte for byte (checked). v2e: QUOTED, not run (not installable here):",
+        "FACTS.md, 260x346 on this kind of 2-core machine, its own input: clean 308 frames/s and",
+        "5.4 Mev/s (~17.5k events/frame); command-line defaults 130 frames/s. 10x v2e = 3080",
+        "frames/s and 54 Mev/s.",
         f"goal 10x v2e (clean, 260x346, numba on {threads} threads, {timer_name} time, against "
         f"the quoted figures): {goal[0]:.1f}x "
         f"frames/s, {goal[1]:.1f}x Mev/s -> "

@@ -239,3 +239,33 @@ def test_forked_child_simulates_on_its_own_threads():
     child.join(timeout=60)
     assert child.exitcode == 0
     assert got == expected
+
+
+def test_concurrently_results_in_block_order_and_errors_raised():
+    calls = []
+    results, waited = simulator_module._concurrently(
+        lambda b: b * b, 7, lambda: calls.append("extra"), threads=3
+    )
+    assert results == [b * b for b in range(7)] and calls == ["extra"]
+    assert 0.0 <= waited <= 1.0
+
+    def fail(b: int) -> int:
+        if b == 4:
+            raise ValueError("block 4")
+        return b
+
+    for threads in (1, 3):
+        with pytest.raises(ValueError, match="block 4"):
+            simulator_module._concurrently(fail, 6, lambda: None, threads)
+
+
+def test_after_a_stall_passes_run_alone_with_the_same_bytes(rng):
+    frames = _frames(rng, 40, 9, 10)
+    times = np.arange(40, dtype=np.int64) * 800
+    config = SimulatorConfig(threshold_on=0.08, threshold_off=0.08, refractory_us=150)
+    expected = _bytes(_sim(config, 9, 10, 1).simulate(frames, times))
+    sim = _sim(config, 9, 10, 3)
+    sim._solo = 2  # as if a stall had just been seen: two passes alone, then threads again
+    assert _bytes(sim.simulate(frames, times)) == expected
+    # 4 passes (3 chunks, then the last write): 2 alone, 2 on threads (a new stall: 16, 15)
+    assert sim._solo in (0, simulator_module._SOLO_CHUNKS, simulator_module._SOLO_CHUNKS - 1)

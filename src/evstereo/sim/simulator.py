@@ -29,6 +29,7 @@ import itertools
 import math
 import os
 import threading
+import time
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -53,6 +54,8 @@ _MIN_BLOCK_PX = 8192  # pixels per block at least: below, a thread costs more th
 _BLOCKS_PER_THREAD = 1
 _CHUNK_FRAMES = 16  # intervals per pass of the numba backend (two thread hand-offs a pass)
 _CHUNK_BINS = 1 << 18  # histogram bins per chunk at most
+_STALL_FRACTION = 0.4  # waiting for other threads' blocks this much of a pass: a busy machine
+_SOLO_CHUNKS = 16  # passes on the calling thread alone after such a stall
 _EVENT_COST = 6.0  # an event's work (emit, sort) in units of one pixel's pass (log, compare)
 _KEYED_US = 1 << 16  # shorter intervals are sorted by a histogram of their offsets
 
@@ -132,6 +135,7 @@ class EventSimulator:
         self.threads = (os.cpu_count() or 1) if threads is None else threads
         self._min_block_px = _MIN_BLOCK_PX
         self._blocks_per_thread = _BLOCKS_PER_THREAD
+        self._solo = 0  # passes left on the calling thread alone (the machine was busy)
         self.height, self.width, self.seed = int(height), int(width), int(seed)
         params_seq, self._noise_seq = np.random.SeedSequence(self.seed).spawn(2)
         rng = np.random.default_rng(params_seq)
@@ -590,11 +594,7 @@ class EventSimulator:
             if c.shot_noise_rate_hz > 0:
                 noise.extend(self._shot_noise(int(t0[f]), int(dt_us[f])) for f in range(n_frames))
 
-        bad = [
-            f
-            for f in _concurrently(block_pass, len(blocks), draw_noise, self.threads)
-            if f is not None
-        ]
+        bad = [f for f in self._run_blocks(block_pass, draw_noise) if f is not None]
         self._t_us = int(t_end[-1])
         if pending is not None:
             pending.finish()
@@ -646,9 +646,22 @@ class EventSimulator:
 
         return _Writer(block_write, noise_write, finish)
 
+    def _run_blocks(self, fn, extra) -> list:
+        """``[fn(b) for b in blocks]`` on the threads (:func:`_concurrently`), after
+        ``extra()``. When this thread waited most of the time for another's block (a worker
+        the system descheduled midway: the machine is busy), the next :data:`_SOLO_CHUNKS`
+        passes run on this thread alone, then threads are tried again."""
+        threads = 1 if self._solo > 0 else self.threads
+        results, waited = _concurrently(fn, len(self._blocks), extra, threads)
+        if self._solo > 0:
+            self._solo -= 1
+        elif waited > _STALL_FRACTION:
+            self._solo = _SOLO_CHUNKS
+        return results
+
     def _write(self, writer: _Writer) -> None:
         """All of pass two (:meth:`_writer`) now."""
-        _concurrently(writer.block, len(self._blocks), writer.noise, self.threads)
+        self._run_blocks(writer.block, writer.noise)
         writer.finish()
 
     def _check_frame(self, frame: np.ndarray, name: str, values: bool = True) -> np.ndarray:
@@ -745,12 +758,17 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forget_pool)
 
 
-def _concurrently(fn, n: int, extra, threads: int) -> list:
+def _concurrently(fn, n: int, extra, threads: int) -> tuple[list, float]:
     """``[fn(0), ..., fn(n - 1)]``, the blocks taken in turn by this thread and up to
     ``threads - 1`` of the shared worker threads, after ``extra()`` on this thread. Waits for
     the blocks only, not for the workers: one the system has not scheduled yet finds no block
     left and does nothing (on a busy machine this thread then does all the work rather than
-    waiting). Raises the first exception of a block, once all blocks are done."""
+    waiting). Raises the first exception of a block, once all blocks are done.
+
+    Returns:
+        ``(results, waited)``: ``waited`` is the fraction of the wall time this thread spent
+        waiting for blocks other threads had taken.
+    """
     global _POOL
     results: list = [None] * n
     counter = itertools.count()  # next() is atomic (one C call under the GIL)
@@ -767,23 +785,31 @@ def _concurrently(fn, n: int, extra, threads: int) -> list:
                 done[b].set()
 
     helpers = min(threads, n) - 1
-    if helpers > 0:
-        with _POOL_LOCK:
-            if _POOL is None:
-                workers = max(1, (os.cpu_count() or 1) - 1)
-                _POOL = ThreadPoolExecutor(workers, thread_name_prefix="evstereo-sim")
-            pool = _POOL
-        for _ in range(helpers):
-            pool.submit(runner)
+    if helpers <= 0:
+        extra()
+        runner()
+        if errors:
+            raise errors[0]
+        return results, 0.0
+    with _POOL_LOCK:
+        if _POOL is None:
+            workers = max(1, (os.cpu_count() or 1) - 1)
+            _POOL = ThreadPoolExecutor(workers, thread_name_prefix="evstereo-sim")
+        pool = _POOL
+    for _ in range(helpers):
+        pool.submit(runner)
+    start = time.perf_counter()
     try:
         extra()
     finally:
         runner()
+        idle = time.perf_counter()
         for event in done:
             event.wait()
+        end = time.perf_counter()
     if errors:
         raise errors[0]
-    return results
+    return results, (end - idle) / max(end - start, 1e-9)
 
 
 def _balanced_edges(edges: list[int], events: list[int]) -> list[int]:
