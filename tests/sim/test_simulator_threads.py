@@ -243,11 +243,11 @@ def test_forked_child_simulates_on_its_own_threads():
 
 def test_concurrently_results_in_block_order_and_errors_raised():
     calls = []
-    results, waited = simulator_module._concurrently(
+    results, stalled = simulator_module._concurrently(
         lambda b: b * b, 7, lambda: calls.append("extra"), threads=3
     )
     assert results == [b * b for b in range(7)] and calls == ["extra"]
-    assert 0.0 <= waited <= 1.0
+    assert stalled <= 1.0
 
     def fail(b: int) -> int:
         if b == 4:

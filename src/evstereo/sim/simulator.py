@@ -54,7 +54,7 @@ _MIN_BLOCK_PX = 8192  # pixels per block at least: below, a thread costs more th
 _BLOCKS_PER_THREAD = 1
 _CHUNK_FRAMES = 16  # intervals per pass of the numba backend (two thread hand-offs a pass)
 _CHUNK_BINS = 1 << 18  # histogram bins per chunk at most
-_STALL_FRACTION = 0.4  # waiting for other threads' blocks this much of a pass: a busy machine
+_STALL_FRACTION = 0.33  # a block's thread off the CPU this share of its time: a busy machine
 _SOLO_CHUNKS = 16  # passes on the calling thread alone after such a stall
 _EVENT_COST = 6.0  # an event's work (emit, sort) in units of one pixel's pass (log, compare)
 _KEYED_US = 1 << 16  # shorter intervals are sorted by a histogram of their offsets
@@ -648,14 +648,14 @@ class EventSimulator:
 
     def _run_blocks(self, fn, extra) -> list:
         """``[fn(b) for b in blocks]`` on the threads (:func:`_concurrently`), after
-        ``extra()``. When this thread waited most of the time for another's block (a worker
-        the system descheduled midway: the machine is busy), the next :data:`_SOLO_CHUNKS`
-        passes run on this thread alone, then threads are tried again."""
+        ``extra()``. When this thread waited long for another's block whose thread was off
+        the CPU for much of it (descheduled midway: the machine is busy), the next
+        :data:`_SOLO_CHUNKS` passes run on this thread alone, then threads are tried again."""
         threads = 1 if self._solo > 0 else self.threads
-        results, waited = _concurrently(fn, len(self._blocks), extra, threads)
+        results, stalled = _concurrently(fn, len(self._blocks), extra, threads)
         if self._solo > 0:
             self._solo -= 1
-        elif waited > _STALL_FRACTION:
+        elif stalled > _STALL_FRACTION:
             self._solo = _SOLO_CHUNKS
         return results
 
@@ -766,8 +766,10 @@ def _concurrently(fn, n: int, extra, threads: int) -> tuple[list, float]:
     waiting). Raises the first exception of a block, once all blocks are done.
 
     Returns:
-        ``(results, waited)``: ``waited`` is the fraction of the wall time this thread spent
-        waiting for blocks other threads had taken.
+        ``(results, stalled)``: 0 unless this thread spent a quarter of the wall time or more
+        waiting for blocks other threads had taken; then the largest share of a block's wall
+        time that its thread spent off the CPU (descheduled: the machine is busy), which an
+        uneven split alone does not give.
     """
     global _POOL
     results: list = [None] * n
@@ -775,13 +777,18 @@ def _concurrently(fn, n: int, extra, threads: int) -> tuple[list, float]:
     done = [threading.Event() for _ in range(n)]
     errors: list[BaseException] = []
 
+    off_cpu = [0.0] * n  # per block: the share of its wall time its thread was not running
+
     def runner() -> None:
         while (b := next(counter)) < n:
+            wall, cpu = time.perf_counter(), time.thread_time()
             try:
                 results[b] = fn(b)
             except BaseException as exc:  # noqa: BLE001 - raised again by the caller
                 errors.append(exc)
             finally:
+                wall = time.perf_counter() - wall
+                off_cpu[b] = 1.0 - (time.thread_time() - cpu) / max(wall, 1e-9)
                 done[b].set()
 
     helpers = min(threads, n) - 1
@@ -809,7 +816,9 @@ def _concurrently(fn, n: int, extra, threads: int) -> tuple[list, float]:
         end = time.perf_counter()
     if errors:
         raise errors[0]
-    return results, (end - idle) / max(end - start, 1e-9)
+    if (end - idle) < 0.25 * (end - start):
+        return results, 0.0
+    return results, max(off_cpu)  # this thread waited a while: for a descheduled worker?
 
 
 def _balanced_edges(edges: list[int], events: list[int]) -> list[int]:
