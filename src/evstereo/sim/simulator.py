@@ -20,7 +20,9 @@ Choices (documented in ``docs/simulator.md``):
 Vectorised over pixels: the no-crossing path is a few float32 operations over the frame; only
 pixels that cross (``np.flatnonzero``) are visited, their k events generated with
 ``np.repeat``; the refractory check loops over the event rank within a pixel (a handful of
-rounds), never over pixels.
+rounds), never over pixels. The numba backend (the default) splits the pixels into
+contiguous blocks run on several threads; its events are the same bytes for any number of
+threads and equal the numpy path's (see :meth:`EventSimulator._chunk_events`).
 """
 
 from __future__ import annotations
