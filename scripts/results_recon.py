@@ -45,7 +45,9 @@ def run_eval(model: str, data: str, window_ms: float | None, out: Path) -> tuple
     command += ["--json", out.name]
     env = {**os.environ, "EVSTEREO_NO_PROGRESS": "1", "OMP_NUM_THREADS": "1"}
     executable = str(Path(sys.executable).parent / "evstereo")  # the venv's console script
-    subprocess.run([executable, *command[1:]], cwd=out.parent, check=True, env=env)
+    # it runs in a scratch folder: the data path as given, resolved from here
+    run = [str(Path(data).resolve()) if arg == data else arg for arg in command[1:]]
+    subprocess.run([executable, *run], cwd=out.parent, check=True, env=env)
     return json.loads(out.read_text(encoding="utf-8")), shlex.join(command)
 
 
