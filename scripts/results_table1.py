@@ -246,6 +246,16 @@ ROWS: tuple[Row, ...] = (
         "upper bound: gray-gray input, fine-tuned with ground truth on the target train split",
     ),
     Row(
+        "upper-voxel",
+        "upper (voxel input)",
+        "none",
+        "modality_specific",
+        "supervised (ground truth)",
+        "train",
+        "diagnostic: the voxel grid fed directly, fine-tuned with ground truth on the target train "
+        "split (what the event input allows; voxel* is the same input without ground truth)",
+    ),
+    Row(
         "pretrain",
         "pretrain",
         "none",
