@@ -9,7 +9,8 @@ The input is a smooth random multi-scale texture translating by ``--speed`` px p
 sampled inside a larger texture so no border enters the view. At 260x346 it gives about 17.5k
 events per frame with the ``clean`` preset, the rate of v2e's quoted measurement (5.4 Mev/s at
 308 frames/s). The numba backend is timed on all cores (``--threads``, default
-``os.cpu_count()``) and on one thread. Timings are the best of ``--repeats`` runs, wall clock
+``os.cpu_count()``) and on one thread. Timings are the best of ``--repeats`` runs after one
+warm-up run, wall clock
 by default (the only timer that shows a multi-core gain; every row, the peer included, is
 measured the same way in the same run; ``--timer cpu`` for this process's CPU time, which
 sums the threads); the load average is printed before and after. The numba kernels'
@@ -203,7 +204,9 @@ def run(
                     preset, height, width, seed=0, backend=backend, threads=n_threads
                 )
                 blocks = sim.n_blocks if backend == "numba" else 1
-                sim.simulate(frames[:3], times[:3])  # warm (kernels loaded)
+                # warm: kernels loaded, and memory for the output touched once (the process's
+                # first touch of fresh memory is slow here and would fall on the first row)
+                sim.simulate(frames, times)
                 seconds, events = best_time(
                     lambda sim=sim, f=frames, t=times: sim.simulate(f, t), repeats, timer
                 )
