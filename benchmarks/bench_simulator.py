@@ -10,10 +10,9 @@ sampled inside a larger texture so no border enters the view. At 260x346 it give
 events per frame with the ``clean`` preset, the rate of v2e's quoted measurement (5.4 Mev/s at
 308 frames/s). The numba backend is timed on all cores (``--threads``, default
 ``os.cpu_count()``) and on one thread. Timings are the best of ``--repeats`` runs after one
-warm-up run, wall clock
-by default (the only timer that shows a multi-core gain; every row, the peer included, is
-measured the same way in the same run; ``--timer cpu`` for this process's CPU time, which
-sums the threads); the load average is printed before and after. The numba kernels'
+warm-up run, wall clock by default (the only timer that shows a multi-core gain; every row,
+the peer included, is measured the same way in the same run; ``--timer cpu`` for this
+process's CPU time, which sums the threads); the load average is printed before and after. The numba kernels'
 first-call compile time is measured in a subprocess with an empty cache.
 """
 
