@@ -243,11 +243,12 @@ def test_forked_child_simulates_on_its_own_threads():
 
 def test_concurrently_results_in_block_order_and_errors_raised():
     calls = []
-    results, stalled = simulator_module._concurrently(
+    results, useless = simulator_module._concurrently(
         lambda b: b * b, 7, lambda: calls.append("extra"), threads=3
     )
     assert results == [b * b for b in range(7)] and calls == ["extra"]
-    assert stalled <= 1.0
+    assert isinstance(useless, bool)
+    assert simulator_module._concurrently(lambda b: b, 3, lambda: None, 1) == ([0, 1, 2], False)
 
     def fail(b: int) -> int:
         if b == 4:
@@ -267,5 +268,6 @@ def test_after_a_stall_passes_run_alone_with_the_same_bytes(rng):
     sim = _sim(config, 9, 10, 3)
     sim._solo = 2  # as if a stall had just been seen: two passes alone, then threads again
     assert _bytes(sim.simulate(frames, times)) == expected
-    # 4 passes (3 chunks, then the last write): 2 alone, 2 on threads (a new stall: 16, 15)
+    # 4 passes (3 chunks, then the last write): 2 alone, 2 on threads (with workers that do
+    # not help, as on a busy machine: 16 alone, then 15 left)
     assert sim._solo in (0, simulator_module._SOLO_CHUNKS, simulator_module._SOLO_CHUNKS - 1)

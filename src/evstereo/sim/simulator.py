@@ -57,7 +57,8 @@ _BLOCKS_PER_THREAD = 1
 _CHUNK_FRAMES = 16  # intervals per pass of the numba backend (two thread hand-offs a pass)
 _CHUNK_BINS = 1 << 18  # histogram bins per chunk at most
 _STALL_FRACTION = 0.33  # a block's thread off the CPU this share of its time: a busy machine
-_SOLO_CHUNKS = 16  # passes on the calling thread alone after such a stall
+_SOLO_CHUNKS = 16  # passes on the calling thread alone after such a stall, doubled after
+_SOLO_CHUNKS_MAX = 1024  # each stall that follows, up to this
 _EVENT_COST = 6.0  # an event's work (emit, sort) in units of one pixel's pass (log, compare)
 _KEYED_US = 1 << 16  # shorter intervals are sorted by a histogram of their offsets
 
@@ -138,6 +139,7 @@ class EventSimulator:
         self._min_block_px = _MIN_BLOCK_PX
         self._blocks_per_thread = _BLOCKS_PER_THREAD
         self._solo = 0  # passes left on the calling thread alone (the machine was busy)
+        self._solo_run = _SOLO_CHUNKS  # the length of the next such run
         self.height, self.width, self.seed = int(height), int(width), int(seed)
         params_seq, self._noise_seq = np.random.SeedSequence(self.seed).spawn(2)
         rng = np.random.default_rng(params_seq)
@@ -650,15 +652,22 @@ class EventSimulator:
 
     def _run_blocks(self, fn, extra) -> list:
         """``[fn(b) for b in blocks]`` on the threads (:func:`_concurrently`), after
-        ``extra()``. When this thread waited long for another's block whose thread was off
-        the CPU for much of it (descheduled midway: the machine is busy), the next
-        :data:`_SOLO_CHUNKS` passes run on this thread alone, then threads are tried again."""
+        ``extra()``. When the workers did not help (none took a block, or this thread
+        waited long for a block whose thread the system descheduled midway: the machine is
+        busy), the next :data:`_SOLO_CHUNKS` passes run on this thread alone, then threads
+        are tried again;
+        after each further stall in a row the run alone is twice as long (up to
+        :data:`_SOLO_CHUNKS_MAX`), after a pass on threads without one it is reset."""
         threads = 1 if self._solo > 0 else self.threads
-        results, stalled = _concurrently(fn, len(self._blocks), extra, threads)
+        results, useless = _concurrently(fn, len(self._blocks), extra, threads)
         if self._solo > 0:
             self._solo -= 1
-        elif stalled > _STALL_FRACTION:
-            self._solo = _SOLO_CHUNKS
+        elif len(self._blocks) > 1 and threads > 1:
+            if useless:  # again alone, each time twice as long in a row
+                self._solo = self._solo_run
+                self._solo_run = min(2 * self._solo_run, _SOLO_CHUNKS_MAX)
+            else:
+                self._solo_run = _SOLO_CHUNKS
         return results
 
     def _write(self, writer: _Writer) -> None:
@@ -760,7 +769,7 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forget_pool)
 
 
-def _concurrently(fn, n: int, extra, threads: int) -> tuple[list, float]:
+def _concurrently(fn, n: int, extra, threads: int) -> tuple[list, bool]:
     """``[fn(0), ..., fn(n - 1)]``, the blocks taken in turn by this thread and up to
     ``threads - 1`` of the shared worker threads, after ``extra()`` on this thread. Waits for
     the blocks only, not for the workers: one the system has not scheduled yet finds no block
@@ -768,20 +777,23 @@ def _concurrently(fn, n: int, extra, threads: int) -> tuple[list, float]:
     waiting). Raises the first exception of a block, once all blocks are done.
 
     Returns:
-        ``(results, stalled)``: 0 unless this thread spent a quarter of the wall time or more
-        waiting for blocks other threads had taken; then the largest share of a block's wall
-        time that its thread spent off the CPU (descheduled: the machine is busy), which an
-        uneven split alone does not give.
+        ``(results, useless)``: ``useless`` when the workers did not help: none of them took a
+        block, or this thread spent a quarter of the wall time or more waiting for a block
+        whose thread was off the CPU a third of its time or more (descheduled midway: the
+        machine is busy; an uneven split alone does not give that).
     """
-    global _POOL
+    helpers = min(threads, n) - 1
+    if helpers <= 0:
+        extra()
+        return [fn(b) for b in range(n)], False
     results: list = [None] * n
     counter = itertools.count()  # next() is atomic (one C call under the GIL)
     done = [threading.Event() for _ in range(n)]
     errors: list[BaseException] = []
-
     off_cpu = [0.0] * n  # per block: the share of its wall time its thread was not running
+    helped: list[int] = []
 
-    def runner() -> None:
+    def runner(helper: bool = True) -> None:
         while (b := next(counter)) < n:
             wall, cpu = time.perf_counter(), time.thread_time()
             try:
@@ -791,36 +803,41 @@ def _concurrently(fn, n: int, extra, threads: int) -> tuple[list, float]:
             finally:
                 wall = time.perf_counter() - wall
                 off_cpu[b] = 1.0 - (time.thread_time() - cpu) / max(wall, 1e-9)
+                if helper:
+                    helped.append(b)
                 done[b].set()
 
-    helpers = min(threads, n) - 1
-    if helpers <= 0:
-        extra()
-        runner()
-        if errors:
-            raise errors[0]
-        return results, 0.0
-    with _POOL_LOCK:
-        if _POOL is None:
-            workers = max(1, (os.cpu_count() or 1) - 1)
-            _POOL = ThreadPoolExecutor(workers, thread_name_prefix="evstereo-sim")
-        pool = _POOL
+    pool = _pool()
     for _ in range(helpers):
         pool.submit(runner)
     start = time.perf_counter()
     try:
         extra()
     finally:
-        runner()
+        runner(helper=False)
         idle = time.perf_counter()
         for event in done:
             event.wait()
         end = time.perf_counter()
     if errors:
         raise errors[0]
-    if (end - idle) < 0.25 * (end - start):
-        return results, 0.0
-    return results, max(off_cpu)  # this thread waited a while: for a descheduled worker?
+    waited = (end - idle) >= 0.25 * (end - start)
+    return results, not helped or (waited and max(off_cpu) > _STALL_FRACTION)
+
+
+def _pool() -> ThreadPoolExecutor:
+    """The shared worker threads (``os.cpu_count() - 1``), started on first use and waited
+    for once, so that a first pass does not find them still starting."""
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is None:
+            workers = max(1, (os.cpu_count() or 1) - 1)
+            pool = ThreadPoolExecutor(workers, thread_name_prefix="evstereo-sim")
+            barrier = threading.Barrier(workers)
+            for f in [pool.submit(barrier.wait) for _ in range(workers)]:
+                f.result()  # every worker thread exists and has run
+            _POOL = pool
+        return _POOL
 
 
 def _balanced_edges(edges: list[int], events: list[int]) -> list[int]:
@@ -828,15 +845,16 @@ def _balanced_edges(edges: list[int], events: list[int]) -> list[int]:
     evenly, from the current ``edges`` and each block's event count in the last chunk: a
     block's work is estimated as its pixels plus :data:`_EVENT_COST` per event, spread evenly
     over its pixels. Inner edges are rounded to 16 pixels (64-byte lines of the float32 state)
-    where the blocks are large enough; every block keeps at least one pixel."""
+    where the blocks are large enough (every block then keeps 16 pixels or more, else one)."""
     n_blocks, n_px = len(events), edges[-1]
     work = np.diff(edges) + _EVENT_COST * np.asarray(events, np.float64)
     cum = np.concatenate([[0.0], np.cumsum(work)])
     inner = np.interp(cum[-1] * np.arange(1, n_blocks) / n_blocks, cum, edges)
     align = 16 if n_px >= 64 * n_blocks else 1
     new = [0, *(int(round(e / align)) * align for e in inner), n_px]
-    for b in range(1, n_blocks):
-        new[b] = min(max(new[b], new[b - 1] + 1), n_px - (n_blocks - b))
+    for b in range(1, n_blocks):  # each block keeps ``align`` pixels or more
+        top = (n_px - (n_blocks - b) * align) // align * align
+        new[b] = min(max(new[b], new[b - 1] + align), top)
     return new
 
 
