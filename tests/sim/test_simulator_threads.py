@@ -266,8 +266,8 @@ def test_after_a_stall_passes_run_alone_with_the_same_bytes(rng):
     config = SimulatorConfig(threshold_on=0.08, threshold_off=0.08, refractory_us=150)
     expected = _bytes(_sim(config, 9, 10, 1).simulate(frames, times))
     sim = _sim(config, 9, 10, 3)
-    sim._solo = 2  # as if a stall had just been seen: two passes alone, then threads again
+    sim._solo[0] = 2  # as if threads had just not paid: two passes alone, then threads again
     assert _bytes(sim.simulate(frames, times)) == expected
-    # 4 passes (3 chunks, then the last write): 2 alone, 2 on threads (with workers that do
-    # not help, as on a busy machine: 16 alone, then 15 left)
-    assert sim._solo in (0, simulator_module._SOLO_CHUNKS, simulator_module._SOLO_CHUNKS - 1)
+    # 3 event passes (3 chunks): 2 alone, 1 on threads (if they do not pay, as on a busy
+    # machine or with this tiny sensor: 16 alone next)
+    assert sim._solo[0] in (0, simulator_module._SOLO_CHUNKS)

@@ -56,8 +56,8 @@ _MIN_BLOCK_PX = 8192  # pixels per block at least: below, a thread costs more th
 _BLOCKS_PER_THREAD = 1
 _CHUNK_FRAMES = 16  # intervals per pass of the numba backend (two thread hand-offs a pass)
 _CHUNK_BINS = 1 << 18  # histogram bins per chunk at most
-_STALL_FRACTION = 0.33  # a block's thread off the CPU this share of its time: a busy machine
-_SOLO_CHUNKS = 16  # passes on the calling thread alone after such a stall, doubled after
+_MIN_SPEEDUP = 1.25  # threads that do less than this many cores' work per second do not pay
+_SOLO_CHUNKS = 16  # passes on the calling thread alone after such a pass, doubled after
 _SOLO_CHUNKS_MAX = 1024  # each stall that follows, up to this
 _EVENT_COST = 6.0  # an event's work (emit, sort) in units of one pixel's pass (log, compare)
 _KEYED_US = 1 << 16  # shorter intervals are sorted by a histogram of their offsets
@@ -138,8 +138,9 @@ class EventSimulator:
         self.threads = (os.cpu_count() or 1) if threads is None else threads
         self._min_block_px = _MIN_BLOCK_PX
         self._blocks_per_thread = _BLOCKS_PER_THREAD
-        self._solo = 0  # passes left on the calling thread alone (the machine was busy)
-        self._solo_run = _SOLO_CHUNKS  # the length of the next such run
+        # per kind of pass (0: events, with a previous chunk's writes; 1: writes only): the
+        # passes left on the calling thread alone (threads did not pay), the next such run
+        self._solo, self._solo_run = [0, 0], [_SOLO_CHUNKS, _SOLO_CHUNKS]
         self.height, self.width, self.seed = int(height), int(width), int(seed)
         params_seq, self._noise_seq = np.random.SeedSequence(self.seed).spawn(2)
         rng = np.random.default_rng(params_seq)
@@ -598,7 +599,7 @@ class EventSimulator:
             if c.shot_noise_rate_hz > 0:
                 noise.extend(self._shot_noise(int(t0[f]), int(dt_us[f])) for f in range(n_frames))
 
-        bad = [f for f in self._run_blocks(block_pass, draw_noise) if f is not None]
+        bad = [f for f in self._run_blocks(block_pass, draw_noise, 0) if f is not None]
         self._t_us = int(t_end[-1])
         if pending is not None:
             pending.finish()
@@ -650,29 +651,29 @@ class EventSimulator:
 
         return _Writer(block_write, noise_write, finish)
 
-    def _run_blocks(self, fn, extra) -> list:
+    def _run_blocks(self, fn, extra, kind: int) -> list:
         """``[fn(b) for b in blocks]`` on the threads (:func:`_concurrently`), after
-        ``extra()``. When the workers did not help (none took a block, or this thread
-        waited long for a block whose thread the system descheduled midway: the machine is
-        busy), the next :data:`_SOLO_CHUNKS` passes run on this thread alone, then threads
-        are tried again;
+        ``extra()``. When the threads did not pay (less than :data:`_MIN_SPEEDUP` cores'
+        work per second: a busy machine, or too little work), the next :data:`_SOLO_CHUNKS`
+        passes of that ``kind`` run on this thread alone, then threads are tried again;
         after each further stall in a row the run alone is twice as long (up to
         :data:`_SOLO_CHUNKS_MAX`), after a pass on threads without one it is reset."""
-        threads = 1 if self._solo > 0 else self.threads
+        solo, run = self._solo, self._solo_run
+        threads = 1 if solo[kind] > 0 else self.threads
         results, useless = _concurrently(fn, len(self._blocks), extra, threads)
-        if self._solo > 0:
-            self._solo -= 1
+        if solo[kind] > 0:
+            solo[kind] -= 1
         elif len(self._blocks) > 1 and threads > 1:
-            if useless:  # again alone, each time twice as long in a row
-                self._solo = self._solo_run
-                self._solo_run = min(2 * self._solo_run, _SOLO_CHUNKS_MAX)
+            if useless:  # alone for a while, each time twice as long in a row
+                solo[kind] = run[kind]
+                run[kind] = min(2 * run[kind], _SOLO_CHUNKS_MAX)
             else:
-                self._solo_run = _SOLO_CHUNKS
+                run[kind] = _SOLO_CHUNKS
         return results
 
     def _write(self, writer: _Writer) -> None:
         """All of pass two (:meth:`_writer`) now."""
-        self._run_blocks(writer.block, writer.noise)
+        self._run_blocks(writer.block, writer.noise, 1)
         writer.finish()
 
     def _check_frame(self, frame: np.ndarray, name: str, values: bool = True) -> np.ndarray:
@@ -777,10 +778,10 @@ def _concurrently(fn, n: int, extra, threads: int) -> tuple[list, bool]:
     waiting). Raises the first exception of a block, once all blocks are done.
 
     Returns:
-        ``(results, useless)``: ``useless`` when the workers did not help: none of them took a
-        block, or this thread spent a quarter of the wall time or more waiting for a block
-        whose thread was off the CPU a third of its time or more (descheduled midway: the
-        machine is busy; an uneven split alone does not give that).
+        ``(results, useless)``: ``useless`` when the threads did not pay: the blocks' CPU
+        time, summed, was under :data:`_MIN_SPEEDUP` times the wall time (a busy machine,
+        where a worker gets no core of its own or is descheduled midway, or blocks too small
+        for a hand-off).
     """
     helpers = min(threads, n) - 1
     if helpers <= 0:
@@ -790,21 +791,17 @@ def _concurrently(fn, n: int, extra, threads: int) -> tuple[list, bool]:
     counter = itertools.count()  # next() is atomic (one C call under the GIL)
     done = [threading.Event() for _ in range(n)]
     errors: list[BaseException] = []
-    off_cpu = [0.0] * n  # per block: the share of its wall time its thread was not running
-    helped: list[int] = []
+    cpu = [0.0] * n  # per block: the CPU time of its thread on it
 
-    def runner(helper: bool = True) -> None:
+    def runner() -> None:
         while (b := next(counter)) < n:
-            wall, cpu = time.perf_counter(), time.thread_time()
+            start = time.thread_time()
             try:
                 results[b] = fn(b)
             except BaseException as exc:  # noqa: BLE001 - raised again by the caller
                 errors.append(exc)
             finally:
-                wall = time.perf_counter() - wall
-                off_cpu[b] = 1.0 - (time.thread_time() - cpu) / max(wall, 1e-9)
-                if helper:
-                    helped.append(b)
+                cpu[b] = time.thread_time() - start
                 done[b].set()
 
     pool = _pool()
@@ -814,15 +811,13 @@ def _concurrently(fn, n: int, extra, threads: int) -> tuple[list, bool]:
     try:
         extra()
     finally:
-        runner(helper=False)
-        idle = time.perf_counter()
+        runner()
         for event in done:
             event.wait()
-        end = time.perf_counter()
+        wall = time.perf_counter() - start
     if errors:
         raise errors[0]
-    waited = (end - idle) >= 0.25 * (end - start)
-    return results, not helped or (waited and max(off_cpu) > _STALL_FRACTION)
+    return results, sum(cpu) < _MIN_SPEEDUP * wall
 
 
 def _pool() -> ThreadPoolExecutor:
