@@ -64,6 +64,15 @@ class ResidualBlock(nn.Module):
         return torch.relu(x + self.conv2(self.conv1(x)))
 
 
+def zero_state(x: Tensor, channels: int) -> Tensor:
+    """A zero ``(N, channels, H, W)`` state in ``x``'s dtype, device and memory format: a
+    channels-last input keeps the whole recurrence channels-last (oneDNN's fast path)."""
+    zeros = x.new_zeros(x.shape[0], channels, *x.shape[2:])
+    if x.dim() == 4 and x.is_contiguous(memory_format=torch.channels_last) and x.shape[1] > 1:
+        return zeros.contiguous(memory_format=torch.channels_last)
+    return zeros
+
+
 class ConvLSTMCell(nn.Module):
     """A convolutional LSTM cell (Shi et al., 2015), without peephole connections.
 
@@ -91,7 +100,7 @@ class ConvLSTMCell(nn.Module):
 
     def forward(self, x: Tensor, state: LSTMState | None) -> LSTMState:
         if state is None:
-            zeros = x.new_zeros(x.shape[0], self.hidden_channels, *x.shape[2:])
+            zeros = zero_state(x, self.hidden_channels)
             state = (zeros, zeros)
         hidden, cell = state
         gates = self.gates(torch.cat([x, hidden], dim=1))  # (N, 4 C_h, H, W)
@@ -126,7 +135,7 @@ class ConvGRUCell(nn.Module):
 
     def forward(self, x: Tensor, state: Tensor | None) -> Tensor:
         if state is None:
-            state = x.new_zeros(x.shape[0], self.hidden_channels, *x.shape[2:])
+            state = zero_state(x, self.hidden_channels)
         update, reset = torch.sigmoid(self.gates(torch.cat([x, state], dim=1))).chunk(2, dim=1)
         candidate = torch.tanh(self.candidate(torch.cat([x, reset * state], dim=1)))
         # lerp: state + update * (candidate - state) in one pass over memory
