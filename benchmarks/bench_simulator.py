@@ -8,12 +8,10 @@ The input is a smooth random multi-scale texture translating by ``--speed`` px p
 (default 2.5 right, 1 down; 1 kHz frames) with standard deviation ``--contrast`` (0.12),
 sampled inside a larger texture so no border enters the view. At 260x346 it gives about 17.5k
 events per frame with the ``clean`` preset, the rate of v2e's quoted measurement (5.4 Mev/s at
-308 frames/s). The numba backend is timed on all cores (``--threads``, default
-``os.cpu_count()``) and on one thread. Timings are the best of ``--repeats`` runs after one
-warm-up run, wall clock by default (the only timer that shows a multi-core gain; every row,
-the peer included, is measured the same way in the same run; ``--timer cpu`` for this
-process's CPU time, which sums the threads); the load average is printed before and after. The numba kernels'
-first-call compile time is measured in a subprocess with an empty cache.
+308 frames/s). Timings are the best of ``--repeats``
+runs, CPU time of this process by default (the machine is shared; ``--timer wall`` for wall
+clock); the load average is printed before and after. The numba kernels' first-call compile
+time is measured in a subprocess with an empty cache.
 """
 
 from __future__ import annotations
@@ -32,6 +30,7 @@ import cv2
 import numpy as np
 
 from evstereo.sim import EventSimulator, lin_log
+from evstereo.sim.simulator import BACKENDS
 
 V2E_QUOTED = {"clean": (308.0, 5.4), "v2e_default": (130.0, None)}  # frames/s, Mev/s at 260x346
 DOC = Path(__file__).resolve().parents[1] / "docs" / "simulator.md"
@@ -140,38 +139,6 @@ def compile_seconds() -> tuple[float, float]:
     return runs[0], runs[1]
 
 
-def parallel_capacity(threads: int, seconds: float = 0.2) -> float:
-    """How many cores this run could use: the work of ``threads`` threads spinning a
-    GIL-free numba loop, per wall second, over one thread's (``threads`` on a quiet machine
-    with that many cores, less when other jobs hold them)."""
-    import threading
-
-    import numba
-
-    @numba.njit(nogil=True)
-    def spin(n: int) -> float:
-        s = 0.0
-        for i in range(n):
-            s += np.sqrt(i + 0.5)
-        return s
-
-    spin(10)
-    n = 1_000_000
-    start = time.perf_counter()
-    spin(n)
-    n = max(n, int(n * seconds / max(time.perf_counter() - start, 1e-6)))
-    walls = []
-    for k in (1, threads):
-        workers = [threading.Thread(target=spin, args=(n,)) for _ in range(k)]
-        start = time.perf_counter()
-        for w in workers:
-            w.start()
-        for w in workers:
-            w.join()
-        walls.append(time.perf_counter() - start)
-    return threads * walls[0] / walls[1]
-
-
 def _load() -> float:
     return os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
 
@@ -179,17 +146,12 @@ def _load() -> float:
 def run(
     n_frames: int,
     repeats: int,
-    timer_name: str = "wall",
+    timer_name: str = "cpu",
     speed_px: float = 2.5,
     contrast: float = 0.12,
-    threads: int | None = None,
 ) -> list[str]:
     timer = TIMERS[timer_name]
-    threads = threads or os.cpu_count() or 1
-    # (backend, threads): the numba backend on all threads, then on one
-    variants = [("numba", threads), ("numba", 1), ("numpy", 1)]
     load_before = _load()
-    capacity = parallel_capacity(threads)
     compiled_s, cached_s = compile_seconds()
     rows, goal = [], None
     for height, width in ((260, 346), (128, 160)):
@@ -197,26 +159,14 @@ def run(
         times = np.arange(n_frames, dtype=np.int64) * 1000
         peer_fps = None
         for preset in ("clean", "v2e_default"):
-            first_events = None
-            for backend, n_threads in variants:
-                sim = EventSimulator.from_preset(
-                    preset, height, width, seed=0, backend=backend, threads=n_threads
-                )
-                blocks = sim.n_blocks if backend == "numba" else 1
-                # warm: kernels loaded, and memory for the output touched once (the process's
-                # first touch of fresh memory is slow here and would fall on the first row)
-                sim.simulate(frames, times)
+            for backend in BACKENDS:
+                sim = EventSimulator.from_preset(preset, height, width, seed=0, backend=backend)
+                sim.simulate(frames[:3], times[:3])  # warm (kernels loaded)
                 seconds, events = best_time(
                     lambda sim=sim, f=frames, t=times: sim.simulate(f, t), repeats, timer
                 )
                 fps = (n_frames - 1) / seconds
                 mevs = len(events) / seconds / 1e6
-                if first_events is None:
-                    first_events = events
-                else:  # every thread count and backend: the same events, byte for byte
-                    assert events.to_structured().tobytes() == (
-                        first_events.to_structured().tobytes()
-                    ), f"{backend} on {n_threads} threads differs"
                 if preset == "clean" and peer_fps is None:
                     c_on, c_off = sim.thresholds
                     peer_s, peer = best_time(
@@ -233,42 +183,35 @@ def run(
                     v2e_fps, v2e_mev = V2E_QUOTED[preset]
                     quoted_fps = f"{fps / v2e_fps:.1f}"
                     quoted_mev = f"{mevs / v2e_mev:.1f}" if v2e_mev else "-"
-                    if preset == "clean" and backend == "numba" and goal is None:
-                        goal = (fps / v2e_fps, mevs / v2e_mev)  # the all-threads row
+                    if preset == "clean" and backend == "numba":
+                        goal = (fps / v2e_fps, mevs / v2e_mev)
                 peer_cell = f"{fps / peer_fps:.1f}" if preset == "clean" else "-"
                 rows.append(
-                    f"{height}x{width:<5} {preset:>12} {backend:>7} {blocks:>7} {fps:9.0f} "
-                    f"{mevs:7.2f} "
+                    f"{height}x{width:<5} {preset:>12} {backend:>7} {fps:9.0f} {mevs:7.2f} "
                     f"{len(events) / (n_frames - 1):9.0f} {peer_cell:>7} "
                     f"{quoted_fps:>19} {quoted_mev:>21}"
                 )
         rows.append(
-            f"{height}x{width:<5} {'clean':>12} {'peer':>7} {1:>7} {peer_fps:9.0f} "
+            f"{height}x{width:<5} {'clean':>12} {'peer':>7} {peer_fps:9.0f} "
             f"{len(peer[0]) / peer_s / 1e6:7.2f} {len(peer[0]) / (n_frames - 1):9.0f} "
             f"{'1.0':>7} {'-':>19} {'-':>21}"
         )
     lines = [
         f"machine: {platform.machine()}, {os.cpu_count()} CPUs, load average {load_before:.1f} "
         f"before / {_load():.1f} after, numpy {np.__version__}; {n_frames} frames per run "
-        f"({speed_px} px/frame, contrast {contrast}), best of {repeats}, {timer_name} time; "
-        f"numba on {threads} threads (pixel blocks; a small sensor gets fewer) and on 1",
-        f"cores usable in this run: {capacity:.2f} of {threads} ({threads} threads of GIL-free "
-        "compute against one; below the thread count, other jobs held cores)",
+        f"({speed_px} px/frame, contrast {contrast}), best of {repeats}, {timer_name} time, single-threaded",
         f"numba first use (import + both kinds of settings, fresh process): {compiled_s:.1f} s "
         f"compiling into an empty cache, {cached_s:.1f} s loading from the cache",
         "",
-        f"{'size':>9} {'preset':>12} {'backend':>7} {'threads':>7} {'frames/s':>9} {'Mev/s':>7} "
+        f"{'size':>9} {'preset':>12} {'backend':>7} {'frames/s':>9} {'Mev/s':>7} "
         f"{'ev/frame':>9} {'x peer':>7} {'x v2e f/s (quoted)':>19} {'x v2e Mev/s (quoted)':>21}",
         *rows,
         "",
         "peer: the plain numpy ESIM above, measured in this run (clean model: same thresholds,",
-        "no noise or filter). Per preset, the numba rows (any threads) and the numpy row gave",
-        "the same events, byte for byte (checked). v2e: QUOTED, not run (not installable here):",
-        "FACTS.md, 260x346 on this kind of 2-core machine, its own input: clean 308 frames/s and",
-        "5.4 Mev/s (~17.5k events/frame); command-line defaults 130 frames/s. 10x v2e = 3080",
-        "frames/s and 54 Mev/s.",
-        f"goal 10x v2e (clean, 260x346, numba on {threads} threads, {timer_name} time, against "
-        f"the quoted figures): {goal[0]:.1f}x "
+        "no noise or filter). v2e: QUOTED, not run (not installable here): FACTS.md, 260x346 on",
+        "this kind of 2-core machine, its own input: clean 308 frames/s and 5.4 Mev/s (~17.5k",
+        "events/frame); command-line defaults 130 frames/s. 10x v2e = 3080 frames/s and 54 Mev/s.",
+        f"goal 10x v2e (clean, 260x346, numba, against the quoted figures): {goal[0]:.1f}x "
         f"frames/s, {goal[1]:.1f}x Mev/s -> "
         + ("reached" if min(goal) >= 10 else "NOT reached")
         + " in this run",
@@ -285,17 +228,14 @@ def main() -> None:
     parser.add_argument(
         "--timer",
         choices=sorted(TIMERS),
-        default="wall",
-        help="wall: wall clock (shows the threads' gain); cpu: process time (sums threads)",
-    )
-    parser.add_argument(
-        "--threads", type=int, default=None, help="numba threads (default: all cores)"
+        default="cpu",
+        help="cpu: process time, robust on a shared machine; wall: wall clock",
     )
     parser.add_argument(
         "--write-doc", action="store_true", help="replace the results block of docs/simulator.md"
     )
     args = parser.parse_args()
-    lines = run(args.frames, args.repeats, args.timer, args.speed, args.contrast, args.threads)
+    lines = run(args.frames, args.repeats, args.timer, args.speed, args.contrast)
     text = "\n".join(lines)
     print(text)
     if args.write_doc:
@@ -303,9 +243,7 @@ def main() -> None:
         block = (
             "<!-- bench:start -->\n```\n$ uv run python benchmarks/bench_simulator.py "
             f"--frames {args.frames} --repeats {args.repeats} --timer {args.timer} "
-            f"--speed {args.speed} --contrast {args.contrast}"
-            + (f" --threads {args.threads}" if args.threads else "")
-            + " --write-doc\n"
+            f"--speed {args.speed} --contrast {args.contrast} --write-doc\n"
             f"{text}\n```\n"
             "<!-- bench:end -->"
         )

@@ -1,13 +1,8 @@
 """Compiled (numba) kernels of :class:`evstereo.sim.EventSimulator`'s ``"numba"`` backend.
 
-The pixels are cut into contiguous blocks, independent over the whole stream, each run by one
-thread at a time (the kernels release the GIL). Per frame interval a block makes one pass over
-its pixels that lists the crossing ones, one pass over those that emits their events into
-the block's buffers (the caller grows them when the pass stops for room) and counts them per
-microsecond offset. From the blocks' counts the caller computes every event's place in a
-stable counting sort of the blocks' lists one after the other (block 0 first), and each block
-then writes its events there: the order of one block over all pixels (by time, ties in pixel
-order), whatever the blocks. The arithmetic is the numpy reference path's,
+One frame interval is one pass over the pixels that lists the crossing ones, one pass over
+those that emits their events into preallocated buffers (the caller grows them when the pass
+stops for room), then one counting sort of the interval's events by time offset. The arithmetic is the numpy reference path's,
 operation for operation in float32 (fastmath off, so no reassociation and no fused
 multiply-adds), so the two backends give the same bytes. The log response is computed by numpy
 outside the kernel and passed in (numpy's vectorised ``log`` and the C library's ``logf`` may
@@ -155,135 +150,31 @@ def emit_events(
 
 
 @numba.njit(cache=True, nogil=True)
-def block_events(
-    x, log_x, p0, p1, log_knee, log_state, ref, c_on, c_off, leak_slope, knee, log_slope,
-    filter_on, gain255, gain20, leak_on, leak_old, leak_new, rebase, last_us, refractory_us,
-    t0, dt_us, xy_table, bin_start, keyed, hist, cand, d0s, d1s, out_xy, out_off, out_pol,
-    ends, f, f_end, j, n_cand, n_out,
-):  # fmt: skip
-    """The events of the pixels ``p0..p1`` (one block) over frame intervals ``f..f_end`` of a
-    chunk: per interval :func:`find_crossings` then :func:`emit_events` on the block's slices,
-    then the histogram of the interval's offsets. Resumable: it stops when the event buffers
-    are full or a frame is out of range, and the caller continues from what it returns.
-
-    Args:
-        x: ``(F, P)`` float32 frames of the chunk (the intervals' end frames).
-        log_x: ``(P,)`` float32 numpy's ``ln`` of frame ``f`` (of this block's pixels at
-            least), so that the caller runs one interval per call (``f_end = f + 1``) and
-            the log stays in cache.
-        p0, p1: the block's pixel range.
-        log_knee ... log_slope: as in :func:`find_crossings`; the state arrays are ``(P,)``
-            (all pixels), only ``p0..p1`` is read and written.
-        gain255, gain20, leak_old, leak_new: ``(F,)`` float32 per interval; ``rebase``
-            ``(F,)`` bool.
-        last_us, refractory_us: as in :func:`emit_events`.
-        t0, dt_us: ``(F,)`` int64 µs, each interval's start and length.
-        bin_start: ``(F,)`` int64, the interval's first bin in ``hist``; ``keyed`` ``(F,)``
-            bool: bins by offset (``dt_us + 2`` bins) or one bin for all its events.
-        hist: ``(bins,)`` int64 (this block's row, zeroed by the caller): event counts.
-        cand, d0s, d1s: ``(p1 - p0,)`` scratch of the crossing pixels (kept across a stop).
-        out_xy, out_off, out_pol: the block's event buffers (``xy_table`` entries, offsets,
-            polarities), all intervals one after the other.
-        ends: ``(F,)`` int64 output, end of each interval's events in the buffers.
-        f, j, n_cand, n_out: where to continue (``j < 0``: the interval's crossings are not
-            listed yet; else ``n_cand`` of them are, from candidate ``j`` on).
-        f_end: the interval to stop before.
-
-    Returns:
-        ``(f, j, n_cand, n_out, status)``: ``status`` 0 done (``f == f_end``), 1 buffers full,
-        2 frame ``f`` holds values outside ``[0, 1]`` (or NaN; its state moved already).
-    """
-    ref_b = ref[p0:p1]
-    c_on_b = c_on[p0:p1]
-    c_off_b = c_off[p0:p1]
-    last_b = last_us[p0:p1]
-    xy_b = xy_table[p0:p1]
-    log_b = log_state[p0:p1]
-    slope_b = leak_slope[p0:p1]
-    while f < f_end:
-        if j < 0:
-            n_cand, in_range = find_crossings(
-                x[f, p0:p1], log_x[p0:p1], log_knee, log_b, ref_b, c_on_b, c_off_b,
-                slope_b, knee, log_slope, filter_on, gain255[f], gain20[f], leak_on,
-                leak_old[f], leak_new[f], rebase[f], cand, d0s, d1s,
-            )  # fmt: skip
-            if not in_range:
-                return f, j, n_cand, n_out, 2
-            j = 0
-        start = ends[f - 1] if f > 0 else 0
-        j, n_out = emit_events(
-            cand, d0s, d1s, n_cand, ref_b, c_on_b, c_off_b, last_b, refractory_us, t0[f],
-            dt_us[f], xy_b, out_xy, out_off, out_pol, j, n_out,
-        )  # fmt: skip
-        if j < n_cand:
-            return f, j, n_cand, n_out, 1
-        ends[f] = n_out
-        b0 = bin_start[f]
-        if keyed[f]:
-            for e in range(start, n_out):
-                hist[b0 + out_off[e]] += 1
-        else:
-            hist[b0] += n_out - start
-        f += 1
-        j = -1
-    return f, j, n_cand, n_out, 0
+def sort_by_offset(xy, off, pol, n, dt_us, t0, counts, perm, out_x, out_y, out_t, out_p, base):
+    """Stable counting sort of events ``0..n`` by ``off`` (``(E,)`` int64 µs in
+    ``[0, dt_us]``), written as ``x = xy & 0xFFFF``, ``y = xy >> 16`` (``xy`` uint32),
+    ``t = t0 + off``, ``p = pol`` at ``out_*[base:base + n]``. Scratch: ``counts`` int64 of at
+    least ``dt_us + 2``, ``perm`` int32 of at least ``n``."""
+    for b in range(dt_us + 2):
+        counts[b] = 0
+    for e in range(n):
+        counts[off[e] + 1] += 1
+    for b in range(1, dt_us + 2):
+        counts[b] += counts[b - 1]
+    for e in range(n):  # the permutation first: one scattered write per event
+        o = off[e]
+        perm[counts[o]] = e
+        counts[o] += 1
+    gather_events(xy, off, pol, perm, n, t0, out_x, out_y, out_t, out_p, base)
 
 
 @numba.njit(cache=True, nogil=True)
-def count_bins(off, ends, bin_start, keyed, hist):
-    """:func:`block_events`' histogram of events already listed (``off`` int64 µs, interval
-    ``f`` at ``ends[f - 1]..ends[f]``) into ``hist`` (int64, added to)."""
-    start = 0
-    for f in range(ends.size):
-        b0 = bin_start[f]
-        if keyed[f]:
-            for e in range(start, ends[f]):
-                hist[b0 + off[e]] += 1
-        else:
-            hist[b0] += ends[f] - start
-        start = ends[f]
-
-
-@numba.njit(cache=True, nogil=True)
-def bin_places(hist, base, pos, first):
-    """The slots of a stable counting sort from the blocks' histograms ``hist`` ``(B, bins)``
-    int64: ``pos[b, k]`` (int64, same shape) is the first slot of block ``b``'s events in bin
-    ``k`` (after all events of earlier bins and of earlier blocks in bin ``k``, from ``base``
-    on); ``first`` ``(bins + 1,)`` int64 gets each bin's first slot, then the end."""
-    n_blocks, n_bins = hist.shape
-    acc = base
-    for k in range(n_bins):
-        first[k] = acc
-        for b in range(n_blocks):
-            pos[b, k] = acc
-            acc += hist[b, k]
-    first[n_bins] = acc
-
-
-@numba.njit(cache=True, nogil=True)
-def scatter_events(xy, off, pol, ends, bin_start, keyed, t0, pos, out_x, out_y, out_t, out_p):
-    """Writes one block's events (as listed by :func:`block_events`) at their sorted places:
-    an event of interval ``f`` goes to ``pos[bin]`` (its bin as in :func:`block_events`; the
-    slot is then advanced), as ``x = xy & 0xFFFF``, ``y = xy >> 16`` (``xy`` uint32),
-    ``t = t0[f] + off``, ``p = pol``.
-
-    ``pos`` (int64, per bin, modified) is the first slot of the block's events of that bin:
-    the counts of all earlier bins and of the earlier blocks' events in the bin, so blocks
-    write disjoint slots, and a stable counting sort of the concatenation (block 0 first) is
-    what comes out."""
-    start = 0
-    for f in range(ends.size):
-        b0 = bin_start[f]
-        key = keyed[f]
-        t_f = t0[f]
-        for e in range(start, ends[f]):
-            o = off[e]
-            b = b0 + o if key else b0
-            k = pos[b]
-            pos[b] = k + 1
-            v = xy[e]
-            out_x[k] = np.uint16(v & 0xFFFF)
-            out_y[k] = np.uint16(v >> 16)
-            out_t[k] = t_f + o
-            out_p[k] = pol[e]
-        start = ends[f]
+def gather_events(xy, off, pol, order, n, t0, out_x, out_y, out_t, out_p, base):
+    """Events ``order[:n]`` (int32 or int64 indices) written as in :func:`sort_by_offset`."""
+    for k in range(n):
+        e = order[k]
+        v = xy[e]
+        out_x[base + k] = np.uint16(v & 0xFFFF)
+        out_y[base + k] = np.uint16(v >> 16)
+        out_t[base + k] = t0 + off[e]
+        out_p[base + k] = pol[e]

@@ -20,21 +20,12 @@ Choices (documented in ``docs/simulator.md``):
 Vectorised over pixels: the no-crossing path is a few float32 operations over the frame; only
 pixels that cross (``np.flatnonzero``) are visited, their k events generated with
 ``np.repeat``; the refractory check loops over the event rank within a pixel (a handful of
-rounds), never over pixels. The numba backend (the default) splits the pixels into
-contiguous blocks run on several threads; its events are the same bytes for any number of
-threads and equal the numpy path's (see :meth:`EventSimulator._chunk_events`).
+rounds), never over pixels.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-import os
-import threading
-import time
-from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -52,15 +43,6 @@ _REBASE_LEAK_S = 1.0
 _WIDEN = 4e-6  # relative widening of the intensity bounds, well above float32 rounding
 _TINY = np.float32(1e-12)
 _ZERO = np.float32(0.0)
-_MIN_BLOCK_PX = 8192  # pixels per block at least: below, a thread costs more than it saves
-_BLOCKS_PER_THREAD = 1
-_CHUNK_FRAMES = 16  # intervals per pass of the numba backend (two thread hand-offs a pass)
-_CHUNK_BINS = 1 << 18  # histogram bins per chunk at most
-_MIN_SPEEDUP = 1.25  # threads that do less than this many cores' work per second do not pay
-_SOLO_CHUNKS = 16  # passes on the calling thread alone after such a pass, doubled after
-_SOLO_CHUNKS_MAX = 1024  # each stall that follows, up to this
-_EVENT_COST = 6.0  # an event's work (emit, sort) in units of one pixel's pass (log, compare)
-_KEYED_US = 1 << 16  # shorter intervals are sorted by a histogram of their offsets
 
 
 def lin_log(intensity: np.ndarray, knee: float = 20.0 / 255.0) -> np.ndarray:
@@ -94,16 +76,10 @@ class EventSimulator:
         backend: ``"numba"`` (compiled kernels, several times faster; the first call in a
             fresh environment compiles them, a few seconds, then they load from the cache) or
             ``"numpy"`` (the reference). Both give identical events.
-        threads: threads of the numba backend (``None``: ``os.cpu_count()``): the calling
-            one and shared workers. The pixels are split into that many contiguous blocks
-            (never of fewer than 8192 pixels: a small sensor runs on the calling thread
-            alone), whose edges move between chunks of intervals so that they share the work
-            evenly. The events are the same bytes whatever the number.
-            Ignored by the numpy backend.
 
     Raises:
         ShapeError: sensor size outside 1..65535.
-        ConfigError: unknown backend, ``threads`` not a positive integer.
+        ConfigError: unknown backend.
 
     Examples:
         >>> sim = EventSimulator.from_preset("clean", 2, 3, seed=0)
@@ -121,12 +97,7 @@ class EventSimulator:
         seed: int = 0,
         *,
         backend: str = "numba",
-        threads: int | None = None,
     ) -> None:
-        if threads is not None and (
-            isinstance(threads, bool) or not isinstance(threads, int) or threads < 1
-        ):
-            raise ConfigError(f"threads must be a positive integer or None, got {threads!r}")
         if int(height) <= 0 or int(width) <= 0 or height > 65535 or width > 65535:
             raise ShapeError(f"sensor size must be in 1..65535, got {height}x{width}")
         if backend not in BACKENDS:
@@ -135,12 +106,6 @@ class EventSimulator:
             )
         self.config = config
         self.backend = backend
-        self.threads = (os.cpu_count() or 1) if threads is None else threads
-        self._min_block_px = _MIN_BLOCK_PX
-        self._blocks_per_thread = _BLOCKS_PER_THREAD
-        # per kind of pass (0: events, with a previous chunk's writes; 1: writes only): the
-        # passes left on the calling thread alone (threads did not pay), the next such run
-        self._solo, self._solo_run = [0, 0], [_SOLO_CHUNKS, _SOLO_CHUNKS]
         self.height, self.width, self.seed = int(height), int(width), int(seed)
         params_seq, self._noise_seq = np.random.SeedSequence(self.seed).spawn(2)
         rng = np.random.default_rng(params_seq)
@@ -177,32 +142,21 @@ class EventSimulator:
         seed: int = 0,
         *,
         backend: str = "numba",
-        threads: int | None = None,
         **overrides: object,
     ) -> EventSimulator:
         """A simulator with the settings of preset ``name`` (``clean``, ``noisy``,
-        ``v2e_default``), fields replaced by ``overrides``, on ``backend`` with ``threads``.
+        ``v2e_default``), fields replaced by ``overrides``, on ``backend``.
 
         Raises:
-            ConfigError: unknown preset, override, backend or bad ``threads``.
+            ConfigError: unknown preset, override or backend.
         """
-        config = preset_config(name, **overrides)
-        return cls(config, height, width, seed, backend=backend, threads=threads)
+        return cls(preset_config(name, **overrides), height, width, seed, backend=backend)
 
     @property
     def thresholds(self) -> tuple[np.ndarray, np.ndarray]:
         """Per-pixel ``(C_on, C_off)``, each float32 ``(H, W)`` (copies)."""
         shape = (self.height, self.width)
         return self._c_on.reshape(shape).copy(), self._c_off.reshape(shape).copy()
-
-    @property
-    def n_blocks(self) -> int:
-        """Pixel blocks of the numba backend: one per thread (taken in turn by the threads
-        that are free), one if ``threads`` is 1, fewer on a small sensor."""
-        if self.threads == 1:
-            return 1
-        blocks = self.threads * self._blocks_per_thread
-        return max(1, min(blocks, self.height * self.width // self._min_block_px))
 
     # --- streaming ---------------------------------------------------------------------
 
@@ -229,15 +183,7 @@ class EventSimulator:
         self._leak_s = 0.0
         self._t_us = int(t_us)
         if self.backend == "numba":
-            n_blocks = self.n_blocks
-            edges = [x.size * b // n_blocks for b in range(n_blocks + 1)]
-            if len(getattr(self, "_blocks", ())) == n_blocks:  # keep the grown buffers
-                for b, blk in enumerate(self._blocks):
-                    blk.move(edges[b], edges[b + 1])
-            else:
-                self._blocks = [_Block(edges[b], edges[b + 1]) for b in range(n_blocks)]
-                self._log_x = np.empty(x.size, np.float32)
-            self._block_events: list[int] | None = None  # per block, in the last chunk
+            self._scratch = _Scratch(x.size)
         self._started = True
 
     def step(self, frame: np.ndarray, t_us: int) -> Events:
@@ -488,193 +434,106 @@ class EventSimulator:
     # --- numba backend --------------------------------------------------------------------
 
     def _step_numba(self, x: np.ndarray, t_us: int) -> Events:
-        plan = self._chunk_events(x.reshape(1, -1), np.array([t_us], np.int64))
-        if plan.total == 0:
+        n, t0, dt_us = self._events_numba(x, t_us)
+        if n == 0:
             return self._empty
-        out = _event_arrays(plan.total)
-        self._write(self._writer(plan, out, 0))
+        out = _event_arrays(n)
+        self._sort_numba(n, t0, dt_us, out, 0)
         return _trusted(*out, self.height, self.width)
 
     def _simulate_numba(self, frames: np.ndarray, times: np.ndarray) -> Events:
-        """The frames after the first (the stream is reset), in chunks of a few intervals, each
-        sorted straight into the output arrays. They are allocated at twice the count
-        extrapolated from the events so far (``np.empty`` only reserves address space, and
-        large arrays get huge pages), regrown when full, and shrunk in place at the end
-        (``ndarray.resize``: no copy)."""
-        out, total, pending = _event_arrays(0), 0, None
-        for i0, i1 in _chunks(np.diff(times)):
-            # the previous chunk's events are written during this chunk's pass
-            plan = self._chunk_events(frames[i0 + 1 : i1 + 1], times[i0 + 1 : i1 + 1], pending)
-            n = plan.total
+        """The frames after the first (the stream is reset), each interval sorted straight into
+        the output arrays. They are allocated at twice the count extrapolated from the events so
+        far (``np.empty`` only reserves address space, and large arrays get huge pages),
+        regrown when full, and shrunk in place at the end (``ndarray.resize``: no copy)."""
+        out, total = _event_arrays(0), 0
+        for i in range(1, len(frames)):
+            n, t0, dt_us = self._events_numba(frames[i].reshape(-1), int(times[i]))
             if total + n > out[0].size:
-                guess = 2 * (total + n) * (len(frames) - 1) // i1
+                guess = 2 * (total + n) * (len(frames) - 1) // i
                 cap = max(2 * out[0].size, guess, 1 << 16)
                 out = tuple(_grown(a, total, cap) for a in out)
-            pending = self._writer(plan, out, total)
+            self._sort_numba(n, t0, dt_us, out, total)
             total += n
-        if pending is not None:
-            self._write(pending)
         if total == 0:
             return self._empty
         for a in out:
             a.resize(total, refcheck=False)  # owned, unshared arrays
         return _trusted(*out, self.height, self.width)
 
-    def _chunk_events(
-        self, frames: np.ndarray, t_end: np.ndarray, pending: _Writer | None = None
-    ) -> _Plan:
-        """Pass one over ``F`` frame intervals (``frames`` ``(F, H, W)`` or ``(F, P)`` float,
-        the intervals' end frames at ``t_end`` ``(F,)`` int64 µs): each pixel block lists its
-        events (signal events in pixel order within an interval) and their histogram by offset,
-        concurrently; shot noise is drawn meanwhile, in interval order. Advances the stream.
-        With ``pending`` (the previous chunk's :meth:`_writer`), each block first writes its
-        events of that chunk out (one hand-off between threads per chunk, not two).
+    def _events_numba(self, x: np.ndarray, t_us: int) -> tuple[int, int, int]:
+        """The interval's events, unsorted, into the scratch buffers (signal events in pixel
+        order, then shot noise, as the numpy path concatenates them); advances the stream.
+        Returns ``(E, t0, dt_us)``."""
+        s = self._scratch
+        x = np.ascontiguousarray(x, dtype=np.float32)
+        t0, dt_us = self._t_us, t_us - self._t_us
+        period = int(self.config.refractory_us)
+        n_out = self._general_numba(x, period, t0, dt_us)
+        if self.config.shot_noise_rate_hz > 0:
+            pix, off, pol = self._shot_noise(t0, dt_us)
+            s.reserve(n_out + len(pix))
+            s.xy[n_out : n_out + len(pix)] = self._xy[pix]
+            s.off[n_out : n_out + len(pix)] = off
+            s.pol[n_out : n_out + len(pix)] = pol
+            n_out += len(pix)
+        self._t_us = t_us
+        return n_out, t0, dt_us
 
-        Raises:
-            ShapeError: a frame holds values outside [0, 1] or NaN (the stream must then be
-                reset: the state moved already).
-        """
-        c = self.config
-        x = np.ascontiguousarray(frames, dtype=np.float32).reshape(len(t_end), -1)
-        n_frames = len(t_end)
-        t0 = np.empty(n_frames, np.int64)
-        t0[0] = self._t_us
-        t0[1:] = t_end[:-1]
-        dt_us = t_end - t0
-        keyed = dt_us < _KEYED_US
-        n_bins = np.where(keyed, dt_us + 1, 1)
-        bin_start = np.cumsum(n_bins) - n_bins
-        gains = np.zeros((2, n_frames), np.float32)
-        leak = np.zeros((2, n_frames), np.float32)  # leak_old, leak_new
-        rebase = np.zeros(n_frames, bool)
-        for f in range(n_frames):  # the scalars the numpy path computes per interval
-            dt_s = int(dt_us[f]) * 1e-6
-            if c.cutoff_hz > 0:
-                gains[:, f] = _filter_gains(c.cutoff_hz, dt_s)
-            leak[0, f] = self._leak_s
-            if self._has_leak:
-                self._leak_s += dt_s
-                rebase[f] = self._leak_s > _REBASE_LEAK_S
-            leak[1, f] = self._leak_s
-            if rebase[f]:
-                self._leak_s = 0.0
-        log_x = self._log_x  # (P,): frame by frame, the same (cached) memory
-        blocks = self._blocks
-        if len(blocks) > 1 and self._block_events is not None:  # share the work evenly
-            edges = _balanced_edges([b.p0 for b in blocks] + [x.shape[1]], self._block_events)
-            for b, blk in enumerate(blocks):
-                blk.move(edges[b], edges[b + 1])
-        hist = np.zeros((len(blocks) + 1, int(n_bins.sum())), np.int64)
-        period = int(c.refractory_us)
-        filter_on = c.cutoff_hz > 0
-
-        def block_pass(b: int) -> int | None:
-            blk = blocks[b]
-            p0, p1 = blk.p0, blk.p1
-            # the buffers grow in place: the same objects throughout
-            args = (
-                x, log_x, p0, p1, self._log_knee, self._log, self._ref, self._c_on, self._c_off,
-                self._leak_slope, self._knee, self._log_slope, filter_on, gains[0], gains[1],
-                self._has_leak, leak[0], leak[1], rebase, self._last_us, period, t0, dt_us,
-                self._xy, bin_start, keyed, hist[b], blk.cand, blk.d0, blk.d1, blk.xy, blk.off,
-                blk.pol, blk.ends,
+    def _emit_numba(self, k: int, period: int, t0: int, dt_us: int) -> int:
+        """Events of the ``k`` crossing pixels listed in the scratch, growing its buffers when
+        the kernel stops for room. Returns their number."""
+        s, j, n_out = self._scratch, 0, 0
+        while j < k:
+            j, n_out = kernels.emit_events(
+                s.cand, s.d0, s.d1, k, self._ref, self._c_on, self._c_off, self._last_us,
+                period, t0, dt_us, self._xy, s.xy, s.off, s.pol, j, n_out,
             )  # fmt: skip
-            if pending is not None:
-                pending.block(b)  # its buffers' previous contents, before they are reused
-            f, j, k, n, status = 0, -1, 0, 0, 0
-            with np.errstate(divide="ignore"):  # ln(0) = -inf is replaced below the knee
-                while f < n_frames and status != 2:
-                    if j < 0:  # frame by frame: the log is read back while in cache
-                        np.log(x[f, p0:p1], out=log_x[p0:p1])
-                    f, j, k, n, status = kernels.block_events(*args, f, f + 1, j, k, n)
-                    if status == 1:
-                        blk.grow()  # the pass stopped for room
-            return f if status == 2 else None
+            if j < k:  # the pass stopped for room
+                s.reserve(2 * s.xy.size)
+        return n_out
 
-        noise: list[tuple[np.ndarray, ...]] = []
-
-        def draw_noise() -> None:
-            if pending is not None:
-                pending.noise()
-            if c.shot_noise_rate_hz > 0:
-                noise.extend(self._shot_noise(int(t0[f]), int(dt_us[f])) for f in range(n_frames))
-
-        bad = [f for f in self._run_blocks(block_pass, draw_noise, 0) if f is not None]
-        self._t_us = int(t_end[-1])
-        if pending is not None:
-            pending.finish()
-        if bad:
+    def _general_numba(self, x: np.ndarray, period: int, t0: int, dt_us: int) -> int:
+        """numpy's log of every pixel, one pass over the pixels listing the crossing ones,
+        their events. Used for every setting: on this machine it beat a numba version of the
+        numpy path's intensity-bounds fast path (cache misses on the bounds, exps per pixel
+        that fires), and it gives the same events."""
+        s = self._scratch
+        c, dt_s = self.config, dt_us * 1e-6
+        with np.errstate(divide="ignore"):  # ln(0) = -inf is replaced below the knee
+            np.log(x, out=s.log1)
+        gains = _filter_gains(c.cutoff_hz, dt_s) if c.cutoff_hz > 0 else (_ZERO, _ZERO)
+        leak_old, rebase = np.float32(self._leak_s), False
+        if self._has_leak:
+            self._leak_s += dt_s
+            rebase = self._leak_s > _REBASE_LEAK_S
+        k, in_range = kernels.find_crossings(
+            x, s.log1, self._log_knee, self._log, self._ref, self._c_on, self._c_off,
+            self._leak_slope, self._knee, self._log_slope, c.cutoff_hz > 0, *gains,
+            self._has_leak, leak_old, np.float32(self._leak_s), rebase, s.cand, s.d0, s.d1,
+        )  # fmt: skip
+        if not in_range:  # the state moved already: the stream must be reset
             self._started = False
-            self._check_values(x[min(bad)], "frame")  # raises ShapeError, naming the values
-        self._block_events = [int(blk.ends[n_frames - 1]) for blk in blocks]
-        total = sum(self._block_events)
-        if noise:
-            pix, off, pol = (np.concatenate([part[i] for part in noise]) for i in range(3))
-            ends = np.cumsum([len(part[0]) for part in noise])
-            kernels.count_bins(off, ends, bin_start, keyed, hist[-1])
-            noise = [(self._xy[pix], off, pol, ends)]
-            total += len(pix)
-        return _Plan(t0, bin_start, keyed, hist, noise, total, n_frames)
+            self._check_values(x, "frame")  # raises ShapeError, naming the values
+        n_out = self._emit_numba(k, period, t0, dt_us)
+        if rebase:
+            self._leak_s = 0.0
+        return n_out
 
-    def _writer(self, plan: _Plan, out: tuple[np.ndarray, ...], base: int) -> _Writer:
-        """Pass two, as three steps: every block (:attr:`_Writer.block`, concurrently) and the
-        shot noise (a last block) write their events of the chunk at their sorted places
-        ``out[i][base:base + plan.total]``, then :attr:`_Writer.finish`. The places come
-        from the histograms: a stable counting sort by (interval, offset) of the blocks' lists
-        one after the other, which is the single-block order (ties in pixel order, then shot
-        noise). Intervals of 65.536 ms or more are binned whole, then sorted by numpy's stable
-        argsort (the same order)."""
-        hist, n_frames = plan.hist, plan.n_frames
-        pos = np.empty_like(hist)
-        first = np.empty(hist.shape[1] + 1, np.int64)  # the first slot of each bin, the end
-        kernels.bin_places(hist, base, pos, first)
-        blocks = self._blocks
-        args = (plan.bin_start, plan.keyed, plan.t0)
-
-        def block_write(b: int) -> None:
-            blk = blocks[b]
-            ends = blk.ends[:n_frames]
-            kernels.scatter_events(blk.xy, blk.off, blk.pol, ends, *args, pos[b], *out)
-
-        def noise_write() -> None:
-            for xy, off, pol, ends in plan.noise:
-                kernels.scatter_events(xy, off, pol, ends, *args, pos[-1], *out)
-
-        def finish() -> None:
-            for f in np.flatnonzero(~plan.keyed):
-                b = plan.bin_start[f]
-                lo, hi = first[b], first[b + 1]
-                if hi - lo > 1:
-                    order = np.argsort(out[2][lo:hi], kind="stable")
-                    for a in out:
-                        a[lo:hi] = a[lo:hi][order]
-
-        return _Writer(block_write, noise_write, finish)
-
-    def _run_blocks(self, fn, extra, kind: int) -> list:
-        """``[fn(b) for b in blocks]`` on the threads (:func:`_concurrently`), after
-        ``extra()``. When the threads did not pay (less than :data:`_MIN_SPEEDUP` cores'
-        work per second: a busy machine, or too little work), the next :data:`_SOLO_CHUNKS`
-        passes of that ``kind`` run on this thread alone, then threads are tried again;
-        after each further stall in a row the run alone is twice as long (up to
-        :data:`_SOLO_CHUNKS_MAX`), after a pass on threads without one it is reset."""
-        solo, run = self._solo, self._solo_run
-        threads = 1 if solo[kind] > 0 else self.threads
-        results, useless = _concurrently(fn, len(self._blocks), extra, threads)
-        if solo[kind] > 0:
-            solo[kind] -= 1
-        elif len(self._blocks) > 1 and threads > 1:
-            if useless:  # alone for a while, each time twice as long in a row
-                solo[kind] = run[kind]
-                run[kind] = min(2 * run[kind], _SOLO_CHUNKS_MAX)
-            else:
-                run[kind] = _SOLO_CHUNKS
-        return results
-
-    def _write(self, writer: _Writer) -> None:
-        """All of pass two (:meth:`_writer`) now."""
-        self._run_blocks(writer.block, writer.noise, 1)
-        writer.finish()
+    def _sort_numba(
+        self, n: int, t0: int, dt_us: int, out: tuple[np.ndarray, ...], base: int
+    ) -> None:
+        """Stable sort of the scratch events by offset into ``out[i][base:base + n]``: a
+        counting sort over the interval's microseconds, or numpy's stable argsort when the
+        interval is long and holds few events (the same order either way)."""
+        s = self._scratch
+        if dt_us < (1 << 16) or dt_us <= min(16 * n, 1 << 22):
+            if s.counts.size < dt_us + 2:
+                s.counts = np.empty(dt_us + 2, np.int64)
+            kernels.sort_by_offset(s.xy, s.off, s.pol, n, dt_us, t0, s.counts, s.perm, *out, base)
+        else:
+            order = np.argsort(s.off[:n], kind="stable")
+            kernels.gather_events(s.xy, s.off, s.pol, order, n, t0, *out, base)
 
     def _check_frame(self, frame: np.ndarray, name: str, values: bool = True) -> np.ndarray:
         frame = np.asarray(frame)
@@ -704,169 +563,24 @@ class EventSimulator:
             raise ShapeError(f"{name} must lie in [0, 1], got values in [{low}, {high}]")
 
 
-class _Block:
-    """Buffers of one pixel block ``p0..p1`` of a stream on the numba backend: candidate lists
-    ``(p1 - p0,)``, the events of a chunk of intervals (``x | y << 16`` uint32, offset int64
-    µs, polarity int8; grown by doubling) and each interval's end in them."""
+class _Scratch:
+    """Buffers of one stream on the numba backend: per-pixel candidate lists ``(P,)`` and the
+    unsorted events of an interval (``x | y << 16`` uint32, offset int64 µs, polarity int8),
+    grown by doubling."""
 
-    def __init__(self, p0: int, p1: int) -> None:
-        self.p0, self.p1 = p0, p1
-        self.d0, self.d1 = (np.empty(p1 - p0, np.float32) for _ in range(2))
-        self.cand = np.empty(p1 - p0, np.int64)
-        cap = max(4096, (p1 - p0) // 4)
-        self.xy, self.off, self.pol = (np.empty(cap, d) for d in (np.uint32, np.int64, np.int8))
-        self.ends = np.zeros(_CHUNK_FRAMES, np.int64)
+    def __init__(self, n_px: int) -> None:
+        self.log1, self.d0, self.d1 = (np.empty(n_px, np.float32) for _ in range(3))
+        self.cand = np.empty(n_px, np.int64)
+        cap = max(4096, n_px // 4)
+        self.xy, self.off = np.empty(cap, np.uint32), np.empty(cap, np.int64)
+        self.pol, self.perm = np.empty(cap, np.int8), np.empty(cap, np.int32)
+        self.counts = np.empty(0, np.int64)
 
-    def grow(self) -> None:
-        for a in (self.xy, self.off, self.pol):
-            a.resize(2 * a.size, refcheck=False)  # keeps the contents
-
-    def move(self, p0: int, p1: int) -> None:
-        """Cover pixels ``p0..p1`` from the next chunk on (the candidate lists are scratch)."""
-        self.p0, self.p1 = p0, p1
-        if p1 - p0 > self.cand.size:
-            n = p1 - p0 + (p1 - p0) // 4
-            self.d0, self.d1 = (np.empty(n, np.float32) for _ in range(2))
-            self.cand = np.empty(n, np.int64)
-
-
-@dataclass(frozen=True)
-class _Plan:
-    """One chunk after :meth:`EventSimulator._chunk_events`: per interval ``(F,)`` its start
-    ``t0`` (int64 µs), first histogram bin and whether it is binned by offset; the histograms
-    ``(blocks + 1, bins)`` int64 (the last row: shot noise); the noise events
-    (``[(xy, off, pol, ends)]`` or ``[]``); the chunk's event count."""
-
-    t0: np.ndarray
-    bin_start: np.ndarray
-    keyed: np.ndarray
-    hist: np.ndarray
-    noise: list
-    total: int
-    n_frames: int
-
-
-@dataclass(frozen=True)
-class _Writer:
-    """Pass two of a chunk (:meth:`EventSimulator._writer`): ``block(b)`` writes block ``b``'s
-    events, ``noise()`` the shot noise's, ``finish()`` sorts the long intervals after both."""
-
-    block: Callable[[int], None]
-    noise: Callable[[], None]
-    finish: Callable[[], None]
-
-
-_POOL: ThreadPoolExecutor | None = None
-_POOL_LOCK = threading.Lock()
-
-
-def _forget_pool() -> None:
-    """After ``fork`` the child has none of the pool's threads: it makes its own."""
-    global _POOL, _POOL_LOCK
-    _POOL, _POOL_LOCK = None, threading.Lock()
-
-
-if hasattr(os, "register_at_fork"):
-    os.register_at_fork(after_in_child=_forget_pool)
-
-
-def _concurrently(fn, n: int, extra, threads: int) -> tuple[list, bool]:
-    """``[fn(0), ..., fn(n - 1)]``, the blocks taken in turn by this thread and up to
-    ``threads - 1`` of the shared worker threads, after ``extra()`` on this thread. Waits for
-    the blocks only, not for the workers: one the system has not scheduled yet finds no block
-    left and does nothing (on a busy machine this thread then does all the work rather than
-    waiting). Raises the first exception of a block, once all blocks are done.
-
-    Returns:
-        ``(results, useless)``: ``useless`` when the threads did not pay: the blocks' CPU
-        time, summed, was under :data:`_MIN_SPEEDUP` times the wall time (a busy machine,
-        where a worker gets no core of its own or is descheduled midway, or blocks too small
-        for a hand-off).
-    """
-    helpers = min(threads, n) - 1
-    if helpers <= 0:
-        extra()
-        return [fn(b) for b in range(n)], False
-    results: list = [None] * n
-    counter = itertools.count()  # next() is atomic (one C call under the GIL)
-    done = [threading.Event() for _ in range(n)]
-    errors: list[BaseException] = []
-    cpu = [0.0] * n  # per block: the CPU time of its thread on it
-
-    def runner() -> None:
-        while (b := next(counter)) < n:
-            start = time.thread_time()
-            try:
-                results[b] = fn(b)
-            except BaseException as exc:  # noqa: BLE001 - raised again by the caller
-                errors.append(exc)
-            finally:
-                cpu[b] = time.thread_time() - start
-                done[b].set()
-
-    pool = _pool()
-    for _ in range(helpers):
-        pool.submit(runner)
-    start = time.perf_counter()
-    try:
-        extra()
-    finally:
-        runner()
-        for event in done:
-            event.wait()
-        wall = time.perf_counter() - start
-    if errors:
-        raise errors[0]
-    return results, sum(cpu) < _MIN_SPEEDUP * wall
-
-
-def _pool() -> ThreadPoolExecutor:
-    """The shared worker threads (``os.cpu_count() - 1``), started on first use and waited
-    for once, so that a first pass does not find them still starting."""
-    global _POOL
-    with _POOL_LOCK:
-        if _POOL is None:
-            workers = max(1, (os.cpu_count() or 1) - 1)
-            pool = ThreadPoolExecutor(workers, thread_name_prefix="evstereo-sim")
-            barrier = threading.Barrier(workers)
-            for f in [pool.submit(barrier.wait) for _ in range(workers)]:
-                f.result()  # every worker thread exists and has run
-            _POOL = pool
-        return _POOL
-
-
-def _balanced_edges(edges: list[int], events: list[int]) -> list[int]:
-    """Block edges (pixel indices, ``B + 1`` increasing, from 0 to ``P``) that share the work
-    evenly, from the current ``edges`` and each block's event count in the last chunk: a
-    block's work is estimated as its pixels plus :data:`_EVENT_COST` per event, spread evenly
-    over its pixels. Inner edges are rounded to 16 pixels (64-byte lines of the float32 state)
-    where the blocks are large enough (every block then keeps 16 pixels or more, else one)."""
-    n_blocks, n_px = len(events), edges[-1]
-    work = np.diff(edges) + _EVENT_COST * np.asarray(events, np.float64)
-    cum = np.concatenate([[0.0], np.cumsum(work)])
-    inner = np.interp(cum[-1] * np.arange(1, n_blocks) / n_blocks, cum, edges)
-    align = 16 if n_px >= 64 * n_blocks else 1
-    new = [0, *(int(round(e / align)) * align for e in inner), n_px]
-    for b in range(1, n_blocks):  # each block keeps ``align`` pixels or more
-        top = (n_px - (n_blocks - b) * align) // align * align
-        new[b] = min(max(new[b], new[b - 1] + align), top)
-    return new
-
-
-def _chunks(dt_us: np.ndarray) -> list[tuple[int, int]]:
-    """Interval index ranges ``[(i0, i1)]`` covering ``dt_us`` (``(T - 1,)`` int64 µs): at most
-    :data:`_CHUNK_FRAMES` intervals and :data:`_CHUNK_BINS` histogram bins each (at least one
-    interval)."""
-    bins = np.where(dt_us < _KEYED_US, dt_us + 1, 1).tolist()
-    out, i0, used = [], 0, 0
-    for i, b in enumerate(bins):
-        if i > i0 and (i - i0 == _CHUNK_FRAMES or used + b > _CHUNK_BINS):
-            out.append((i0, i))
-            i0, used = i, 0
-        used += b
-    if i0 < len(bins):
-        out.append((i0, len(bins)))
-    return out
+    def reserve(self, n: int) -> None:
+        if n > self.xy.size:
+            cap = max(n, 2 * self.xy.size)
+            for a in (self.xy, self.off, self.pol, self.perm):
+                a.resize(cap, refcheck=False)
 
 
 def _event_arrays(n: int) -> tuple[np.ndarray, ...]:
