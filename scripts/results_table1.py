@@ -237,6 +237,25 @@ ROWS: tuple[Row, ...] = (
         "sequences), cosine lr decay",
     ),
     Row(
+        "voxel-gd+sm-star-w20",
+        "voxel-gd+sm* (20 ms window)",
+        "none",
+        "modality_specific",
+        "gd+sm",
+        "train",
+        "recipe: voxel-gd+sm* with a 20 ms event window instead of 50 ms (less motion smear, "
+        "fewer events)",
+    ),
+    Row(
+        "voxel-star-w20",
+        "voxel* (20 ms window)",
+        "none",
+        "modality_specific",
+        "gd+sm+cc+itn",
+        "train",
+        "recipe: voxel* with a 20 ms event window (warm start from voxel-gd+sm* (20 ms window))",
+    ),
+    Row(
         "upper",
         "upper",
         "none",

@@ -1,0 +1,39 @@
+# Table 1 recipe row 'voxel-gd+sm* (20 ms window)': as voxel-gd+sm-star.yaml with a 20 ms event window
+# instead of 50 ms: during a window the scene moves, so the events' edges are smeared over
+# the motion while the left frame is sharp at the window's end; a shorter window has less
+# smear and fewer events. Never reads ground truth for training.
+#   uv run evstereo train --config configs/table1/voxel-gd+sm-star-w20.yaml --out runs/table1/voxel-gd+sm-star-w20
+name: table1-voxel-gd+sm-star-w20
+mode: self_supervised
+data:
+  train_dir: data/synth-target-train-small
+  val_dir: data/synth-target-test
+  val_max_samples: 16
+  right_input: voxel
+  num_bins: 5
+  window_ms: 20.0
+  crop: [96, 128]
+  batch_size: 4
+  workers: 0
+init_from:
+  path: runs/table1/pretrain/model.safetensors
+  split_features: true
+loss:
+  weight_gd: 1.0
+  weight_sm: 0.1
+  weight_cc: 0.0
+  weight_itn: 0.0
+  rho: 1.0
+  scales: [1, 2, 4]
+optimizer:
+  lr: 0.0002
+  grad_clip: 10.0
+steps: 600
+checkpoint_every: 100
+eval_every: 100
+log_every: 20
+seed: 0
+device: cpu
+threads: 1
+tensorboard: false
+progress: false
