@@ -3,7 +3,8 @@
     uv run python scripts/make_demo_images.py
 
 Writes ``docs/images/demo/panels.png`` (left frame, right events, reconstruction, predicted and
-ground-truth disparity, events before and after alignment, blurred and deblurred frame) and
+ground-truth disparity, events before and after alignment, blurred frame, deblurred with all
+aligned events and with the left-right-checked ones) and
 ``docs/images/demo/metrics.md`` (the report's metrics table).
 """
 
@@ -22,7 +23,7 @@ from evstereo.viz import contact_sheet, read_png, save_png  # noqa: E402
 
 PANELS = [
     "left", "events", "reconstruction", "disparity", "disparity_gt",
-    "events_before", "events_after", "blurred", "deblurred",
+    "events_before", "events_after", "blurred", "deblurred", "deblurred_checked",
 ]  # fmt: skip
 OUT = ROOT / "docs" / "images" / "demo"
 
