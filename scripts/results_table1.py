@@ -641,7 +641,7 @@ def fragment(
         "(10 sequences, 100 frames, 128x160, every frame with a full 50 ms event window); EPE in "
         "pixels and bad-pixel rates (>1, >3, >5 px, in %) over all valid ground-truth pixels. "
         "AANet at CPU size (`configs/stereo/aanet-cpu.yaml` layout, 48 px range) unless the "
-        "`net` column says DeepPruner, one seed each, "
+        "`net` column says DeepPruner, one seed per row (seed 0 unless the row says seed 1), "
         "trained for minutes on a shared 2-core CPU: these are not the paper's numbers and the "
         "ranking is what was measured here. `pred std / gt std` is the disparity range check "
         "(predicted against true disparity spread over the valid pixels).",
@@ -649,7 +649,8 @@ def fragment(
         "Training data: supervised pre-training on `data/synth-pretrain-small` (15 "
         "procedural-texture sequences of `configs/sim/synth-pretrain.yaml`), fine-tuning on "
         "`data/synth-target-train-small` (the first 20 sequences of "
-        "`configs/sim/synth-target-train.yaml`); the self-supervised rows read no ground truth "
+        "`configs/sim/synth-target-train.yaml`; the `(longer)` rows continue on all 30 of "
+        "`data/synth-target-train`); the self-supervised rows read no ground truth "
         "in training (the logged validation curves use the first 16 test frames and select "
         "nothing: every row is its run's last step). The upper bound here is AANet (CPU), not "
         "the paper's DeepPruner.",
