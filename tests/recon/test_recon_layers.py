@@ -5,7 +5,13 @@ from __future__ import annotations
 import pytest
 import torch
 
-from evstereo.recon.layers import ConvGRUCell, ConvLSTMCell, ResidualBlock, recurrent_cell
+from evstereo.recon.layers import (
+    ConvGRUCell,
+    ConvLSTMCell,
+    ResidualBlock,
+    recurrent_cell,
+    zero_state,
+)
 
 
 def test_convlstm_shapes_and_zero_state_equivalence() -> None:
@@ -49,3 +55,16 @@ def test_residual_block_keeps_shape() -> None:
 def test_unknown_cell_kind() -> None:
     with pytest.raises(ValueError, match="'convlstm' or 'convgru'"):
         recurrent_cell("lstm", 1, 1, kernel_size=3)
+
+
+def test_zero_state_follows_a_channels_last_input():
+    x = torch.randn(2, 5, 6, 7).contiguous(memory_format=torch.channels_last)
+    assert zero_state(x, 3).is_contiguous(memory_format=torch.channels_last)
+    assert zero_state(x.contiguous(), 3).is_contiguous()
+    assert zero_state(x, 3).shape == (2, 3, 6, 7) and not zero_state(x, 3).any()
+    cell = ConvGRUCell(5, 4).to(memory_format=torch.channels_last)
+    state = cell(x, None)
+    assert state.is_contiguous(memory_format=torch.channels_last)
+    assert cell(x, state).is_contiguous(memory_format=torch.channels_last)
+    hidden, memory = ConvLSTMCell(5, 4).to(memory_format=torch.channels_last)(x, None)
+    assert hidden.shape == memory.shape == (2, 4, 6, 7)

@@ -210,8 +210,9 @@ class NetReconstructor(Reconstructor):
         precision: ``"float32"`` (the default), or ``"bfloat16"``: weights, activations and
             the recurrent state in bfloat16, channels-last (on a CPU with AVX-512 BF16 or AMX,
             oneDNN runs such convolutions several times faster; the images returned are still
-            float32). Bfloat16 keeps 8 bits of mantissa: the images differ from float32 ones by
-            about 1e-3 (docs/reconstruction.md measures it).
+            float32). Bfloat16 keeps 8 bits of mantissa: the images differ slightly from the
+            float32 ones (``tests/recon/test_recon_precision.py`` bounds the difference;
+            docs/results.md compares the SSIM of both).
 
     Raises:
         ConfigError: an unknown ``precision``.
