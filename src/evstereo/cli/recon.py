@@ -9,6 +9,16 @@ import typer
 
 from evstereo.cli.app import app, command_line, eval_app
 
+PrecisionOption = Annotated[
+    str,
+    typer.Option(
+        "--precision",
+        help="float32, or bfloat16 (learned nets; several times faster on CPUs with AVX-512 "
+        "BF16 or AMX).",
+    ),
+]
+"""The ``--precision`` option of ``eval recon`` and ``reconstruct``."""
+
 
 @app.command("train-recon")
 def train_recon(
@@ -83,14 +93,7 @@ def eval_recon(
     max_sequences: Annotated[
         int | None, typer.Option("--max-sequences", help="At most this many per folder.")
     ] = None,
-    precision: Annotated[
-        str,
-        typer.Option(
-            "--precision",
-            help="float32, or bfloat16 (learned nets; several times faster on CPUs with "
-            "AVX-512 BF16 or AMX).",
-        ),
-    ] = "float32",
+    precision: PrecisionOption = "float32",
 ) -> None:
     """Score a reconstructor against ground-truth gray frames (SSIM, MSE).
 
@@ -136,14 +139,7 @@ def reconstruct(
     sheet_frames: Annotated[
         int, typer.Option("--sheet-frames", help="Frames on the contact sheet.")
     ] = 12,
-    precision: Annotated[
-        str,
-        typer.Option(
-            "--precision",
-            help="float32, or bfloat16 (learned nets; several times faster on CPUs with "
-            "AVX-512 BF16 or AMX).",
-        ),
-    ] = "float32",
+    precision: PrecisionOption = "float32",
 ) -> None:
     """Reconstruct intensity frames from events: frame_000000.png, ... and contact_sheet.png."""
     from evstereo.recon.video import reconstruct_file
