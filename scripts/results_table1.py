@@ -294,6 +294,24 @@ ROWS: tuple[Row, ...] = (
         "voxel* with seed 1, from voxel-gd+sm* (seed 1)",
     ),
     Row(
+        "voxel-gd+sm-star-pf",
+        "voxel-gd+sm* (full pretrain)",
+        "none",
+        "modality_specific",
+        "gd+sm",
+        "train",
+        "recipe: voxel-gd+sm* from `pretrain (full, longer)` instead of `pretrain`",
+    ),
+    Row(
+        "voxel-star-pf",
+        "voxel* (full pretrain)",
+        "none",
+        "modality_specific",
+        "gd+sm+cc+itn",
+        "train",
+        "recipe: voxel* from voxel-gd+sm* (full pretrain)",
+    ),
+    Row(
         "upper",
         "upper",
         "none",
@@ -313,6 +331,15 @@ ROWS: tuple[Row, ...] = (
         "split (what the event input allows; voxel* is the same input without ground truth)",
     ),
     Row(
+        "upper-voxel-long",
+        "upper (voxel input, longer)",
+        "none",
+        "modality_specific",
+        "supervised (ground truth)",
+        "train",
+        "diagnostic: upper (voxel input) for 1500 steps instead of 500",
+    ),
+    Row(
         "pretrain",
         "pretrain",
         "none",
@@ -320,6 +347,16 @@ ROWS: tuple[Row, ...] = (
         "supervised (ground truth, pretrain set)",
         "train",
         "extra: the pre-trained net itself on gray-gray input (stage 1, no target data)",
+    ),
+    Row(
+        "pretrain-full",
+        "pretrain (full, longer)",
+        "none",
+        "shared",
+        "supervised (ground truth, pretrain set)",
+        "train",
+        "extra: pre-training on all 40 synth-pretrain sequences for 3000 steps (twice the "
+        "steps of `pretrain`, on its 15-sequence subset)",
     ),
     Row(
         "dp-pretrain",
