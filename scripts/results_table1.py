@@ -595,7 +595,7 @@ def chain_offset(stem: str, runs: Path) -> tuple[int, str | None]:
     if not init:
         return 0, None
     parent = Path(init).parent
-    if parent.parent != runs or parent.name.endswith("pretrain"):
+    if parent.parent != runs or "pretrain" in parent.name:  # fine-tuning restarts the count
         return 0, None
     steps = [x["step"] for x in read_metrics(parent) if x.get("kind") == "train"]
     grand_offset = (
