@@ -27,7 +27,7 @@ each written by its own script (named in the fragment). Do not edit by hand.
 """
 
 
-LINK = re.compile(r"(\]\()([^)#:\s]+)(\))")
+LINK = re.compile(r"(\]\()([^)#:\s]+)((?:#[^)\s]*)?\))")  # keeps an #anchor
 
 
 def relink(text: str, fragment_dir: Path, page_dir: Path) -> str:

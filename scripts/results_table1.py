@@ -689,8 +689,11 @@ def fragment(
         "`configs/sim/synth-target-train.yaml`; the `(longer)` rows continue on all 30 of "
         "`data/synth-target-train`); the self-supervised rows read no ground truth "
         "in training (the logged validation curves use the first 16 test frames and select "
-        "nothing: every row is its run's last step). The upper bound here is AANet (CPU), not "
-        "the paper's DeepPruner.",
+        "nothing: every row is its run's last step); `pretrain (full, longer)` and the "
+        "`(full pretrain)` rows use all 40 sequences of `data/synth-pretrain`. The upper bound "
+        "here is AANet (CPU), not the paper's DeepPruner. What the table says (which choices "
+        "helped, and why the issue's goals are not met at this scale) is read out in "
+        "[docs/recipe.md](../recipe.md#evidence).",
         "",
         "**BatchNorm and shared features.** Until commit 'stereo: a shared stem/trunk runs both "
         "views as one batch', a shared feature branch saw the two views in separate calls, so "
