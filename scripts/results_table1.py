@@ -294,6 +294,16 @@ ROWS: tuple[Row, ...] = (
         "voxel* with seed 1, from voxel-gd+sm* (seed 1)",
     ),
     Row(
+        "baseline-pf",
+        "baseline (full pretrain)",
+        "firenet",
+        "shared",
+        "none (pre-trained only)",
+        "baseline",
+        "FireNet reconstruction + the `pretrain (full, longer)` net, no fine-tuning",
+        "firenet",
+    ),
+    Row(
         "gd+sm-star-pf",
         "gd+sm* (full pretrain)",
         "firenet",
