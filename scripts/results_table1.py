@@ -18,6 +18,7 @@ docs/results/sgbm.json (voxel input); the paper's figures are a separate referen
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
 import json
 import math
@@ -62,7 +63,7 @@ class Row:
     net: str = "aanet"  # the stereo net: "aanet" or "deeppruner"
 
 
-ROWS: tuple[Row, ...] = (
+_CORE: tuple[Row, ...] = (
     Row(
         "baseline",
         "baseline",
@@ -255,130 +256,9 @@ ROWS: tuple[Row, ...] = (
         "train",
         "recipe: voxel* with a 20 ms event window (warm start from voxel-gd+sm* (20 ms window))",
     ),
-    Row(
-        "gd+sm-star-seed1",
-        "gd+sm* (seed 1)",
-        "firenet",
-        "modality_specific",
-        "gd+sm",
-        "train",
-        "gd+sm* with seed 1 (the spread of one seed)",
-        "firenet",
-    ),
-    Row(
-        "all-star-seed1",
-        "all* (seed 1)",
-        "firenet",
-        "modality_specific",
-        "gd+sm+cc+itn",
-        "train",
-        "all* with seed 1, from gd+sm* (seed 1)",
-        "firenet",
-    ),
-    Row(
-        "voxel-gd+sm-star-seed1",
-        "voxel-gd+sm* (seed 1)",
-        "none",
-        "modality_specific",
-        "gd+sm",
-        "train",
-        "voxel-gd+sm* with seed 1",
-    ),
-    Row(
-        "voxel-star-seed1",
-        "voxel* (seed 1)",
-        "none",
-        "modality_specific",
-        "gd+sm+cc+itn",
-        "train",
-        "voxel* with seed 1, from voxel-gd+sm* (seed 1)",
-    ),
-    Row(
-        "baseline-pf",
-        "baseline (full pretrain)",
-        "firenet",
-        "shared",
-        "none (pre-trained only)",
-        "baseline",
-        "FireNet reconstruction + the `pretrain (full, longer)` net, no fine-tuning",
-        "firenet",
-    ),
-    Row(
-        "gd+sm-star-pf",
-        "gd+sm* (full pretrain)",
-        "firenet",
-        "modality_specific",
-        "gd+sm",
-        "train",
-        "recipe: gd+sm* from `pretrain (full, longer)` instead of `pretrain`",
-        "firenet",
-    ),
-    Row(
-        "all-star-pf",
-        "all* (full pretrain)",
-        "firenet",
-        "modality_specific",
-        "gd+sm+cc+itn",
-        "train",
-        "recipe: all* from gd+sm* (full pretrain)",
-        "firenet",
-    ),
-    Row(
-        "voxel-gd+sm-star-pf",
-        "voxel-gd+sm* (full pretrain)",
-        "none",
-        "modality_specific",
-        "gd+sm",
-        "train",
-        "recipe: voxel-gd+sm* from `pretrain (full, longer)` instead of `pretrain`",
-    ),
-    Row(
-        "voxel-star-pf",
-        "voxel* (full pretrain)",
-        "none",
-        "modality_specific",
-        "gd+sm+cc+itn",
-        "train",
-        "recipe: voxel* from voxel-gd+sm* (full pretrain)",
-    ),
-    Row(
-        "gd+sm-star-pf-seed1",
-        "gd+sm* (full pretrain, seed 1)",
-        "firenet",
-        "modality_specific",
-        "gd+sm",
-        "train",
-        "gd+sm* (full pretrain) with seed 1",
-        "firenet",
-    ),
-    Row(
-        "all-star-pf-seed1",
-        "all* (full pretrain, seed 1)",
-        "firenet",
-        "modality_specific",
-        "gd+sm+cc+itn",
-        "train",
-        "all* (full pretrain) with seed 1, from gd+sm* (full pretrain, seed 1)",
-        "firenet",
-    ),
-    Row(
-        "voxel-gd+sm-star-pf-seed1",
-        "voxel-gd+sm* (full pretrain, seed 1)",
-        "none",
-        "modality_specific",
-        "gd+sm",
-        "train",
-        "voxel-gd+sm* (full pretrain) with seed 1",
-    ),
-    Row(
-        "voxel-star-pf-seed1",
-        "voxel* (full pretrain, seed 1)",
-        "none",
-        "modality_specific",
-        "gd+sm+cc+itn",
-        "train",
-        "voxel* (full pretrain) with seed 1, from voxel-gd+sm* (full pretrain, seed 1)",
-    ),
+)
+
+_BOUNDS: tuple[Row, ...] = (
     Row(
         "upper",
         "upper",
@@ -437,6 +317,54 @@ ROWS: tuple[Row, ...] = (
         net="deeppruner",
     ),
 )
+
+_BASELINE_FULL_PRETRAIN = Row(
+    "baseline-pf",
+    "baseline (full pretrain)",
+    "firenet",
+    "shared",
+    "none (pre-trained only)",
+    "baseline",
+    "FireNet reconstruction + the `pretrain (full, longer)` net, no fine-tuning",
+    "firenet",
+)
+
+
+def _variant(base: Row, suffix: str, label: str, about: str) -> Row:
+    """``base`` rerun with one change: stem ``<stem>-<suffix>``, name ``<name> (<label>)`` (or
+    ``<name>, <label>)`` inside an existing parenthesis)."""
+    name = f"{base.name[:-1]}, {label})" if base.name.endswith(")") else f"{base.name} ({label})"
+    return dataclasses.replace(base, stem=f"{base.stem}-{suffix}", name=name, about=about)
+
+
+def _chains(
+    rows: tuple[Row, ...], suffix: str, label: str, what: str, *, of: str = ""
+) -> tuple[Row, ...]:
+    """The fine-tuning chains among ``rows`` whose stems end in ``of`` (the L_gd + L_sm warm-up,
+    then all four losses from it; FireNet, then voxel), rerun with one change that ``what``
+    describes."""
+    by_stem = {row.stem: row for row in rows}
+    out: list[Row] = []
+    for first, second in (("gd+sm-star", "all-star"), ("voxel-gd+sm-star", "voxel-star")):
+        warm, full = by_stem[first + of], by_stem[second + of]
+        warm_up = _variant(warm, suffix, label, f"{warm.name} {what}")
+        out += [warm_up, _variant(full, suffix, label, f"{full.name} from {warm_up.name}")]
+    return tuple(out)
+
+
+_FULL_PRETRAIN = _chains(
+    _CORE, "pf", "full pretrain", "from `pretrain (full, longer)` instead of `pretrain`"
+)
+
+ROWS: tuple[Row, ...] = (
+    *_CORE,
+    *_chains(_CORE, "seed1", "seed 1", "with seed 1"),
+    _BASELINE_FULL_PRETRAIN,
+    *_FULL_PRETRAIN,
+    *_chains(_FULL_PRETRAIN, "seed1", "seed 1", "with seed 1", of="-pf"),
+    *_BOUNDS,
+)
+"""Every row, in the table's order; the seed-1 and full-pretrain rows derive from their bases."""
 
 NET_NAMES = {"aanet": "AANet", "deeppruner": "DeepPruner"}
 
