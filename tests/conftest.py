@@ -1,4 +1,5 @@
-"""Shared fixtures: seeded generators, synthetic events, the shared real data folder."""
+"""Shared fixtures: seeded generators, synthetic events, the shared real data folder, one torch
+thread."""
 
 from __future__ import annotations
 
@@ -32,3 +33,15 @@ def shared_data() -> Path:
 @pytest.fixture
 def events(rng: np.random.Generator) -> Events:
     return random_events(rng)
+
+
+@pytest.fixture
+def one_thread():
+    """One torch intra-op thread for the test, restored afterwards: the tiny nets gain nothing
+    from threads, and on the shared 2-core machine two spinning threads made them 10-20x slower."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 
 from evstereo.cli import main
 from evstereo.demo import run_demo, synthetic_inputs, user_inputs
@@ -27,12 +26,7 @@ def model_dir(tmp_path):
     return tmp_path
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def test_synthetic_inputs_cover_the_exposure(inputs):

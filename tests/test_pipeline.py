@@ -41,12 +41,7 @@ def save_run(folder, right: Modality, data: dict) -> None:
     save_stereo_weights(tiny_net(right), folder / WEIGHTS_NAME, card)
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 @pytest.fixture

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 
 from evstereo.cli import main
 from evstereo.recon.weights import read_card, shipped_weights_path
@@ -18,14 +17,6 @@ from tests.recon.tiny_sets import FRAMES, HEIGHT, WIDTH, write_tiny_set
 @pytest.fixture(scope="module")
 def tiny_set(tmp_path_factory) -> Path:
     return write_tiny_set(tmp_path_factory.mktemp("recon-cli") / "tiny")
-
-
-@pytest.fixture
-def one_thread():
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
 
 
 def _write_config(path: Path, data: Path) -> Path:

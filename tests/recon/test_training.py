@@ -138,15 +138,6 @@ def _fixed_batch_loss(net, data: Path) -> float:
     return float(reconstruction_loss(torch.stack(images, 1), targets)["total"])
 
 
-@pytest.fixture
-def one_thread():
-    """One torch thread for the test (two run far slower on the shared, loaded machine)."""
-    previous = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(previous)
-
-
 def test_a_few_steps_lower_the_loss(tiny_set, tmp_path, one_thread):
     from evstereo.recon.registry import build_net
 

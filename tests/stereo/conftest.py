@@ -6,7 +6,6 @@ import dataclasses
 from collections.abc import Callable
 
 import pytest
-import torch
 
 from evstereo.stereo import AANetOptions, DeepPrunerOptions, Modality, StereoConfig
 
@@ -45,13 +44,6 @@ def tiny() -> Callable[..., StereoConfig]:
 
 
 @pytest.fixture(autouse=True)
-def one_thread_per_test():
-    """Run each stereo test on one intra-op thread, restoring the count afterwards.
-
-    The tiny nets gain nothing from threads, and on the shared 2-core machine two spinning
-    threads per process made these tests 10-20x slower.
-    """
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
+def one_thread_per_test(one_thread):
+    """Every stereo test on one torch thread (the shared ``one_thread`` fixture)."""
     yield
-    torch.set_num_threads(before)

@@ -1,4 +1,4 @@
-"""Fixtures of the training tests: a tiny synthetic data set and one torch thread."""
+"""Fixtures of the training tests: a tiny synthetic data set (one torch thread: tests/conftest.py)."""
 
 from __future__ import annotations
 
@@ -25,14 +25,3 @@ def tiny_data(tmp_path_factory: pytest.TempPathFactory) -> Path:
     )
     generate_dataset(config, out)
     return out
-
-
-@pytest.fixture
-def one_thread():
-    """Tiny nets on a loaded 2-core machine run ~20x faster on one thread; restored after."""
-    import torch
-
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)

@@ -1,10 +1,4 @@
-"""Fixtures and tiny run configs of the training tests.
-
-Each test module loads this file as a plugin (``pytest_plugins = ["tests.train.train_helpers"]``) and asks
-for ``one_thread`` with ``pytestmark``; the fixtures live here rather than in a ``conftest.py``
-because several test folders import helpers with ``from conftest import ...``, which one more
-module named ``conftest`` could shadow.
-"""
+"""Tiny run configs of the training tests (their fixtures are in ``conftest.py`` files)."""
 
 from __future__ import annotations
 
