@@ -6,59 +6,27 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import h5py
 import numpy as np
 import pytest
 import torch
 
 from evstereo.errors import ConfigError, TrainingError
-from evstereo.events import Events
-from evstereo.events.io.dsec import write_dsec_events
 from evstereo.recon.data import ClipSampler, ClipSpec, load_sequences, window_voxel
 from evstereo.recon.training import ReconTrainConfig, train_recon
 from evstereo.recon.weights import load_weights, read_card
+from tests.recon.tiny_sets import HEIGHT, WIDTH, write_tiny_set
 
-HEIGHT, WIDTH, FRAMES, INTERVAL_US = 16, 24, 7, 20_000
-
-
-def write_tiny_set(root: Path, sequences: int = 2, seed: int = 0) -> Path:
-    """A data set in the layout of ``evstereo simulate`` (events at the root, ``frame_t_us``,
-    ``right/gray``, ``index.json``): a bright bar moving right over a gradient, with random
-    events."""
-    rng = np.random.default_rng(seed)
-    root.mkdir(parents=True, exist_ok=True)
-    entries = []
-    for i in range(sequences):
-        frame_t = 10_000 + INTERVAL_US * np.arange(FRAMES, dtype=np.int64)
-        cols = np.arange(WIDTH)[None, None, :]
-        centre = (3 + 2 * np.arange(FRAMES) + i)[:, None, None]
-        gray = 0.2 + 0.05 * np.arange(HEIGHT)[None, :, None] / HEIGHT + 0.0 * cols
-        gray = np.broadcast_to(gray, (FRAMES, HEIGHT, WIDTH)).copy()
-        gray[np.abs(cols - centre).repeat(HEIGHT, 1) < 2] = 0.8
-        n = 3000
-        t = np.sort(rng.integers(0, int(frame_t[-1]), n)).astype(np.int64)
-        events = Events(
-            x=rng.integers(0, WIDTH, n).astype(np.uint16),
-            y=rng.integers(0, HEIGHT, n).astype(np.uint16),
-            t=t,
-            p=rng.choice(np.array([-1, 1], np.int8), n),
-            height=HEIGHT,
-            width=WIDTH,
-        )
-        name = f"seq_{i:05d}.h5"
-        with h5py.File(root / name, "w") as f:
-            write_dsec_events(f, events, t_offset_us=0, compression=None)
-            f.create_dataset("frame_t_us", data=frame_t)
-            f.create_dataset("right/gray", data=gray.astype(np.float32))
-            f.attrs["height"], f.attrs["width"] = HEIGHT, WIDTH
-        entries.append({"file": name, "frames": FRAMES})
-    (root / "index.json").write_text(json.dumps({"sequences": entries}))
-    return root
+FRAMES = 7
 
 
 @pytest.fixture(scope="module")
 def tiny_set(tmp_path_factory) -> Path:
-    return write_tiny_set(tmp_path_factory.mktemp("recon") / "tiny")
+    return write_tiny_set(
+        tmp_path_factory.mktemp("recon") / "tiny",
+        frames=FRAMES,
+        events_per_sequence=3000,
+        moving_bar=True,
+    )
 
 
 def tiny_config(data: Path, **changes) -> ReconTrainConfig:
