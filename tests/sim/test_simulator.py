@@ -7,7 +7,7 @@ import pytest
 
 from evstereo.errors import ConfigError, EventsError, ShapeError
 from evstereo.events import Events
-from evstereo.sim import EventSimulator, SimulatorConfig, lin_log
+from evstereo.sim import EventSimulator, SimulatorConfig, lin_log, simulator
 from evstereo.sim.presets import PRESETS, preset_config
 from evstereo.sim.simulator import BACKENDS
 
@@ -194,16 +194,21 @@ def test_backends_give_identical_bytes(rng, name):
     assert _structured_bytes(ev["numba"]) == _structured_bytes(ev["numpy"])
 
 
+STRONG = SimulatorConfig(
+    threshold_sigma=0.06,
+    refractory_us=700,
+    leak_rate_hz=3.0,
+    shot_noise_rate_hz=20.0,
+    cutoff_hz=80.0,
+)
+"""Mismatch, refractory, leak (with rebasing of the drift), shot noise and filter all on and
+strong."""
+
+
 def test_backends_identical_with_every_effect_strong(rng):
-    """Mismatch, refractory, leak (with rebasing of the drift), shot noise and filter all on
-    and strong, streamed with long intervals (over 65 ms: the argsort path of the sort)."""
-    config = SimulatorConfig(
-        threshold_sigma=0.06,
-        refractory_us=700,
-        leak_rate_hz=3.0,
-        shot_noise_rate_hz=20.0,
-        cutoff_hz=80.0,
-    )
+    """:data:`STRONG`, streamed with long intervals (over 65 ms: the argsort path of the
+    sort)."""
+    config = STRONG
     frames, _ = _hard_sequence(rng, 30)
     times = np.cumsum(rng.integers(2_000, 90_000, 30)).astype(np.int64)
     sims = {b: EventSimulator(config, 14, 18, seed=11, backend=b) for b in BACKENDS}
@@ -215,6 +220,22 @@ def test_backends_identical_with_every_effect_strong(rng):
         assert _structured_bytes(parts["numba"]) == _structured_bytes(parts["numpy"]), i
         total += len(parts["numpy"])
     assert total > 300
+
+
+@pytest.mark.parametrize("run_length", [1, 4, 64])
+def test_batch_in_runs_of_frames_equals_numpy(rng, monkeypatch, run_length):
+    """The numba batch path hands the kernel ``run_length`` frames per call: the filter,
+    leak clock, shot noise and refractory state carry over from one call to the next, long
+    and short intervals mixed (both sorts)."""
+    monkeypatch.setattr(simulator, "_run_length", lambda n_px: run_length)
+    frames, _ = _hard_sequence(rng, 30)
+    steps = rng.integers(150, 2_500, 30)
+    steps[::5] = rng.integers(70_000, 90_000, 6)
+    times = np.cumsum(steps).astype(np.int64)
+    ev = {b: EventSimulator(STRONG, 14, 18, seed=5, backend=b).simulate(frames, times)
+          for b in BACKENDS}  # fmt: skip
+    assert len(ev["numpy"]) > 300
+    assert _structured_bytes(ev["numba"]) == _structured_bytes(ev["numpy"])
 
 
 def test_backends_identical_when_buffers_grow():

@@ -1,8 +1,10 @@
 """Compiled (numba) kernels of :class:`evstereo.sim.EventSimulator`'s ``"numba"`` backend.
 
 One frame interval is one pass over the pixels that lists the crossing ones, one pass over
-those that emits their events into preallocated buffers (the caller grows them when the pass
-stops for room), then one counting sort of the interval's events by time offset. The arithmetic is the numpy reference path's,
+those that emits their events into preallocated buffers, then one counting sort of the
+interval's events by time offset straight into the output. :func:`run_frames` drives the three
+over a run of frames in one call (per-frame Python calls cost a fifth of the time), and stops
+with a status whenever a buffer is too small, to be called again once the caller grew it. The arithmetic is the numpy reference path's,
 operation for operation in float32 (fastmath off, so no reassociation and no fused
 multiply-adds), so the two backends give the same bytes. The log response is computed by numpy
 outside the kernel and passed in (numpy's vectorised ``log`` and the C library's ``logf`` may
@@ -23,6 +25,10 @@ import numba
 import numpy as np
 
 _TINY = np.float32(1e-12)
+
+DONE, NEED_SCRATCH, NEED_OUT, BAD_VALUES = 0, 1, 2, 3
+"""Statuses of :func:`run_frames`: finished; grow the scratch event buffers; grow the output;
+a frame holds values outside [0, 1] or NaN (its state already moved: the stream is spoilt)."""
 
 
 @numba.njit(cache=True, nogil=True)
@@ -178,3 +184,74 @@ def gather_events(xy, off, pol, order, n, t0, out_x, out_y, out_t, out_p, base):
         out_y[base + k] = np.uint16(v >> 16)
         out_t[base + k] = t0 + off[e]
         out_p[base + k] = pol[e]
+
+
+@numba.njit(cache=True, nogil=True)
+def run_frames(
+    x, log_x, t_us, f, phase, j, m, n, base, filter_on, gain255, gain20, leak_on, leak_old,
+    leak_new, rebase, log_knee, knee, log_slope, log_state, ref, c_on, c_off, leak_slope,
+    last_us, refractory_us, xy_table, cand, d0, d1, s_xy, s_off, s_pol, counts, perm,
+    noise_start, noise_xy, noise_off, noise_pol, out_x, out_y, out_t, out_p,
+):  # fmt: skip
+    """The events of frames ``f..T`` (:func:`find_crossings`, :func:`emit_events`, then the
+    shot noise, then the sort into ``out_*[base:]``), resumable where it stopped.
+
+    Args:
+        x, log_x: ``(T, P)`` float32 frames and their numpy ``ln``; frame ``f`` ends the
+            interval ``(t_us[f], t_us[f + 1]]`` (``t_us``: ``(T + 1,)`` int64 µs).
+        f, phase, j, m, n: where to resume: frame ``f``, at ``phase`` 0 (its crossings not yet
+            listed), 1 (``m`` crossing pixels listed, ``n`` events emitted from the first ``j``)
+            or 2 (its ``n`` events, noise included, wait for the sort). ``(0, 0, 0, 0, 0)``
+            starts.
+        base: events already in ``out_*``.
+        gain255, gain20, leak_old, leak_new, rebase: ``(T,)`` per-interval filter gains and leak
+            times (see :func:`find_crossings`).
+        noise_start: ``(T + 1,)`` int64; interval ``f``'s shot noise is ``noise_*[noise_start[f]:
+            noise_start[f + 1]]`` (``x | y << 16`` uint32, offset int64 µs, polarity int8).
+        The rest: as in :func:`find_crossings`, :func:`emit_events`, :func:`sort_by_offset`
+        (``counts`` of at least ``max(dt_us) + 2``; ``perm`` as long as ``s_xy``).
+
+    Returns:
+        ``(status, f, phase, j, m, n, base)``: a status of :data:`DONE` ... :data:`BAD_VALUES`
+        and the resume point (``base``: events written so far).
+    """
+    n_frames = x.shape[0]
+    while f < n_frames:
+        t0 = t_us[f]
+        dt_us = t_us[f + 1] - t0
+        if phase == 0:
+            m, in_range = find_crossings(
+                x[f], log_x[f], log_knee, log_state, ref, c_on, c_off, leak_slope, knee,
+                log_slope, filter_on, gain255[f], gain20[f], leak_on, leak_old[f],
+                leak_new[f], rebase[f], cand, d0, d1,
+            )  # fmt: skip
+            if not in_range:
+                return BAD_VALUES, f, phase, j, m, n, base
+            phase, j, n = 1, 0, 0
+        if phase == 1:
+            j, n = emit_events(
+                cand, d0, d1, m, ref, c_on, c_off, last_us, refractory_us, t0, dt_us, xy_table,
+                s_xy, s_off, s_pol, j, n,
+            )  # fmt: skip
+            k0, k1 = noise_start[f], noise_start[f + 1]
+            if j < m or n + (k1 - k0) > s_xy.size:
+                return NEED_SCRATCH, f, phase, j, m, n, base
+            for k in range(k0, k1):
+                s_xy[n] = noise_xy[k]
+                s_off[n] = noise_off[k]
+                s_pol[n] = noise_pol[k]
+                n += 1
+            phase = 2
+        if base + n > out_x.size:
+            return NEED_OUT, f, phase, j, m, n, base
+        if dt_us < (1 << 16) or dt_us <= min(16 * n, 1 << 22):
+            if counts.size < dt_us + 2:
+                counts = np.empty(dt_us + 2, np.int64)
+            sort_by_offset(s_xy, s_off, s_pol, n, dt_us, t0, counts, perm, out_x, out_y, out_t,
+                           out_p, base)  # fmt: skip
+        else:  # a long interval with few events: a stable comparison sort
+            order = np.argsort(s_off[:n], kind="mergesort")
+            gather_events(s_xy, s_off, s_pol, order, n, t0, out_x, out_y, out_t, out_p, base)
+        base += n
+        f, phase = f + 1, 0
+    return DONE, f, phase, j, m, n, base

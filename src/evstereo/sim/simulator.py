@@ -42,7 +42,6 @@ _NEVER_US = np.iinfo(np.int64).min // 4
 _REBASE_LEAK_S = 1.0
 _WIDEN = 4e-6  # relative widening of the intensity bounds, well above float32 rounding
 _TINY = np.float32(1e-12)
-_ZERO = np.float32(0.0)
 
 
 def lin_log(intensity: np.ndarray, knee: float = 20.0 / 255.0) -> np.ndarray:
@@ -434,106 +433,120 @@ class EventSimulator:
     # --- numba backend --------------------------------------------------------------------
 
     def _step_numba(self, x: np.ndarray, t_us: int) -> Events:
-        n, t0, dt_us = self._events_numba(x, t_us)
-        if n == 0:
+        times = np.array([self._t_us, t_us], np.int64)
+        x = np.ascontiguousarray(x, dtype=np.float32).reshape(1, -1)
+        out, total = self._run_numba(x, times, _event_arrays(0), 0, lambda needed, *_: needed)
+        if total == 0:
             return self._empty
-        out = _event_arrays(n)
-        self._sort_numba(n, t0, dt_us, out, 0)
         return _trusted(*out, self.height, self.width)
 
     def _simulate_numba(self, frames: np.ndarray, times: np.ndarray) -> Events:
-        """The frames after the first (the stream is reset), each interval sorted straight into
-        the output arrays. They are allocated at twice the count extrapolated from the events so
-        far (``np.empty`` only reserves address space, and large arrays get huge pages),
-        regrown when full, and shrunk in place at the end (``ndarray.resize``: no copy)."""
+        """The frames after the first (the stream is reset), in runs of :func:`_run_length`
+        frames, each interval sorted straight into the output arrays. They are allocated at
+        twice the count extrapolated from the events so far (four times while fewer than 16
+        intervals are in, which a regrowth's copy would cost more; untouched capacity costs only
+        address space, and large arrays get huge pages), regrown when full, and shrunk in place
+        at the end (``ndarray.resize``: no copy)."""
+        flat = frames.reshape(len(frames), -1)
         out, total = _event_arrays(0), 0
-        for i in range(1, len(frames)):
-            n, t0, dt_us = self._events_numba(frames[i].reshape(-1), int(times[i]))
-            if total + n > out[0].size:
-                guess = 2 * (total + n) * (len(frames) - 1) // i
-                cap = max(2 * out[0].size, guess, 1 << 16)
-                out = tuple(_grown(a, total, cap) for a in out)
-            self._sort_numba(n, t0, dt_us, out, total)
-            total += n
+        run = _run_length(flat.shape[1])
+        for start in range(1, len(frames), run):
+            stop = min(start + run, len(frames))
+
+            def capacity(needed: int, frame: int, size: int, start: int = start) -> int:
+                done = start + frame  # intervals once this frame's is in
+                margin = 4 if done < 16 else 2  # few intervals: a rougher extrapolation
+                return max(2 * size, margin * needed * (len(frames) - 1) // done, 1 << 16)
+
+            out, total = self._run_numba(
+                flat[start:stop], times[start - 1 : stop], out, total, capacity
+            )
         if total == 0:
             return self._empty
         for a in out:
             a.resize(total, refcheck=False)  # owned, unshared arrays
         return _trusted(*out, self.height, self.width)
 
-    def _events_numba(self, x: np.ndarray, t_us: int) -> tuple[int, int, int]:
-        """The interval's events, unsorted, into the scratch buffers (signal events in pixel
-        order, then shot noise, as the numpy path concatenates them); advances the stream.
-        Returns ``(E, t0, dt_us)``."""
-        s = self._scratch
-        x = np.ascontiguousarray(x, dtype=np.float32)
-        t0, dt_us = self._t_us, t_us - self._t_us
-        period = int(self.config.refractory_us)
-        n_out = self._general_numba(x, period, t0, dt_us)
-        if self.config.shot_noise_rate_hz > 0:
-            pix, off, pol = self._shot_noise(t0, dt_us)
-            s.reserve(n_out + len(pix))
-            s.xy[n_out : n_out + len(pix)] = self._xy[pix]
-            s.off[n_out : n_out + len(pix)] = off
-            s.pol[n_out : n_out + len(pix)] = pol
-            n_out += len(pix)
-        self._t_us = t_us
-        return n_out, t0, dt_us
-
-    def _emit_numba(self, k: int, period: int, t0: int, dt_us: int) -> int:
-        """Events of the ``k`` crossing pixels listed in the scratch, growing its buffers when
-        the kernel stops for room. Returns their number."""
-        s, j, n_out = self._scratch, 0, 0
-        while j < k:
-            j, n_out = kernels.emit_events(
-                s.cand, s.d0, s.d1, k, self._ref, self._c_on, self._c_off, self._last_us,
-                period, t0, dt_us, self._xy, s.xy, s.off, s.pol, j, n_out,
-            )  # fmt: skip
-            if j < k:  # the pass stopped for room
-                s.reserve(2 * s.xy.size)
-        return n_out
-
-    def _general_numba(self, x: np.ndarray, period: int, t0: int, dt_us: int) -> int:
-        """numpy's log of every pixel, one pass over the pixels listing the crossing ones,
-        their events. Used for every setting: on this machine it beat a numba version of the
-        numpy path's intensity-bounds fast path (cache misses on the bounds, exps per pixel
-        that fires), and it gives the same events."""
-        s = self._scratch
-        c, dt_s = self.config, dt_us * 1e-6
+    def _run_numba(
+        self,
+        x: np.ndarray,
+        times: np.ndarray,
+        out: tuple[np.ndarray, ...],
+        total: int,
+        capacity,
+    ) -> tuple[tuple[np.ndarray, ...], int]:
+        """Advance the stream over the frames ``x`` (``(T, P)`` float32) ending the intervals
+        of ``times`` (``(T + 1,)`` int64 µs, ``times[0]`` the stream's time), appending their
+        events to ``out`` after its first ``total``; ``out`` is regrown to
+        ``capacity(needed, frame, size)`` elements when full (``frame``: index in ``x``,
+        ``size``: the present length). Returns ``(out, total)``."""
+        s, c = self._scratch, self.config
+        n_frames = len(x)
+        logs = s.logs(n_frames)
         with np.errstate(divide="ignore"):  # ln(0) = -inf is replaced below the knee
-            np.log(x, out=s.log1)
-        gains = _filter_gains(c.cutoff_hz, dt_s) if c.cutoff_hz > 0 else (_ZERO, _ZERO)
-        leak_old, rebase = np.float32(self._leak_s), False
-        if self._has_leak:
-            self._leak_s += dt_s
-            rebase = self._leak_s > _REBASE_LEAK_S
-        k, in_range = kernels.find_crossings(
-            x, s.log1, self._log_knee, self._log, self._ref, self._c_on, self._c_off,
-            self._leak_slope, self._knee, self._log_slope, c.cutoff_hz > 0, *gains,
-            self._has_leak, leak_old, np.float32(self._leak_s), rebase, s.cand, s.d0, s.d1,
-        )  # fmt: skip
-        if not in_range:  # the state moved already: the stream must be reset
-            self._started = False
-            self._check_values(x, "frame")  # raises ShapeError, naming the values
-        n_out = self._emit_numba(k, period, t0, dt_us)
-        if rebase:
-            self._leak_s = 0.0
-        return n_out
+            np.log(x, out=logs)
+        gain255, gain20, leak_old, leak_new, rebase = self._interval_params(times)
+        noise = self._noise_events(times)
+        resume = (0, 0, 0, 0, 0)
+        while True:
+            status, *resume, total = kernels.run_frames(
+                x, logs, times, *resume, total, c.cutoff_hz > 0, gain255, gain20, self._has_leak,
+                leak_old, leak_new, rebase, self._log_knee,
+                self._knee, self._log_slope, self._log, self._ref, self._c_on, self._c_off,
+                self._leak_slope, self._last_us, int(c.refractory_us), self._xy, s.cand, s.d0,
+                s.d1, s.xy, s.off, s.pol, s.counts, s.perm, *noise, *out,
+            )  # fmt: skip
+            if status == kernels.DONE:
+                break
+            if status == kernels.NEED_SCRATCH:
+                s.reserve(2 * s.xy.size)
+            elif status == kernels.NEED_OUT:
+                frame, pending = resume[0], resume[4]
+                cap = capacity(total + pending, frame, out[0].size)
+                out = tuple(_grown(a, total, cap) for a in out)
+            else:  # BAD_VALUES: the state moved already, the stream must be reset
+                self._started = False
+                self._check_values(x[resume[0]], "frame")  # raises ShapeError, naming the values
+                raise AssertionError("unreachable: the kernel found values outside [0, 1]")
+        self._t_us = int(times[-1])
+        return out, total
 
-    def _sort_numba(
-        self, n: int, t0: int, dt_us: int, out: tuple[np.ndarray, ...], base: int
-    ) -> None:
-        """Stable sort of the scratch events by offset into ``out[i][base:base + n]``: a
-        counting sort over the interval's microseconds, or numpy's stable argsort when the
-        interval is long and holds few events (the same order either way)."""
-        s = self._scratch
-        if dt_us < (1 << 16) or dt_us <= min(16 * n, 1 << 22):
-            if s.counts.size < dt_us + 2:
-                s.counts = np.empty(dt_us + 2, np.int64)
-            kernels.sort_by_offset(s.xy, s.off, s.pol, n, dt_us, t0, s.counts, s.perm, *out, base)
-        else:
-            order = np.argsort(s.off[:n], kind="stable")
-            kernels.gather_events(s.xy, s.off, s.pol, order, n, t0, *out, base)
+    def _interval_params(self, times: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Per interval of ``times``: the filter gains ``(gain255, gain20)`` and the leak times
+        ``(leak_old, leak_new, rebase)`` of :func:`kernels.find_crossings` (float32 seconds since
+        the last rebase of the references); advances the stream's leak clock."""
+        c, n = self.config, len(times) - 1
+        gain255, gain20, leak_old, leak_new = (np.zeros(n, np.float32) for _ in range(4))
+        rebase = np.zeros(n, np.bool_)
+        if c.cutoff_hz <= 0 and not self._has_leak:
+            return gain255, gain20, leak_old, leak_new, rebase
+        for i, dt_us in enumerate(np.diff(times).tolist()):
+            dt_s = dt_us * 1e-6
+            if c.cutoff_hz > 0:
+                gain255[i], gain20[i] = _filter_gains(c.cutoff_hz, dt_s)
+            leak_old[i] = self._leak_s
+            if self._has_leak:
+                self._leak_s += dt_s
+                rebase[i] = self._leak_s > _REBASE_LEAK_S
+            leak_new[i] = self._leak_s
+            if rebase[i]:
+                self._leak_s = 0.0
+        return gain255, gain20, leak_old, leak_new, rebase
+
+    def _noise_events(self, times: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Shot noise of each interval of ``times``, drawn in order: ``(start, xy, off, pol)``
+        with interval ``i``'s events at ``start[i]:start[i + 1]`` (the layout of
+        :func:`kernels.run_frames`)."""
+        start = np.zeros(len(times), np.int64)
+        if self.config.shot_noise_rate_hz <= 0:
+            return start, self._xy[:0], np.zeros(0, np.int64), np.zeros(0, np.int8)
+        parts = [
+            self._shot_noise(int(t0), int(t1 - t0))
+            for t0, t1 in zip(times[:-1], times[1:], strict=True)
+        ]
+        start[1:] = np.cumsum([len(p[0]) for p in parts])
+        pix, off, pol = (np.concatenate([p[i] for p in parts]) for i in range(3))
+        return start, self._xy[pix], off.astype(np.int64), pol
 
     def _check_frame(self, frame: np.ndarray, name: str, values: bool = True) -> np.ndarray:
         frame = np.asarray(frame)
@@ -564,17 +577,25 @@ class EventSimulator:
 
 
 class _Scratch:
-    """Buffers of one stream on the numba backend: per-pixel candidate lists ``(P,)`` and the
-    unsorted events of an interval (``x | y << 16`` uint32, offset int64 µs, polarity int8),
-    grown by doubling."""
+    """Buffers of one stream on the numba backend: per-pixel candidate lists ``(P,)``, the
+    logs of a run of frames, and the unsorted events of an interval (``x | y << 16`` uint32,
+    offset int64 µs, polarity int8), grown by doubling."""
 
     def __init__(self, n_px: int) -> None:
-        self.log1, self.d0, self.d1 = (np.empty(n_px, np.float32) for _ in range(3))
+        self.n_px = n_px
+        self._logs = np.empty((0, n_px), np.float32)
+        self.d0, self.d1 = (np.empty(n_px, np.float32) for _ in range(2))
         self.cand = np.empty(n_px, np.int64)
         cap = max(4096, n_px // 4)
         self.xy, self.off = np.empty(cap, np.uint32), np.empty(cap, np.int64)
         self.pol, self.perm = np.empty(cap, np.int8), np.empty(cap, np.int32)
-        self.counts = np.empty(0, np.int64)
+        self.counts = np.empty((1 << 16) + 2, np.int64)
+
+    def logs(self, n_frames: int) -> np.ndarray:
+        """A ``(n_frames, P)`` float32 buffer for the frames' logs."""
+        if len(self._logs) < n_frames:
+            self._logs = np.empty((n_frames, self.n_px), np.float32)
+        return self._logs[:n_frames]
 
     def reserve(self, n: int) -> None:
         if n > self.xy.size:
@@ -583,13 +604,19 @@ class _Scratch:
                 a.resize(cap, refcheck=False)
 
 
+def _run_length(n_px: int) -> int:
+    """Frames per :func:`kernels.run_frames` call: about 4 MB of logs, 1 to 64 frames."""
+    return int(np.clip((1 << 20) // n_px, 1, 64))
+
+
 def _event_arrays(n: int) -> tuple[np.ndarray, ...]:
     """Empty ``x``, ``y`` (uint16), ``t`` (int64), ``p`` (int8) arrays of length ``n``."""
     return tuple(np.empty(n, d) for d in (np.uint16, np.uint16, np.int64, np.int8))
 
 
 def _grown(a: np.ndarray, n: int, cap: int) -> np.ndarray:
-    """A new array of ``cap`` elements of ``a``'s dtype starting with ``a[:n]``."""
+    """A new array of ``cap`` elements of ``a``'s dtype starting with ``a[:n]`` (not
+    ``ndarray.resize``, which zero-fills the new capacity: it would touch all of it)."""
     b = np.empty(cap, a.dtype)
     b[:n] = a[:n]
     return b
