@@ -356,11 +356,20 @@ _FULL_PRETRAIN = _chains(
     _CORE, "pf", "full pretrain", "from `pretrain (full, longer)` instead of `pretrain`"
 )
 
+_LONGER_FULL_PRETRAIN = _variant(
+    next(row for row in _CORE if row.stem == "all-star-long"),
+    "pf",
+    "full pretrain",
+    "recipe: all* (full pretrain) continued for 750 more steps on the full target train set "
+    "(30 sequences), cosine lr decay",
+)
+
 ROWS: tuple[Row, ...] = (
     *_CORE,
     *_chains(_CORE, "seed1", "seed 1", "with seed 1"),
     _BASELINE_FULL_PRETRAIN,
     *_FULL_PRETRAIN,
+    _LONGER_FULL_PRETRAIN,
     *_chains(_FULL_PRETRAIN, "seed1", "seed 1", "with seed 1", of="-pf"),
     *_BOUNDS,
 )
