@@ -24,6 +24,7 @@ from evstereo.viz import contact_sheet, read_png, save_png  # noqa: E402
 PANELS = [
     "left", "events", "reconstruction", "disparity", "disparity_gt",
     "events_before", "events_after", "blurred", "deblurred", "deblurred_checked",
+    "deblurred_refined",
 ]  # fmt: skip
 OUT = ROOT / "docs" / "images" / "demo"
 
@@ -32,7 +33,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         result = run_demo(Path(tmp) / "demo", seed=0)
         images = [read_png(result.out_dir / f"{name}.png") for name in PANELS]
-    save_png(OUT / "panels.png", contact_sheet(images, columns=5))
+    save_png(OUT / "panels.png", contact_sheet(images, columns=6))
     columns = list(result.metrics[0])
     lines = [
         "| " + " | ".join(columns) + " |",

@@ -3,7 +3,9 @@
 Generates a small test set with ``evstereo.sim`` (the ``synth-target-test`` config with a longer
 exposure, so that the left frames are visibly blurred), deblurs each covered left frame with EDI
 (:func:`evstereo.apps.deblur`) using the right events (a) as they are, (b) aligned by a
-"predicted" disparity (``--disparity-source``), (c) aligned by the ground-truth ``D^r``, and
+"predicted" disparity (``--disparity-source``; also refined on the events,
+:func:`evstereo.apps.refine_right_disparity`, and left-right-checked when the source gives
+``D^l``), (c) aligned by the ground-truth ``D^r``, and
 scores PSNR / SSIM against the sharp left frame at the exposure's middle. Writes
 ``docs/results/alignment.json`` and ``docs/results/alignment.md``; ``--images`` also writes the
 pictures of ``docs/applications.md``.
@@ -103,7 +105,12 @@ def main(argv=None) -> int:
 
     import h5py
 
-    from evstereo.apps import align_events, consistent_right_disparity, deblur
+    from evstereo.apps import (
+        align_events,
+        consistent_right_disparity,
+        deblur,
+        refine_right_disparity,
+    )
     from evstereo.config import load_config
     from evstereo.events.io.dsec import read_dsec
     from evstereo.sim.dataset import SimConfig, generate_dataset
@@ -149,6 +156,10 @@ def main(argv=None) -> int:
                         "predicted": align_events(events, d_pred),
                         "ground_truth": align_events(events, d_true),
                     }
+                    exposure = events.window(int(t_start[k]), int(t_end[k]))
+                    variants["predicted_refined"] = align_events(
+                        events, refine_right_disparity(d_pred, exposure, blurred)
+                    )
                     if d_pred_left is not None:
                         checked = consistent_right_disparity(
                             d_pred, d_pred_left, threshold_px=LR_CHECK_PX
@@ -180,6 +191,11 @@ def main(argv=None) -> int:
         }
         if name == "predicted":
             row["source"] = f"{args.disparity_source}: {label}"
+        elif name == "predicted_refined":
+            row["source"] = (
+                f"{args.disparity_source}, refined by matching the exposure's events to the "
+                "blurred frame's edges (evstereo.apps.refine_right_disparity)"
+            )
         elif name == "predicted_lr_checked":
             row["source"] = (
                 f"{args.disparity_source}, events kept where |D^r - D^l(x + D^r)| < "
@@ -259,6 +275,7 @@ def write_results(out_dir: Path, result: dict) -> None:
         by = {r["events"]: r["psnr"] for r in result["rows"] if r["c_mode"] == mode}
         a, c = by.get("unaligned"), by.get("ground_truth")
         for name, what in (("predicted", "the predicted disparity"),
+                           ("predicted_refined", "the prediction refined on the events"),
                            ("predicted_lr_checked", "the left-right-checked prediction")):  # fmt: skip
             b = by.get(name)
             if None not in (a, b, c) and c != a:

@@ -42,13 +42,13 @@ def test_demo_writes_the_report_with_every_panel(inputs, model_dir, tmp_path):
     html = result.report_path.read_text()
     for name in ("left", "events", "reconstruction", "disparity", "disparity_gt",
                  "events_before", "events_after", "blurred", "deblurred",
-                 "deblurred_checked"):  # fmt: skip
+                 "deblurred_checked", "deblurred_refined"):  # fmt: skip
         assert (out / f"{name}.png").is_file()
         assert f'src="{name}.png"' in html
     steps = [row["step"] for row in result.metrics]
     assert steps == [
         "disparity (left view)", "blurred input", "EDI, unaligned events", "EDI, aligned events",
-        "EDI, left-right-checked events",
+        "EDI, left-right-checked events", "EDI, events aligned by the refined disparity",
     ]  # fmt: skip
     assert 0 <= result.metrics[0]["EPE px"] < 64
     assert all(10 < row["PSNR dB"] < 60 for row in result.metrics[1:])

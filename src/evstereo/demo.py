@@ -164,7 +164,12 @@ def run_demo(
         WeightsError: the stereo ``model`` is not shipped and is not a path.
         ShapeError: the image and the event sensor differ in size.
     """
-    from evstereo.apps import align_events, consistent_right_disparity, deblur
+    from evstereo.apps import (
+        align_events,
+        consistent_right_disparity,
+        deblur,
+        refine_right_disparity,
+    )
     from evstereo.eval.image_metrics import image_quality
     from evstereo.eval.metrics import stereo_metrics
     from evstereo.events import to_voxel_grid, write
@@ -283,6 +288,14 @@ def run_demo(
             sharp_checked, c_checked = deblur(
                 data.left_blurred, checked, t_start, t_end, span_us=span
             )
+            # D^r refined where the exposure's events fall on the blurred frame's edges
+            exposure = data.events.window(t_start, t_end)
+            refined = align_events(
+                data.events, refine_right_disparity(d_right, exposure, data.left_blurred)
+            )
+            sharp_refined, c_refined = deblur(
+                data.left_blurred, refined, t_start, t_end, span_us=span
+            )
             panel(
                 "blurred", "blurred left frame", data.left_blurred, f"exposure {t_end - t_start} us"
             )
@@ -299,6 +312,13 @@ def run_demo(
                 f"c = {c_checked:.3f}; {100 * len(checked) / max(len(aligned), 1):.0f} % of the "
                 f"aligned events pass the {LR_CHECK_PX:g} px check",
             )
+            panel(
+                "deblurred_refined",
+                "deblurred, events aligned by the refined disparity",
+                sharp_refined[0],
+                f"c = {c_refined:.3f}; D^r refined on the exposure's events "
+                "(apps.refine_right_disparity)",
+            )
             if data.left_sharp is not None:
                 sharp_raw, _ = deblur(data.left_blurred, data.events, t_start, t_end, span_us=span)
                 for label, image in (
@@ -306,6 +326,7 @@ def run_demo(
                     ("EDI, unaligned events", sharp_raw[0]),
                     ("EDI, aligned events", sharp_aligned[0]),
                     ("EDI, left-right-checked events", sharp_checked[0]),
+                    ("EDI, events aligned by the refined disparity", sharp_refined[0]),
                 ):
                     q = image_quality(data.left_sharp, image)
                     metrics.append(

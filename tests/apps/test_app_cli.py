@@ -94,6 +94,26 @@ def test_interpolate_writes_frames(files):
     assert sorted(p.name for p in out.glob("*.png")) == [f"frame_00{k}.png" for k in range(3)]
 
 
+def test_align_refine_is_the_library_refinement(files, capsys):
+    from evstereo.apps import align_events, refine_right_disparity
+    from evstereo.cli.align import load_frame
+
+    out = files / "r" / "aligned.h5"
+    base = ["align", "--left", str(files / "blurred.png"), "--events", str(files / "events.h5"),
+            "--disparity", str(files / "d.npy"), "--out", str(out)]  # fmt: skip
+    assert main([*base, "--refine"]) == 0
+    assert json.loads(out.with_suffix(".json").read_text())["refined"] is True
+    raw = read(files / "events.h5")
+    d = refine_right_disparity(np.load(files / "d.npy"), raw, load_frame(files / "blurred.png"))
+    assert not np.all(d == 2.0)  # the refinement moved some pixels
+    expected = align_events(raw, d)
+    aligned = read(out)
+    for field in "xytp":
+        np.testing.assert_array_equal(getattr(aligned, field), getattr(expected, field))
+    assert main([*base, "--refine", "--disparity-view", "left"]) == 2
+    assert "--refine needs a right-view disparity" in capsys.readouterr().err
+
+
 def test_align_with_model_and_lr_check(files):
     out = files / "m" / "aligned.h5"
     base = ["align", "--left", str(files / "blurred.png"), "--events", str(files / "events.h5"),

@@ -10,6 +10,7 @@ from evstereo.apps.align import (
 )
 from evstereo.apps.edi import deblur, event_sums, exposure_mean_exp, frame_times
 from evstereo.apps.interpolate import fit_contrast, interpolate
+from evstereo.apps.refine import refine_right_disparity
 
 __all__ = [
     "align_events",
@@ -23,4 +24,5 @@ __all__ = [
     "interpolate",
     "left_to_right_disparity",
     "load_disparity",
+    "refine_right_disparity",
 ]

@@ -94,6 +94,15 @@ def align(
             "place; 1.0 is a good start for deblurring.",
         ),
     ] = None,
+    refine: Annotated[
+        bool,
+        typer.Option(
+            "--refine",
+            help="Refine D^r where the events fall on the image's edges "
+            "(evstereo.apps.refine_right_disparity) before moving them; the events read "
+            "should be the image's exposure (--t-end-us and --window-ms).",
+        ),
+    ] = False,
 ) -> None:
     """Move the right events into the intensity camera's view.
 
@@ -106,6 +115,7 @@ def align(
         left_to_right_disparity,
         load_disparity,
     )
+    from evstereo.apps.refine import refine_right_disparity
     from evstereo.events.io import read as read_events
     from evstereo.events.io import write as write_events
     from evstereo.fileio import write_text_atomic
@@ -128,8 +138,14 @@ def align(
     else:
         raw = read_events(events, t_start_us=t_end_us - round(window_ms * 1e3), t_end_us=t_end_us)
     check_frame_size(image, raw.sensor_size, f"the left image {left}")
+    if refine and disparity is not None and disparity_view == "left":
+        raise ConfigError(
+            "--refine needs a right-view disparity: --model or --disparity-view right"
+        )
     if model is not None:
         d_left, d = model_disparity(model, image, raw, t_end_us, window_ms)
+        if refine:  # before the check, which then judges the disparities the events will use
+            d = refine_right_disparity(d, raw, image)
         if lr_check is not None:
             d = consistent_right_disparity(d, d_left, threshold_px=lr_check)
     else:
@@ -141,6 +157,8 @@ def align(
             )
         if disparity_view == "left":
             d = left_to_right_disparity(d)
+        elif refine:
+            d = refine_right_disparity(d, raw, image)
     aligned = align_events(raw, d, rounding=rounding)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_events(aligned, out, format="dsec")
@@ -151,6 +169,7 @@ def align(
         "events_aligned": len(aligned),
         "disparity_view": disparity_view,
         "lr_check_px": lr_check,
+        "refined": refine,
     }
     write_text_atomic(out.with_suffix(".json"), json.dumps(summary, indent=2) + "\n")
     typer.echo(

@@ -1,0 +1,144 @@
+"""Choose the parameters of :func:`evstereo.apps.refine_right_disparity` on a validation set.
+
+Generates the alignment benchmark's data (``scripts/results_alignment.py``: synth-target-test
+config, long exposure) with another seed (901, the benchmark uses the config's 300), predicts
+``D^r`` once per covered frame with ``--model``, then scores EDI (searched c) with events
+aligned by the refined disparity for every ``window_px`` x ``prior_weight`` of the grid, as the
+share of the PSNR gap from unaligned to ground-truth-aligned events that it recovers. Writes
+``docs/results/alignment_tuning.md`` and ``.json``; the library's defaults are the cell with the
+largest prior weight within one point of the best (where the data cannot tell them apart, the
+network keeps its say).
+
+    uv run python scripts/tune_alignment_refinement.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+
+import results_alignment as bench  # noqa: E402
+
+WINDOWS = (11, 15, 21, 27)
+PRIOR_WEIGHTS = (0.0, 0.005, 0.01, 0.02)
+TOLERANCE = 1.0  # percentage points of gap
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--sequences", type=int, default=8)
+    parser.add_argument("--seed", type=int, default=901)
+    parser.add_argument("--model", default="default")
+    parser.add_argument("--out-dir", type=Path, default=ROOT / "docs" / "results")
+    args = parser.parse_args(argv)
+
+    import h5py
+    from tqdm import tqdm
+
+    from evstereo.apps import align_events, deblur, refine_right_disparity
+    from evstereo.config import load_config
+    from evstereo.events.io.dsec import read_dsec
+    from evstereo.sim.dataset import SimConfig, generate_dataset
+
+    start = time.time()
+    config = dataclasses.replace(load_config(SimConfig, bench.CONFIG), **bench.OVERRIDES)
+    psnr: dict[str, list[float]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        data = Path(tmp) / "data"
+        generate_dataset(config, data, sequences=args.sequences, seed=args.seed)
+        frames = []
+        for path in sorted(data.glob("seq_*.h5")):
+            events = read_dsec(path)
+            with h5py.File(path, "r") as f:
+                last_t = int(f["right/subframe_t_us"][-1])
+                for k in range(len(f["frame_t_us"])):
+                    t_s, t_e = (
+                        int(f["left/exposure_start_us"][k]),
+                        int(f["left/exposure_end_us"][k]),
+                    )
+                    if t_s < 0 or t_e > last_t:
+                        continue
+                    blurred = (f["left/blurred"][k] / 255.0).astype(np.float32)
+                    d_pred, _, _ = bench.predicted_disparity(
+                        f"model:{args.model}", blurred, None, events, int(f["frame_t_us"][k])
+                    )
+                    frames.append((events, blurred, f["left/sharp"][k] / 255.0,
+                                   f["disparity/right"][k], d_pred, t_s, t_e, (0, last_t)))  # fmt: skip
+        cells = [(w, lam) for w in WINDOWS for lam in PRIOR_WEIGHTS]
+        for events, blurred, sharp, d_true, d_pred, t_s, t_e, span in tqdm(frames, "frames"):
+            exposure = events.window(t_s, t_e)
+            maps = {"unaligned": None, "ground_truth": d_true, "predicted": d_pred}
+            for w, lam in cells:
+                maps[f"{w}/{lam:g}"] = refine_right_disparity(
+                    d_pred, exposure, blurred, window_px=w, prior_weight=lam
+                )
+            for name, d in maps.items():
+                ev = events if d is None else align_events(events, d)
+                out, _ = deblur(blurred, ev, t_s, t_e, span_us=span)
+                psnr.setdefault(name, []).append(bench.metrics(sharp, out[0])[0])
+    mean = {k: float(np.mean(v)) for k, v in psnr.items()}
+    a, c = mean["unaligned"], mean["ground_truth"]
+    gap = {k: 100 * (v - a) / (c - a) for k, v in mean.items()}
+    top = max(gap[f"{w}/{lam:g}"] for w, lam in cells)
+    # the strongest pull towards the network among the cells within TOLERANCE of the top: where
+    # the data cannot tell them apart, keep the prediction's say
+    best = max(
+        ((w, lam) for w, lam in cells if gap[f"{w}/{lam:g}"] >= top - TOLERANCE),
+        key=lambda cell: (cell[1], gap[f"{cell[0]}/{cell[1]:g}"]),
+    )
+    result = {
+        "command": "uv run python scripts/tune_alignment_refinement.py "
+        + " ".join(argv or sys.argv[1:]),
+        "dataset": f"{config.name} with the alignment overrides, {args.sequences} sequences, "
+        f"seed {args.seed}, {len(frames)} frames",
+        "model": args.model,
+        "psnr": {k: round(v, 3) for k, v in mean.items()},
+        "gap_recovered_percent": {k: round(v, 1) for k, v in gap.items()},
+        "best": {"window_px": best[0], "prior_weight": best[1]},
+        "seconds": round(time.time() - start, 1),
+    }
+    lines = [
+        "<!-- written by scripts/tune_alignment_refinement.py; do not edit by hand -->",
+        "",
+        f"Validation data: {result['dataset']} (not the benchmark's sequences). Share of the "
+        "EDI PSNR gap from unaligned to ground-truth-aligned events (c searched) recovered with "
+        f"events aligned by `refine_right_disparity` on model `{args.model}`'s D^r, per "
+        f"window and prior weight; the unrefined prediction recovers {gap['predicted']:.1f} %.",
+        "",
+        "```bash",
+        result["command"].strip(),
+        "```",
+        "",
+        "| window_px | " + " | ".join(f"prior_weight {lam:g}" for lam in PRIOR_WEIGHTS) + " |",
+        "|---|" + "---|" * len(PRIOR_WEIGHTS),
+    ]
+    for w in WINDOWS:
+        cells_text = " | ".join(f"{gap[f'{w}/{lam:g}']:.1f} %" for lam in PRIOR_WEIGHTS)
+        lines.append(f"| {w} | {cells_text} |")
+    lines += [
+        "",
+        f"Chosen (the library's defaults): window_px {best[0]}, prior_weight {best[1]:g}, the "
+        f"largest prior weight within {TOLERANCE:g} point of the best cell ({top:.1f} %).",
+        "",
+    ]
+    from evstereo.fileio import write_text_atomic
+
+    args.out_dir.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(args.out_dir / "alignment_tuning.json", json.dumps(result, indent=2) + "\n")
+    write_text_atomic(args.out_dir / "alignment_tuning.md", "\n".join(lines))
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
