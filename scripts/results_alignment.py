@@ -157,15 +157,20 @@ def main(argv=None) -> int:
                         "ground_truth": align_events(events, d_true),
                     }
                     exposure = events.window(int(t_start[k]), int(t_end[k]))
-                    variants["predicted_refined"] = align_events(
-                        events, refine_right_disparity(d_pred, exposure, blurred)
-                    )
+                    refined = refine_right_disparity(d_pred, exposure, blurred)
+                    variants["predicted_refined"] = align_events(events, refined)
                     if d_pred_left is not None:
                         checked = consistent_right_disparity(
                             d_pred, d_pred_left, threshold_px=LR_CHECK_PX
                         )
                         variants["predicted_lr_checked"] = align_events(events, checked)
                         kept_fraction.append(float(np.isfinite(checked).mean()))
+                        variants["predicted_refined_lr_checked"] = align_events(
+                            events,
+                            consistent_right_disparity(
+                                refined, d_pred_left, threshold_px=LR_CHECK_PX
+                            ),
+                        )
                     psnr, ssim = metrics(sharp, blurred)
                     scores.setdefault(("blurred_input", "-"), []).append((psnr, ssim, np.nan))
                     for name, ev in variants.items():
@@ -195,6 +200,11 @@ def main(argv=None) -> int:
             row["source"] = (
                 f"{args.disparity_source}, refined by matching the exposure's events to the "
                 "blurred frame's edges (evstereo.apps.refine_right_disparity)"
+            )
+        elif name == "predicted_refined_lr_checked":
+            row["source"] = (
+                f"{args.disparity_source}, refined, then events kept where the refined D^r passes "
+                f"the {LR_CHECK_PX:g} px left-right check"
             )
         elif name == "predicted_lr_checked":
             row["source"] = (
@@ -276,7 +286,9 @@ def write_results(out_dir: Path, result: dict) -> None:
         a, c = by.get("unaligned"), by.get("ground_truth")
         for name, what in (("predicted", "the predicted disparity"),
                            ("predicted_refined", "the prediction refined on the events"),
-                           ("predicted_lr_checked", "the left-right-checked prediction")):  # fmt: skip
+                           ("predicted_lr_checked", "the left-right-checked prediction"),
+                           ("predicted_refined_lr_checked",
+                            "the refined, then left-right-checked prediction")):  # fmt: skip
             b = by.get(name)
             if None not in (a, b, c) and c != a:
                 lines.append(
