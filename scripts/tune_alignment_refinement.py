@@ -45,7 +45,12 @@ def main(argv=None) -> int:
     import h5py
     from tqdm import tqdm
 
-    from evstereo.apps import align_events, deblur, refine_right_disparity
+    from evstereo.apps import (
+        align_events,
+        consistent_right_disparity,
+        deblur,
+        refine_right_disparity,
+    )
     from evstereo.config import load_config
     from evstereo.events.io.dsec import read_dsec
     from evstereo.sim.dataset import SimConfig, generate_dataset
@@ -69,13 +74,14 @@ def main(argv=None) -> int:
                     if t_s < 0 or t_e > last_t:
                         continue
                     blurred = (f["left/blurred"][k] / 255.0).astype(np.float32)
-                    d_pred, _, _ = bench.predicted_disparity(
+                    d_pred, d_left, _ = bench.predicted_disparity(
                         f"model:{args.model}", blurred, None, events, int(f["frame_t_us"][k])
                     )
                     frames.append((events, blurred, f["left/sharp"][k] / 255.0,
-                                   f["disparity/right"][k], d_pred, t_s, t_e, (0, last_t)))  # fmt: skip
+                                   f["disparity/right"][k], d_pred, d_left, t_s, t_e,
+                                   (0, last_t)))  # fmt: skip
         cells = [(w, lam) for w in WINDOWS for lam in PRIOR_WEIGHTS]
-        for events, blurred, sharp, d_true, d_pred, t_s, t_e, span in tqdm(frames, "frames"):
+        for events, blurred, sharp, d_true, d_pred, _, t_s, t_e, span in tqdm(frames, "frames"):
             exposure = events.window(t_s, t_e)
             maps = {"unaligned": None, "ground_truth": d_true, "predicted": d_pred}
             for w, lam in cells:
@@ -96,6 +102,31 @@ def main(argv=None) -> int:
         ((w, lam) for w, lam in cells if gap[f"{w}/{lam:g}"] >= top - TOLERANCE),
         key=lambda cell: (cell[1], gap[f"{cell[0]}/{cell[1]:g}"]),
     )
+    # the chosen cell with the left-right check, for both ways of setting c
+    check = bench.LR_CHECK_PX
+    for events, blurred, sharp, d_true, d_pred, d_left, t_s, t_e, span in frames:
+        refined = refine_right_disparity(
+            d_pred, events.window(t_s, t_e), blurred, window_px=best[0], prior_weight=best[1]
+        )
+        maps = {
+            "unaligned": None,
+            "ground_truth": d_true,
+            "predicted": d_pred,
+            "refined": refined,
+            "lr_checked": consistent_right_disparity(d_pred, d_left, threshold_px=check),
+            "refined_lr_checked": consistent_right_disparity(refined, d_left, threshold_px=check),
+        }
+        for name, d in maps.items():
+            ev = events if d is None else align_events(events, d)
+            for mode, c in (("searched", None), ("threshold", bench.THRESHOLD)):
+                out, _ = deblur(blurred, ev, t_s, t_e, c=c, span_us=span)
+                psnr.setdefault(f"{mode}:{name}", []).append(bench.metrics(sharp, out[0])[0])
+    checked_gap = {}
+    for mode in ("searched", "threshold"):
+        lo, hi = np.mean(psnr[f"{mode}:unaligned"]), np.mean(psnr[f"{mode}:ground_truth"])
+        for name in ("predicted", "refined", "lr_checked", "refined_lr_checked"):
+            value = np.mean(psnr[f"{mode}:{name}"])
+            checked_gap[f"{mode}:{name}"] = round(float(100 * (value - lo) / (hi - lo)), 1)
     result = {
         "command": "uv run python scripts/tune_alignment_refinement.py "
         + " ".join(argv or sys.argv[1:]),
@@ -105,6 +136,7 @@ def main(argv=None) -> int:
         "psnr": {k: round(v, 3) for k, v in mean.items()},
         "gap_recovered_percent": {k: round(v, 1) for k, v in gap.items()},
         "best": {"window_px": best[0], "prior_weight": best[1]},
+        "chosen_cell_gap_percent": checked_gap,
         "seconds": round(time.time() - start, 1),
     }
     lines = [
@@ -130,7 +162,19 @@ def main(argv=None) -> int:
         f"Chosen (the library's defaults): window_px {best[0]}, prior_weight {best[1]:g}, the "
         f"largest prior weight within {TOLERANCE:g} point of the best cell ({top:.1f} %).",
         "",
+        f"The chosen cell with the {check:g} px left-right check (the rows of "
+        "`results_alignment.py`), per way of setting c:",
+        "",
+        "| c | predicted | refined | left-right-checked | refined, then checked |",
+        "|---|---|---|---|---|",
     ]
+    for mode in ("searched", "threshold"):
+        cells_text = " | ".join(
+            f"{checked_gap[f'{mode}:{name}']:.1f} %"
+            for name in ("predicted", "refined", "lr_checked", "refined_lr_checked")
+        )
+        lines.append(f"| {mode} | {cells_text} |")
+    lines.append("")
     from evstereo.fileio import write_text_atomic
 
     args.out_dir.mkdir(parents=True, exist_ok=True)
