@@ -131,3 +131,43 @@ def test_errors():
         refine_right_disparity(prior, ev, image, prior_weight=-0.1)
     with pytest.raises(ValueError, match="prior_cap_px > 0"):
         refine_right_disparity(prior, ev, image, prior_cap_px=0.0)
+
+
+def _middlebury_case(root):
+    """A Middlebury scene as an intensity–event pair: the real right image moving 3 px along a
+    diagonal trajectory centred on its rectified pose, simulated into events, and the real left
+    image blurred by the same motion; the right-view ground truth (``value / 4``)."""
+    from evstereo.sim import EventSimulator
+
+    left = cv2.imread(str(root / "im2.png"))[..., ::-1].astype(np.float32) / 255.0
+    right = cv2.imread(str(root / "im6.png"), cv2.IMREAD_GRAYSCALE).astype(np.float32) / 255.0
+    d_true = cv2.imread(str(root / "disp6.png"), cv2.IMREAD_UNCHANGED).astype(np.float32) / 4.0
+    d_true[d_true == 0] = np.nan
+    h, w = right.shape
+
+    def moved(image, s):
+        m = np.float32([[1, 0, s], [0, 1, 0.5 * s]])
+        return cv2.warpAffine(image, m, (image.shape[1], image.shape[0]),
+                              borderMode=cv2.BORDER_REFLECT)  # fmt: skip
+
+    shifts = 3.0 * (0.5 - np.arange(25) / 24)
+    frames = np.clip(np.stack([moved(right, s) for s in shifts]), 0.0, 1.0)
+    blurred = np.mean([moved(left, s) for s in shifts], axis=0)
+    sim = EventSimulator.from_preset("clean", h, w, seed=0)
+    events = sim.simulate(frames, np.arange(25, dtype=np.int64) * 1000)
+    return events, blurred, d_true
+
+
+@pytest.mark.parametrize("scene", ["middlebury2003-cones", "middlebury2003-teddy"])
+def test_real_images_biased_prior_is_pulled_to_the_events(shared_data, scene):
+    """Real images: a prior 3 px off everywhere (no event pixel within a pixel of the truth)
+    ends with more than 40 % of its event pixels within a pixel, and a lower mean error."""
+    events, blurred, d_true = _middlebury_case(shared_data / "stereo" / scene)
+    prior = d_true + 3.0
+    refined = refine_right_disparity(prior, events, blurred)
+    fired = (event_count_image(events) > 0) & np.isfinite(d_true)
+    fired[:, :60] = False  # the left border: partners outside the left image
+    err_prior, err = np.abs(prior - d_true)[fired], np.abs(refined - d_true)[fired]
+    assert np.mean(err_prior < 1) == 0.0
+    assert np.mean(err < 1) > 0.4
+    assert err.mean() < err_prior.mean()

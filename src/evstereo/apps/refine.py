@@ -14,14 +14,23 @@ magnitude. :func:`refine_right_disparity` searches, for every right pixel, the i
               - prior_weight · min(|d - D^r(x)|, prior_cap_px),
 
 with ``C`` the count of events per right pixel, ``G = |∇ gray(left)|`` (3x3 Sobel) sampled at
-column ``x + d``, ``w`` over a ``window_px`` square. The second term keeps the network's value
+column ``x + d``, ``w`` over a ``window_px`` square, and ``d`` within the range of ``D^r`` over
+the ``2 window_px - 1`` square around ``x`` widened by ``prior_cap_px`` (a foreground that
+spilled over the background has the background's value nearby; a global range invites
+spurious peaks on scenes of wide disparity range). The second term keeps the network's value
 where the events say little; pixels whose window holds no event keep ``D^r`` as it is. The
 chosen disparities are median-filtered (5x5) against isolated wrong picks. This is block matching
 between the two modalities' edge maps, started from and pulled towards the network: what the
 network learnt for the whole image, the events correct where they are.
 
 The refined map is for moving events, not a better depth map: it has integer values, and its
-error over all pixels can be larger than the network's (``docs/applications.md``).
+error over all pixels can be larger than the network's. The cue holds when the events are those
+of the frame's exposure (a blurred frame) or centred on a sharp frame's time; events that end
+at the frame's time sit, on average, half their motion away from its edges. It helps where the
+prior is poor at the events, as a network's is at object borders, and it can degrade a prior
+that is already within a pixel: on Middlebury scenes with events simulated from the real right
+image it brings half of a 3 px-biased prior's event pixels within a pixel, but it also moves
+the pixels of a nearly right prior (``docs/applications.md``, ``tests/apps/test_app_refine.py``).
 
 Glossary: ``H``, ``W`` rows and columns; ``x`` a right pixel, ``d`` a candidate disparity.
 """
@@ -129,13 +138,19 @@ def refine_right_disparity(
     prior = np.where(valid, d_prior, 0.0).astype(np.float32)
     low = int(np.floor(d_prior[valid].min() - prior_cap_px))
     high = int(np.ceil(d_prior[valid].max() + prior_cap_px))
+    # each pixel searches the range of D^r around it, widened by the cap
+    around = np.ones((2 * window_px - 1,) * 2, np.uint8)
+    lowest = cv2.erode(np.where(valid, d_prior, np.inf).astype(np.float32), around) - prior_cap_px
+    highest = (
+        cv2.dilate(np.where(valid, d_prior, -np.inf).astype(np.float32), around) + prior_cap_px
+    )
     best_score = np.full(sensor, -np.inf, np.float32)
     best = prior.copy()
     for d in range(low, high + 1):
         shifted = _shift_columns(edges, d)  # G(y, x + d) on the right grid
         ncc = window_sum(counts * shifted) / np.sqrt(count_energy * window_sum(shifted**2) + 1e-12)
         score = ncc - prior_weight * np.minimum(np.abs(d - prior), prior_cap_px)
-        better = score > best_score
+        better = (score > best_score) & (d >= lowest) & (d <= highest)
         best_score[better] = score[better]
         best[better] = d
     best = cv2.medianBlur(best, MEDIAN_PX)
