@@ -288,6 +288,15 @@ _BOUNDS: tuple[Row, ...] = (
         "diagnostic: upper (voxel input) for 1500 steps instead of 500",
     ),
     Row(
+        "upper-voxel-b10",
+        "upper (voxel input, 10 bins)",
+        "none",
+        "modality_specific",
+        "supervised (ground truth)",
+        "train",
+        "diagnostic: upper (voxel input) with a 10-bin voxel grid instead of 5",
+    ),
+    Row(
         "pretrain",
         "pretrain",
         "none",
@@ -364,12 +373,29 @@ _LONGER_FULL_PRETRAIN = _variant(
     "(30 sequences), cosine lr decay",
 )
 
+_VOXEL_FULL_PRETRAIN = {row.stem: row for row in _FULL_PRETRAIN}
+_TEN_BINS = (
+    _variant(
+        _VOXEL_FULL_PRETRAIN["voxel-gd+sm-star-pf"],
+        "b10",
+        "10 bins",
+        "voxel-gd+sm* (full pretrain) with a 10-bin voxel grid instead of 5",
+    ),
+    _variant(
+        _VOXEL_FULL_PRETRAIN["voxel-star-pf"],
+        "b10",
+        "10 bins",
+        "voxel* (full pretrain) with a 10-bin voxel grid, from voxel-gd+sm* (full pretrain, 10 bins)",
+    ),
+)
+
 ROWS: tuple[Row, ...] = (
     *_CORE,
     *_chains(_CORE, "seed1", "seed 1", "with seed 1"),
     _BASELINE_FULL_PRETRAIN,
     *_FULL_PRETRAIN,
     _LONGER_FULL_PRETRAIN,
+    *_TEN_BINS,
     *_chains(_FULL_PRETRAIN, "seed1", "seed 1", "with seed 1", of="-pf"),
     *_BOUNDS,
 )
