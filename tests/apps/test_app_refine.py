@@ -109,6 +109,14 @@ def test_constant_shift_is_recovered(d, offset, seed):
     assert np.mean(refined[fired] == d) > 0.9
 
 
+def test_uint8_and_float_images_give_the_same_refinement(rng):
+    left, right, d_true = _scene(rng)
+    events = _events_from_edges(right)
+    as_float = refine_right_disparity(d_true + 2, events, np.round(left * 255) / 255)
+    as_uint8 = refine_right_disparity(d_true + 2, events, np.round(left * 255).astype(np.uint8))
+    np.testing.assert_array_equal(as_float, as_uint8)
+
+
 def test_no_events_or_no_valid_prior_return_the_prior():
     empty = Events(x=[], y=[], t=[], p=[], height=4, width=5)
     prior = np.full((4, 5), 1.5, np.float32)
@@ -123,8 +131,10 @@ def test_errors():
     prior, image = np.zeros((4, 5)), np.zeros((4, 5, 3))
     with pytest.raises(ShapeError, match="disparity_right must be on the events' 4x5 grid"):
         refine_right_disparity(np.zeros((4, 6)), ev, image)
-    with pytest.raises(ShapeError, match="left_image must be on the events' 4x5 grid"):
+    with pytest.raises(ShapeError, match="left_image is 5x5 but the events are on a 4x5"):
         refine_right_disparity(prior, ev, np.zeros((5, 5)))
+    with pytest.raises(ShapeError, match=r"left_image must be \(H, W\) or \(H, W, 3\)"):
+        refine_right_disparity(prior, ev, np.zeros((4, 5, 4)))
     with pytest.raises(ValueError, match="window_px must be a positive odd number, got 4"):
         refine_right_disparity(prior, ev, image, window_px=4)
     with pytest.raises(ValueError, match="prior_weight must be >= 0"):

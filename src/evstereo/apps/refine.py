@@ -40,6 +40,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from evstereo.apps.edi import check_image, to_gray
 from evstereo.errors import ShapeError
 from evstereo.events.container import Events
 
@@ -61,8 +62,6 @@ def event_count_image(events: Events) -> np.ndarray:
 
 def gradient_magnitude_image(image: np.ndarray) -> np.ndarray:
     """``(H, W)`` float32 ``|∇ gray|`` of an ``(H, W)`` or ``(H, W, 3)`` image (3x3 Sobel)."""
-    from evstereo.apps.edi import to_gray
-
     gray = np.ascontiguousarray(to_gray(image), dtype=np.float32)
     gx = cv2.Sobel(gray, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(gray, cv2.CV_32F, 0, 1, ksize=3)
@@ -96,7 +95,8 @@ def refine_right_disparity(
         NaN where ``D^r`` is NaN.
 
     Raises:
-        ShapeError: the disparity or the image is not on the events' sensor grid.
+        ShapeError: the disparity or the image is not on the events' sensor grid, or the image
+            is not ``(H, W)`` / ``(H, W, 3)`` real.
         ValueError: an even or non-positive window, a negative weight, a non-positive cap.
 
     Examples:
@@ -113,11 +113,7 @@ def refine_right_disparity(
             f"disparity_right must be on the events' {sensor[0]}x{sensor[1]} grid, got shape "
             f"{d_prior.shape}"
         )
-    if tuple(np.shape(left_image)[:2]) != sensor:
-        raise ShapeError(
-            f"left_image must be on the events' {sensor[0]}x{sensor[1]} grid, got shape "
-            f"{np.shape(left_image)}"
-        )
+    image = check_image(left_image, sensor, "left_image")
     if window_px < 1 or window_px % 2 == 0:
         raise ValueError(f"window_px must be a positive odd number, got {window_px}")
     if not prior_weight >= 0 or not prior_cap_px > 0:
@@ -133,7 +129,7 @@ def refine_right_disparity(
                              borderType=cv2.BORDER_REFLECT)  # fmt: skip
 
     counts = event_count_image(events)
-    edges = gradient_magnitude_image(left_image)
+    edges = gradient_magnitude_image(image)
     count_energy = window_sum(counts * counts)
     prior = np.where(valid, d_prior, 0.0).astype(np.float32)
     low = int(np.floor(d_prior[valid].min() - prior_cap_px))
