@@ -288,6 +288,26 @@ _BOUNDS: tuple[Row, ...] = (
         "diagnostic: upper (voxel input) for 1500 steps instead of 500",
     ),
     Row(
+        "upper-voxel-pf",
+        "upper (voxel input, full pretrain)",
+        "none",
+        "modality_specific",
+        "supervised (ground truth)",
+        "train",
+        "diagnostic: upper (voxel input) fine-tuned from `pretrain (full, longer)`, the "
+        "pre-training of the shipped model",
+    ),
+    Row(
+        "upper-voxel-pf-wide",
+        "upper (voxel input, full pretrain, wide)",
+        "none",
+        "modality_specific",
+        "supervised (ground truth)",
+        "train",
+        "diagnostic: upper (voxel input, full pretrain) with the wider net of "
+        "`pretrain (full, longer, wide)`: does capacity move the event-input bound?",
+    ),
+    Row(
         "upper-voxel-b10",
         "upper (voxel input, 10 bins)",
         "none",
@@ -314,6 +334,16 @@ _BOUNDS: tuple[Row, ...] = (
         "train",
         "extra: pre-training on all 40 synth-pretrain sequences for 3000 steps (twice the "
         "steps of `pretrain`, on its 15-sequence subset)",
+    ),
+    Row(
+        "pretrain-full-wide",
+        "pretrain (full, longer, wide)",
+        "none",
+        "shared",
+        "supervised (ground truth, pretrain set)",
+        "train",
+        "extra: `pretrain (full, longer)` with a wider net (stem 24, widths 32/48/64, features "
+        "48, two residual blocks)",
     ),
     Row(
         "dp-pretrain",
@@ -396,6 +426,7 @@ ROWS: tuple[Row, ...] = (
     *_FULL_PRETRAIN,
     _LONGER_FULL_PRETRAIN,
     *_TEN_BINS,
+    *(_variant(row, "seed1", "seed 1", f"{row.name} with seed 1") for row in _TEN_BINS),
     *_chains(_FULL_PRETRAIN, "seed1", "seed 1", "with seed 1", of="-pf"),
     *_BOUNDS,
 )
