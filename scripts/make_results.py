@@ -18,7 +18,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from evstereo.fileio import write_text_atomic  # noqa: E402
 
-ORDER = ["table1", "sgbm", "recon", "alignment", "rig"]
+ORDER = ["table1", "sgbm", "recon", "alignment", "alignment_tuning", "rig"]
 
 HEADER = """# Results
 

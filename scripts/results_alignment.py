@@ -255,6 +255,8 @@ def write_results(out_dir: Path, result: dict) -> None:
     lines = [
         "<!-- written by scripts/results_alignment.py; do not edit by hand -->",
         "",
+        "## Alignment: EDI with unaligned, predicted and ground-truth-aligned events",
+        "",
         f"Data: {result['dataset']}. {result['metric']}. Run time {result['seconds']} s "
         f"(data generation {result['generation_seconds']} s), measured on the shared 2-core "
         "machine under load.",

@@ -142,6 +142,8 @@ def main(argv=None) -> int:
     lines = [
         "<!-- written by scripts/tune_alignment_refinement.py; do not edit by hand -->",
         "",
+        "## Alignment refinement: its parameters, chosen on a validation set",
+        "",
         f"Validation data: {result['dataset']} (not the benchmark's sequences). Share of the "
         "EDI PSNR gap from unaligned to ground-truth-aligned events (c searched) recovered with "
         f"events aligned by `refine_right_disparity` on model `{args.model}`'s D^r, per "
