@@ -419,6 +419,18 @@ _TEN_BINS = (
     ),
 )
 
+_WIDE = tuple(
+    _variant(
+        row,
+        "wide",
+        "wide",
+        f"{row.name} from `pretrain (full, longer, wide)` (a wider net), from its own wide warm-up"
+        if row.stem.startswith("voxel-star")
+        else f"{row.name} from `pretrain (full, longer, wide)` (a wider net)",
+    )
+    for row in (*(r for r in _FULL_PRETRAIN if r.stem.startswith("voxel")), *_TEN_BINS)
+)
+
 ROWS: tuple[Row, ...] = (
     *_CORE,
     *_chains(_CORE, "seed1", "seed 1", "with seed 1"),
@@ -427,6 +439,7 @@ ROWS: tuple[Row, ...] = (
     _LONGER_FULL_PRETRAIN,
     *_TEN_BINS,
     *(_variant(row, "seed1", "seed 1", f"{row.name} with seed 1") for row in _TEN_BINS),
+    *_WIDE,
     *_chains(_FULL_PRETRAIN, "seed1", "seed 1", "with seed 1", of="-pf"),
     *_BOUNDS,
 )
