@@ -431,6 +431,17 @@ _WIDE = tuple(
     for row in (*(r for r in _FULL_PRETRAIN if r.stem.startswith("voxel")), *_TEN_BINS)
 )
 
+_WIDE_VOXEL_STAR = next(row for row in _WIDE if row.stem == "voxel-star-pf-wide")
+_WIDE_RETUNED = (
+    _variant(_WIDE_VOXEL_STAR, "lr5", "lr 5e-5", f"{_WIDE_VOXEL_STAR.name} with half the lr"),
+    _variant(
+        _WIDE_VOXEL_STAR,
+        "half",
+        "half L_cc, L_itn",
+        f"{_WIDE_VOXEL_STAR.name} with half the weights of L_cc and L_itn",
+    ),
+)
+
 ROWS: tuple[Row, ...] = (
     *_CORE,
     *_chains(_CORE, "seed1", "seed 1", "with seed 1"),
@@ -440,6 +451,7 @@ ROWS: tuple[Row, ...] = (
     *_TEN_BINS,
     *(_variant(row, "seed1", "seed 1", f"{row.name} with seed 1") for row in _TEN_BINS),
     *_WIDE,
+    *_WIDE_RETUNED,
     *_chains(_FULL_PRETRAIN, "seed1", "seed 1", "with seed 1", of="-pf"),
     *_BOUNDS,
 )
