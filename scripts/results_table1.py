@@ -440,6 +440,13 @@ _WIDE_RETUNED = (
         "half L_cc, L_itn",
         f"{_WIDE_VOXEL_STAR.name} with half the weights of L_cc and L_itn",
     ),
+    _variant(_WIDE_VOXEL_STAR, "x2", "500 steps", f"{_WIDE_VOXEL_STAR.name} for 500 steps"),
+    _variant(
+        _WIDE_VOXEL_STAR,
+        "ramp",
+        "500 steps, 300-step ramp",
+        f"{_WIDE_VOXEL_STAR.name} for 500 steps, L_cc and L_itn ramped in over 300",
+    ),
 )
 
 ROWS: tuple[Row, ...] = (

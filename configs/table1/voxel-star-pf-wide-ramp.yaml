@@ -1,0 +1,41 @@
+# Variant with 500 steps and L_cc, L_itn ramped in over 300 of them, the rest as in voxel-star-pf-wide.yaml:
+# Variant fine-tuned from the wider pre-trained net (pretrain-full-wide.yaml), the rest as in voxel-star-pf.yaml:
+# Table 1 recipe row: as voxel-star.yaml, fine-tuned from pretrain-full.yaml's net (all 40
+# pre-training sequences, 3000 steps) instead of pretrain.yaml's. Never reads ground truth.
+#   uv run evstereo train --config configs/table1/voxel-star-pf-wide-ramp.yaml --out runs/table1/voxel-star-pf-wide-ramp
+name: table1-voxel-star-pf-wide-ramp
+mode: self_supervised
+data:
+  train_dir: data/synth-target-train-small
+  val_dir: data/synth-target-test
+  val_max_samples: 16
+  right_input: voxel
+  num_bins: 5
+  window_ms: 50.0
+  crop: [96, 128]
+  batch_size: 4
+  workers: 0
+init_from:
+  path: runs/table1/voxel-gd+sm-star-pf-wide/model.safetensors
+  split_features: false
+loss:
+  weight_gd: 1.0
+  weight_sm: 0.1
+  weight_cc: 0.025
+  weight_itn: 0.005
+  rho: 1.0
+  scales: [1, 2, 4]
+  ramp_start_step: 0
+  ramp_steps: 300
+optimizer:
+  lr: 0.0001
+  grad_clip: 10.0
+steps: 500
+checkpoint_every: 50
+eval_every: 50
+log_every: 10
+seed: 0
+device: cpu
+threads: 1
+tensorboard: false
+progress: false
