@@ -78,6 +78,50 @@ def predicted_disparity(source, left, right_gray, events, t_us, window_ms=50.0):
     raise ValueError(f"--disparity-source must be sgbm or model:<name>, got {source!r}")
 
 
+@dataclasses.dataclass(frozen=True)
+class CoveredFrame:
+    """One left frame whose exposure the right events cover, with what the benchmark reads."""
+
+    events: object  # the sequence's right events (evstereo.events.Events)
+    sharp: np.ndarray  # (H, W, 3) float in [0, 1]
+    blurred: np.ndarray  # (H, W, 3) float32 in [0, 1]
+    d_true: np.ndarray  # (H, W) ground-truth D^r, NaN invalid
+    right_gray: np.ndarray  # the right sensor's gray frame (simulator ground truth)
+    t_us: int  # the frame time
+    t_start: int  # exposure start, us
+    t_end: int  # exposure end, us
+    span: tuple[int, int]  # the span the events were recorded over
+
+
+def covered_frames(data: Path):
+    """The :class:`CoveredFrame` of every ``seq_*.h5`` of an ``evstereo simulate`` folder, in
+    order; frames whose exposure the events do not cover are left out."""
+    import h5py
+
+    from evstereo.events.io.dsec import read_dsec
+
+    for path in sorted(Path(data).glob("seq_*.h5")):
+        events = read_dsec(path)
+        with h5py.File(path, "r") as f:
+            frame_t = f["frame_t_us"][:]
+            t_start, t_end = f["left/exposure_start_us"][:], f["left/exposure_end_us"][:]
+            last_t = int(f["right/subframe_t_us"][-1])
+            for k in range(len(frame_t)):
+                if t_start[k] < 0 or t_end[k] > last_t:
+                    continue
+                yield CoveredFrame(
+                    events=events,
+                    sharp=f["left/sharp"][k] / 255.0,
+                    blurred=(f["left/blurred"][k] / 255.0).astype(np.float32),
+                    d_true=f["disparity/right"][k],
+                    right_gray=f["right/gray"][k],
+                    t_us=int(frame_t[k]),
+                    t_start=int(t_start[k]),
+                    t_end=int(t_end[k]),
+                    span=(0, last_t),
+                )
+
+
 def metrics(sharp, image):
     from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
@@ -103,8 +147,6 @@ def main(argv=None) -> int:
     )
     args = parser.parse_args(argv)
 
-    import h5py
-
     from evstereo.apps import (
         align_events,
         consistent_right_disparity,
@@ -112,7 +154,6 @@ def main(argv=None) -> int:
         refine_right_disparity,
     )
     from evstereo.config import load_config
-    from evstereo.events.io.dsec import read_dsec
     from evstereo.sim.dataset import SimConfig, generate_dataset
 
     config = dataclasses.replace(load_config(SimConfig, CONFIG), **OVERRIDES)
@@ -133,55 +174,38 @@ def main(argv=None) -> int:
         kept_fraction: list[float] = []
         label = None
         example = None
-        for path in sorted(data.glob("seq_*.h5")):
-            events = read_dsec(path)
-            with h5py.File(path, "r") as f:
-                frame_t = f["frame_t_us"][:]
-                t_start, t_end = f["left/exposure_start_us"][:], f["left/exposure_end_us"][:]
-                last_t = int(f["right/subframe_t_us"][-1])
-                for k in range(len(frame_t)):
-                    if t_start[k] < 0 or t_end[k] > last_t:
-                        continue  # the events do not cover this exposure
-                    sharp = f["left/sharp"][k] / 255.0
-                    blurred = (f["left/blurred"][k] / 255.0).astype(np.float32)
-                    d_true = f["disparity/right"][k]
-                    d_pred, d_pred_left, label = predicted_disparity(
-                        args.disparity_source, blurred, f["right/gray"][k], events, int(frame_t[k])
-                    )
-                    valid = np.isfinite(d_true)
-                    disparity_errors.append(np.abs(d_pred[valid] - d_true[valid]))
-                    span = (0, last_t)
-                    variants = {
-                        "unaligned": events,
-                        "predicted": align_events(events, d_pred),
-                        "ground_truth": align_events(events, d_true),
-                    }
-                    exposure = events.window(int(t_start[k]), int(t_end[k]))
-                    refined = refine_right_disparity(d_pred, exposure, blurred)
-                    variants["predicted_refined"] = align_events(events, refined)
-                    if d_pred_left is not None:
-                        checked = consistent_right_disparity(
-                            d_pred, d_pred_left, threshold_px=LR_CHECK_PX
-                        )
-                        variants["predicted_lr_checked"] = align_events(events, checked)
-                        kept_fraction.append(float(np.isfinite(checked).mean()))
-                        variants["predicted_refined_lr_checked"] = align_events(
-                            events,
-                            consistent_right_disparity(
-                                refined, d_pred_left, threshold_px=LR_CHECK_PX
-                            ),
-                        )
-                    psnr, ssim = metrics(sharp, blurred)
-                    scores.setdefault(("blurred_input", "-"), []).append((psnr, ssim, np.nan))
-                    for name, ev in variants.items():
-                        for mode, c in (("searched", None), ("threshold", THRESHOLD)):
-                            out, c_used = deblur(
-                                blurred, ev, int(t_start[k]), int(t_end[k]), c=c, span_us=span
-                            )
-                            psnr, ssim = metrics(sharp, out[0])
-                            scores.setdefault((name, mode), []).append((psnr, ssim, c_used))
-                    if example is None:
-                        example = (sharp, blurred, variants, int(t_start[k]), int(t_end[k]), span)
+        for fr in covered_frames(data):
+            events, blurred, d_true = fr.events, fr.blurred, fr.d_true
+            d_pred, d_pred_left, label = predicted_disparity(
+                args.disparity_source, blurred, fr.right_gray, events, fr.t_us
+            )
+            valid = np.isfinite(d_true)
+            disparity_errors.append(np.abs(d_pred[valid] - d_true[valid]))
+            variants = {
+                "unaligned": events,
+                "predicted": align_events(events, d_pred),
+                "ground_truth": align_events(events, d_true),
+            }
+            exposure = events.window(fr.t_start, fr.t_end)
+            refined = refine_right_disparity(d_pred, exposure, blurred)
+            variants["predicted_refined"] = align_events(events, refined)
+            if d_pred_left is not None:
+                checked = consistent_right_disparity(d_pred, d_pred_left, threshold_px=LR_CHECK_PX)
+                variants["predicted_lr_checked"] = align_events(events, checked)
+                kept_fraction.append(float(np.isfinite(checked).mean()))
+                variants["predicted_refined_lr_checked"] = align_events(
+                    events,
+                    consistent_right_disparity(refined, d_pred_left, threshold_px=LR_CHECK_PX),
+                )
+            psnr, ssim = metrics(fr.sharp, blurred)
+            scores.setdefault(("blurred_input", "-"), []).append((psnr, ssim, np.nan))
+            for name, ev in variants.items():
+                for mode, c in (("searched", None), ("threshold", THRESHOLD)):
+                    out, c_used = deblur(blurred, ev, fr.t_start, fr.t_end, c=c, span_us=fr.span)
+                    psnr, ssim = metrics(fr.sharp, out[0])
+                    scores.setdefault((name, mode), []).append((psnr, ssim, c_used))
+            if example is None:
+                example = (fr.sharp, blurred, variants, fr.t_start, fr.t_end, fr.span)
         seconds = time.time() - start
     rows = []
     for (name, mode), values in scores.items():

@@ -42,7 +42,6 @@ def main(argv=None) -> int:
     parser.add_argument("--out-dir", type=Path, default=ROOT / "docs" / "results")
     args = parser.parse_args(argv)
 
-    import h5py
     from tqdm import tqdm
 
     from evstereo.apps import (
@@ -52,7 +51,6 @@ def main(argv=None) -> int:
         refine_right_disparity,
     )
     from evstereo.config import load_config
-    from evstereo.events.io.dsec import read_dsec
     from evstereo.sim.dataset import SimConfig, generate_dataset
 
     start = time.time()
@@ -62,24 +60,12 @@ def main(argv=None) -> int:
         data = Path(tmp) / "data"
         generate_dataset(config, data, sequences=args.sequences, seed=args.seed)
         frames = []
-        for path in sorted(data.glob("seq_*.h5")):
-            events = read_dsec(path)
-            with h5py.File(path, "r") as f:
-                last_t = int(f["right/subframe_t_us"][-1])
-                for k in range(len(f["frame_t_us"])):
-                    t_s, t_e = (
-                        int(f["left/exposure_start_us"][k]),
-                        int(f["left/exposure_end_us"][k]),
-                    )
-                    if t_s < 0 or t_e > last_t:
-                        continue
-                    blurred = (f["left/blurred"][k] / 255.0).astype(np.float32)
-                    d_pred, d_left, _ = bench.predicted_disparity(
-                        f"model:{args.model}", blurred, None, events, int(f["frame_t_us"][k])
-                    )
-                    frames.append((events, blurred, f["left/sharp"][k] / 255.0,
-                                   f["disparity/right"][k], d_pred, d_left, t_s, t_e,
-                                   (0, last_t)))  # fmt: skip
+        for fr in bench.covered_frames(data):
+            d_pred, d_left, _ = bench.predicted_disparity(
+                f"model:{args.model}", fr.blurred, None, fr.events, fr.t_us
+            )
+            frames.append((fr.events, fr.blurred, fr.sharp, fr.d_true, d_pred, d_left,
+                           fr.t_start, fr.t_end, fr.span))  # fmt: skip
         cells = [(w, lam) for w in WINDOWS for lam in PRIOR_WEIGHTS]
         for events, blurred, sharp, d_true, d_pred, _, t_s, t_e, span in tqdm(frames, "frames"):
             exposure = events.window(t_s, t_e)

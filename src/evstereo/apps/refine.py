@@ -43,6 +43,7 @@ import numpy as np
 from evstereo.apps.edi import check_image, to_gray
 from evstereo.errors import ShapeError
 from evstereo.events.container import Events
+from evstereo.events.representations import to_count_image
 
 DEFAULT_WINDOW_PX = 21
 DEFAULT_PRIOR_WEIGHT = 0.005
@@ -54,10 +55,8 @@ benchmark's own sequences: ``scripts/tune_alignment_refinement.py``,
 
 
 def event_count_image(events: Events) -> np.ndarray:
-    """``(H, W)`` float32 number of events per pixel."""
-    flat = events.y.astype(np.int64) * events.width + events.x.astype(np.int64)
-    counts = np.bincount(flat, minlength=events.height * events.width)
-    return counts.reshape(events.height, events.width).astype(np.float32)
+    """``(H, W)`` float32 number of events per pixel, both polarities."""
+    return to_count_image(events).sum(axis=0)
 
 
 def gradient_magnitude_image(image: np.ndarray) -> np.ndarray:

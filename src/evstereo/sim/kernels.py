@@ -3,7 +3,7 @@
 One frame interval is one pass over the pixels that lists the crossing ones, one pass over
 those that emits their events into preallocated buffers, then one counting sort of the
 interval's events by time offset straight into the output. :func:`run_frames` drives the three
-over a run of frames in one call (per-frame Python calls cost up to a quarter of the time),
+over a run of frames in one call (per-frame Python calls cost a noticeable share of the time),
 and stops with a status whenever a buffer is too small, to be called again once the caller
 grew it. The arithmetic is the numpy reference path's, operation for operation in float32
 (fastmath off, so no reassociation and no fused multiply-adds), so the two backends give the
