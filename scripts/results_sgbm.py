@@ -3,10 +3,11 @@ docs/results/sgbm.md.
 
     uv run python scripts/results_sgbm.py --data data/synth-target-test
 
-It runs `evstereo eval stereo --model sgbm` once per right input (the voxel grid's signed sum,
-the filter reconstruction, and the right sensor's gray frame, an upper-bound-style input that
-no event camera gives) and collects the JSON files. Every number in the written files comes
-from those runs.
+It runs `evstereo eval stereo --model sgbm` once per right input (the voxel grid's signed sum;
+the filter, FireNet and E2VID reconstructions, the issue's anchor being SGBM on the
+reconstruction the stereo rows use; FireNet after five earlier windows; and the right sensor's
+gray frame, an upper-bound-style input that no event camera gives) and collects the JSON
+files. Every number in the written files comes from those runs.
 """
 
 from __future__ import annotations
@@ -27,15 +28,27 @@ sys.path.insert(0, str(ROOT / "src"))
 from evstereo.fileio import write_text_atomic  # noqa: E402
 
 RIGHT_INPUTS = {
-    "voxel": "the voxel grid's signed sum (no reconstruction)",
-    "recon:filter": "the non-learned high-pass filter reconstruction",
-    "gray": "the right sensor's gray frame (simulator ground truth: an upper-bound-style input)",
+    ("voxel", 0): "the voxel grid's signed sum (no reconstruction)",
+    ("recon:filter", 0): "the non-learned high-pass filter reconstruction",
+    ("recon:firenet", 0): "the shipped FireNet reconstruction, one window from a fresh state",
+    ("recon:e2vid", 0): "the shipped E2VID reconstruction, one window from a fresh state",
+    ("recon:firenet", 5): "the shipped FireNet reconstruction after 5 earlier windows",
+    ("gray", 0): "the right sensor's gray frame (simulator ground truth: an upper-bound-style "
+    "input)",
 }
 
 
-def run_eval(data: str, right: str, out: Path, limit: int | None) -> dict:
+def label(right: str, history: int) -> str:
+    """The right input's label, as `evstereo eval stereo` reports it."""
+    return f"{right}+{history} windows" if history else right
+
+
+def run_eval(data: str, right: str, history: int, out: Path, limit: int | None) -> dict:
     command = ["evstereo", "eval", "stereo", "--model", "sgbm", "--data", data]
-    command += ["--right", right, "--json", str(out)]
+    command += ["--right", right]
+    if history:
+        command += ["--recon-history", str(history)]
+    command += ["--json", str(out)]
     if limit is not None:
         command += ["--limit", str(limit)]
     subprocess.run(
@@ -45,9 +58,8 @@ def run_eval(data: str, right: str, out: Path, limit: int | None) -> dict:
         env={**os.environ, "EVSTEREO_NO_PROGRESS": "1"},
     )
     result = json.loads(out.read_text(encoding="utf-8"))
-    result["command"] = shlex.join(command).replace(
-        str(out), f"sgbm-{right.replace(':', '-')}.json"
-    )
+    result["command"] = shlex.join(command).replace(str(out), out.name)
+    result["right"], result["recon_history"] = right, history
     return result
 
 
@@ -66,7 +78,8 @@ def fragment(rows: list[dict], data: str) -> str:
     ]
     for row in rows:
         lines.append(
-            f"| {row['right_input']} ({RIGHT_INPUTS[row['right_input']]}) | {row['n_frames']} "
+            f"| {row['right_input']} ({RIGHT_INPUTS[row['right'], row['recon_history']]}) "
+            f"| {row['n_frames']} "
             f"| {row['epe']:.3f} | {100 * row['bad1']:.2f} | {100 * row['bad3']:.2f} "
             f"| {100 * row['bad5']:.2f} | {100 * row['sgbm']['invalid_fraction']:.1f} "
             f"| `{row['command']}` |"
@@ -82,10 +95,11 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for right in RIGHT_INPUTS:
-            out = Path(tmp) / f"sgbm-{right.replace(':', '-')}.json"
-            rows.append(run_eval(args.data, right, out, args.limit))
-            print(f"{right}: EPE {rows[-1]['epe']:.3f} px, bad3 {rows[-1]['bad3']:.4f}")
+        for right, history in RIGHT_INPUTS:
+            name = label(right, history).replace(":", "-").replace("+", "-").replace(" ", "-")
+            out = Path(tmp) / f"sgbm-{name}.json"
+            rows.append(run_eval(args.data, right, history, out, args.limit))
+            print(f"{rows[-1]['right_input']}: EPE {rows[-1]['epe']:.3f} px")
     summary = {
         "dataset": args.data,
         "script": "uv run python scripts/results_sgbm.py " + shlex.join(argv or sys.argv[1:]),
@@ -94,9 +108,10 @@ def main(argv: list[str] | None = None) -> int:
             {
                 "name": "sgbm",
                 "right_input": row["right_input"],
-                "recon": row["right_input"].split(":", 1)[1]
-                if row["right_input"].startswith("recon:")
+                "recon": row["right"].split(":", 1)[1]
+                if row["right"].startswith("recon:")
                 else "none",
+                "recon_history": row["recon_history"],
                 "network": "sgbm",
                 **{k: row[k] for k in ("epe", "bad1", "bad3", "bad5", "d1", "n_valid", "n_frames")},
                 "command": row["command"],

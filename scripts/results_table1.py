@@ -403,6 +403,24 @@ _LONGER_FULL_PRETRAIN = _variant(
     "(30 sequences), cosine lr decay",
 )
 
+_HISTORY_LABEL = "5-window history"
+_HISTORY_WHAT = (
+    "with the FireNet reconstruction run recurrently over the 5 windows of 50 ms before each "
+    "frame's own (`data.recon_history: 5`) instead of from a fresh state on one window"
+)
+_HISTORY = (
+    _variant(
+        _BASELINE_FULL_PRETRAIN,
+        "h5",
+        _HISTORY_LABEL,
+        f"{_BASELINE_FULL_PRETRAIN.name} {_HISTORY_WHAT}",
+    ),
+    *_chains(_FULL_PRETRAIN, "h5", _HISTORY_LABEL, _HISTORY_WHAT, of="-pf")[:2],
+)
+_HISTORY_SEED1 = tuple(
+    _variant(row, "seed1", "seed 1", f"{row.name} with seed 1") for row in _HISTORY[1:]
+)
+
 _VOXEL_FULL_PRETRAIN = {row.stem: row for row in _FULL_PRETRAIN}
 _TEN_BINS = (
     _variant(
@@ -460,6 +478,8 @@ ROWS: tuple[Row, ...] = (
     *_WIDE,
     *_WIDE_RETUNED,
     *_chains(_FULL_PRETRAIN, "seed1", "seed 1", "with seed 1", of="-pf"),
+    *_HISTORY,
+    *_HISTORY_SEED1,
     *_BOUNDS,
 )
 """Every row, in the table's order; the seed-1 and full-pretrain rows derive from their bases."""
@@ -627,6 +647,7 @@ def evaluate_row(
             right="recon",
             recon=str(spec["recon"]),
             recon_pretrained=True,
+            recon_history=int(spec.get("recon_history", 0)),
         )
         pipe = StereoPipeline(net, inputs, card=card, source=str(run_dir))
     else:
@@ -763,7 +784,11 @@ def fmt(x: float | None, digits: int = 3, percent: bool = False) -> str:
 
 
 def fragment(
-    rows: list[dict[str, Any]], data: str, sgbm: dict | None, images: list[str], script_command: str
+    rows: list[dict[str, Any]],
+    data: str,
+    sgbm: list[dict[str, Any]],
+    images: list[str],
+    script_command: str,
 ) -> str:
     lines = [
         "## Table 1 at the CPU scale",
@@ -847,13 +872,19 @@ def fragment(
                     f"{diag['range']['gt_std']:.2f}."
                 )
             lines.append(f"- **{r['name']}**: {about}.{extra} Command: `{r['command']}`")
-    if sgbm is not None:
+    if sgbm:
         lines += [
             "",
-            "SGBM anchor (from `docs/results/sgbm.json`, voxel signed sum as the right image): "
-            f"EPE {fmt(sgbm['epe'])}, >1 {fmt(sgbm['bad1'], percent=True)} %, "
-            f">3 {fmt(sgbm['bad3'], percent=True)} %, >5 {fmt(sgbm['bad5'], percent=True)} %.",
+            "SGBM anchors (from `docs/results/sgbm.json`, left luminance against the right "
+            "image named; the issue's anchor is SGBM on the reconstruction a row uses):",
+            "",
         ]
+        lines += [
+            f"- {anchor_name(a)}: EPE {fmt(a['epe'])}, >1 {fmt(a['bad1'], percent=True)} %, "
+            f">3 {fmt(a['bad3'], percent=True)} %, >5 {fmt(a['bad5'], percent=True)} %."
+            for a in sgbm
+        ]
+    lines += goals_block(rows, sgbm)
     lines += [
         "",
         "### The paper's Table 1 (reference only, not measured here)",
@@ -868,6 +899,87 @@ def fragment(
         lines += ["", "### Convergence curves", ""]
         lines += [f"![{Path(p).stem}](../../{p})" for p in images]
     return "\n".join(lines) + "\n"
+
+
+def sgbm_anchors() -> list[dict[str, Any]]:
+    """The SGBM rows of docs/results/sgbm.json with an event input (not the gray frame)."""
+    if not SGBM_JSON.is_file():
+        return []
+    rows = json.loads(SGBM_JSON.read_text(encoding="utf-8")).get("rows", [])
+    return [r for r in rows if r.get("name") == "sgbm" and r.get("right_input") != "gray"]
+
+
+def anchor_name(anchor: dict[str, Any]) -> str:
+    """``sgbm`` for the voxel signed sum, else ``sgbm (<right input>)``."""
+    right = str(anchor["right_input"])
+    return "sgbm" if right == "voxel" else f"sgbm ({right})"
+
+
+def anchor_row(anchor: dict[str, Any]) -> dict[str, Any]:
+    """A table1.json row for one SGBM anchor."""
+    return {
+        "name": anchor_name(anchor),
+        "recon": anchor.get("recon", "none"),
+        "network": "sgbm",
+        "features": "none",
+        "losses": "none (not learned)",
+        **{k: anchor[k] for k in ("epe", "bad1", "bad3", "bad5", "command")},
+        "seed": None,
+        "train_minutes": None,
+        "status": "ok",
+        "details": {
+            "about": f"OpenCV SGBM, right input {anchor['right_input']}",
+            "source": "docs/results/sgbm.json",
+            "right_input": anchor["right_input"],
+        },
+    }
+
+
+GOAL_ROWS = ("all*", "all* (E2VID)", "all* (DeepPruner)", "voxel*")
+"""The all-losses-with-* rows the goals are read on: every front end's headline chain."""
+
+
+def goals_block(rows: list[dict[str, Any]], sgbm: list[dict[str, Any]]) -> list[str]:
+    """The issue's two goals, read on every all-losses ``*`` row with a figure: EPE within
+    1.3x ``upper``, and at most half the SGBM anchor on the same right input (the voxel
+    signed sum for voxel rows, the row's reconstruction otherwise)."""
+    by_name = {r["name"]: r for r in rows}
+    upper = by_name.get("upper", {}).get("epe")
+    anchors = {str(a["right_input"]): a["epe"] for a in sgbm}
+    candidates = [
+        r
+        for r in rows
+        if r["epe"] is not None
+        and r["network"] != "sgbm"
+        and r["features"] == "modality_specific"
+        and r["losses"] == "gd+sm+cc+itn"
+        and any(r["name"] == g or r["name"].startswith(g + " (") for g in GOAL_ROWS)
+    ]
+    if upper is None or not candidates:
+        return []
+    lines = [
+        "",
+        "### The issue's goals, as measured",
+        "",
+        f"Goal 1: EPE at most 1.3 x `upper` = {fmt(1.3 * upper)}. Goal 2: EPE at most half "
+        "of SGBM on the same right input (the voxel signed sum for voxel rows, the row's "
+        "reconstruction for the others; `—` where that anchor was not run). Every "
+        "all-losses `*` row:",
+        "",
+        "| row | right input | EPE | / upper | goal 1 | SGBM anchor | half of it | goal 2 |",
+        "|---|---|---:|---:|---|---:|---:|---|",
+    ]
+    for r in sorted(candidates, key=lambda r: r["epe"]):
+        right = str(r["details"].get("right_input", ""))
+        anchor = anchors.get(right)
+        goal2 = "—" if anchor is None else ("met" if r["epe"] <= 0.5 * anchor else "not met")
+        lines.append(
+            f"| {r['name']} | {right} | {fmt(r['epe'])} | {r['epe'] / upper:.2f} | "
+            f"{'met' if r['epe'] <= 1.3 * upper else 'not met'} | "
+            f"{fmt(anchor) if anchor is not None else '—'} | "
+            f"{fmt(0.5 * anchor) if anchor is not None else '—'} | {goal2} |"
+        )
+    return lines
 
 
 def diag_epe(r: dict[str, Any]) -> str:
@@ -1031,36 +1143,10 @@ def main(argv: list[str] | None = None) -> int:
                 "details": details,
             }
         )
-    sgbm = None
-    if SGBM_JSON.is_file():
-        for r in json.loads(SGBM_JSON.read_text(encoding="utf-8")).get("rows", []):
-            if r.get("name") == "sgbm" and r.get("right_input") == "voxel":
-                sgbm = r
-    if sgbm is not None:
-        rows.append(
-            {
-                "name": "sgbm",
-                "recon": "none",
-                "network": "sgbm",
-                "features": "none",
-                "losses": "none (not learned)",
-                "epe": sgbm["epe"],
-                "bad1": sgbm["bad1"],
-                "bad3": sgbm["bad3"],
-                "bad5": sgbm["bad5"],
-                "command": sgbm["command"],
-                "seed": None,
-                "train_minutes": None,
-                "status": "ok",
-                "details": {
-                    "about": "OpenCV SGBM on the voxel grid's signed sum",
-                    "source": "docs/results/sgbm.json",
-                    "right_input": "voxel",
-                },
-            }
-        )
+    sgbm = sgbm_anchors()
+    rows += [anchor_row(anchor) for anchor in sgbm]
     images = plot_curves(entries, runs)
-    table_rows = [r for r in rows if r["name"] != "sgbm"]
+    table_rows = [r for r in rows if r["network"] != "sgbm"]
     payload = {
         "dataset": args.data,
         "script": script_command,

@@ -66,6 +66,8 @@ class ModelInputs:
         recon: reconstructor name when ``right == "recon"``.
         recon_pretrained: load the shipped reconstruction weights (false: random weights).
         recon_weights: a ``.safetensors`` file of reconstruction weights, or None.
+        recon_history: earlier windows (each ``window_ms`` long) the reconstructor steps
+            through before the frame's own window; 0: one window from a fresh state.
     """
 
     left_channels: int = 1
@@ -75,13 +77,14 @@ class ModelInputs:
     recon: str | None = None
     recon_pretrained: bool = True
     recon_weights: str | None = None
+    recon_history: int = 0
 
     @classmethod
     def from_card(cls, card: Mapping[str, Any], where: str = "model card") -> ModelInputs:
         """Read the inputs from a card: its architecture's modalities, and its ``data``
         mapping (the run's data config: ``right_input``, ``num_bins``, ``window_ms``,
-        ``recon``, ``recon_pretrained``, ``recon_weights``), or an ``inputs`` mapping with the
-        same keys, which wins.
+        ``recon``, ``recon_pretrained``, ``recon_weights``, ``recon_history``), or an ``inputs``
+        mapping with the same keys, which wins.
 
         Raises:
             WeightsError: the card's inputs contradict its architecture.
@@ -107,6 +110,11 @@ class ModelInputs:
                 f"{right.get('channels')} channels"
             )
         weights = fields.get("recon_weights")
+        history = int(fields.get("recon_history", 0) or 0)
+        if history < 0 or (history and kind != "recon"):
+            raise WeightsError(
+                f"{where}: recon_history {history} needs a 'recon' right input and must be >= 0"
+            )
         return cls(
             left_channels=int(left.get("channels", 1)),
             right=kind,  # type: ignore[arg-type]
@@ -115,11 +123,16 @@ class ModelInputs:
             recon=str(fields.get("recon", "firenet")) if kind == "recon" else None,
             recon_pretrained=bool(fields.get("recon_pretrained", True)),
             recon_weights=None if weights is None else str(weights),
+            recon_history=history,
         )
 
     def describe(self) -> str:
-        """A short label of the right input: ``gray``, ``voxel`` or ``recon:<name>``."""
-        return f"recon:{self.recon}" if self.right == "recon" else self.right
+        """A short label of the right input: ``gray``, ``voxel``, ``recon:<name>`` or, with
+        history, ``recon:<name>+<K> windows``."""
+        if self.right != "recon":
+            return self.right
+        history = f"+{self.recon_history} windows" if self.recon_history else ""
+        return f"recon:{self.recon}{history}"
 
 
 def resolve_weights(name_or_path: str | Path) -> Path:
@@ -262,20 +275,28 @@ class StereoPipeline:
 
     # -- the front end ---------------------------------------------------------------------------
     def right_from_voxel(
-        self, voxel: torch.Tensor, *, window_us: float | None = None
+        self,
+        voxel: torch.Tensor,
+        *,
+        window_us: float | None = None,
+        history: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """The net's right input from voxel grids.
 
         Args:
             voxel: ``(N, B, H, W)`` float32 normalised voxel grids.
             window_us: their window length (for the filter reconstructor).
+            history: ``(N, K, B, H, W)`` the ``inputs.recon_history`` windows before each
+                voxel's, oldest first (required when the model was trained with history).
 
         Returns:
             ``(N, C_r, H, W)`` on the pipeline's device: the voxel itself, or the
-            reconstructed ``(N, 1, H, W)`` image (from a fresh state, as in training).
+            reconstructed ``(N, 1, H, W)`` image (from a fresh state after the history
+            windows, as in training).
 
         Raises:
-            ConfigError: the model takes the right gray frame, not events.
+            ConfigError: the model takes the right gray frame, not events, or the history
+                windows are missing or of another count.
         """
         if self.inputs.right == "gray":
             raise ConfigError(
@@ -291,10 +312,17 @@ class StereoPipeline:
             return voxel
         assert self.reconstructor is not None
         duration = float(window_us if window_us is not None else self.inputs.window_ms * 1e3)
-        self.reconstructor.reset()
-        with torch.no_grad():
-            image = self.reconstructor.step(voxel, duration_us=duration)
-        self.reconstructor.reset()
+        k = self.inputs.recon_history
+        if k and (history is None or history.ndim != 5 or history.shape[1] != k):
+            got = "none" if history is None else f"shape {tuple(history.shape)}"
+            raise ConfigError(
+                f"this model reconstructs after {k} earlier event windows: give them as "
+                f"history (N, {k}, B, H, W), got {got} (for a data set: history_windows={k})"
+            )
+        windows = voxel[:, None]
+        if k:
+            windows = torch.cat([history.to(self.device, torch.float32), windows], dim=1)
+        image = self.reconstructor.run_windows(windows, duration_us=duration)
         return image.to(self.device, torch.float32)
 
     def voxel_of(
@@ -305,6 +333,27 @@ class StereoPipeline:
 
         Raises:
             EmptyWindowError: no event in the window.
+        """
+        windows, window_us = self.windows_of(
+            events, t_end_us=t_end_us, window_ms=window_ms, history=0
+        )
+        return windows[-1], window_us
+
+    def windows_of(
+        self,
+        events: Events,
+        *,
+        t_end_us: int | None = None,
+        window_ms: float | None = None,
+        history: int | None = None,
+    ) -> tuple[torch.Tensor, float]:
+        """The ``(K + 1, B, H, W)`` float32 voxel grids of the window ``[t_end - window,
+        t_end)`` and of the ``K`` windows of the same length before it (oldest first; empty
+        ones are zeros), with the window length in microseconds. ``K`` is ``history``,
+        by default the model's ``inputs.recon_history``.
+
+        Raises:
+            EmptyWindowError: no event in the last window.
         """
         from evstereo.events import to_voxel_grid
 
@@ -325,19 +374,28 @@ class StereoPipeline:
                 f"[{int(events.t[0]) if len(events) else 0}, "
                 f"{int(events.t[-1]) if len(events) else 0}] us (set --t-end-us / --window-ms)"
             )
-        voxel = to_voxel_grid(
-            window,
-            self.inputs.num_bins,
-            normalize=True,
-            t_start_us=t_end - window_us,
-            t_end_us=t_end,
-        )
-        return torch.from_numpy(np.ascontiguousarray(voxel, np.float32)), float(window_us)
+        count = self.inputs.recon_history if history is None else int(history)
+        starts = [t_end - (j + 1) * window_us for j in range(count, -1, -1)]
+        voxels = [
+            to_voxel_grid(
+                events.window(a, a + window_us),
+                self.inputs.num_bins,
+                normalize=True,
+                t_start_us=a,
+                t_end_us=a + window_us,
+                allow_empty=True,
+            )
+            for a in starts
+        ]
+        stacked = np.ascontiguousarray(np.stack(voxels), np.float32)
+        return torch.from_numpy(stacked), float(window_us)
 
     # -- prediction ------------------------------------------------------------------------------
     def prepare_batch(self, batch: Mapping[str, Any]) -> tuple[torch.Tensor, torch.Tensor]:
         """The net's ``(left, right)`` inputs from a collated :class:`SyntheticStereo` batch
-        (``left`` ``(N, 3, H, W)`` RGB and ``right_voxel`` or ``right_gray``)."""
+        (``left`` ``(N, 3, H, W)`` RGB and ``right_voxel`` or ``right_gray``, with
+        ``right_voxel_history`` for a model trained with ``recon_history``)."""
+        from evstereo.data.synthetic import HISTORY_KEY
         from evstereo.train.data import to_gray
 
         left = batch["left"].to(self.device, torch.float32)
@@ -347,7 +405,7 @@ class StereoPipeline:
             if "right_gray" not in batch:
                 raise ConfigError("this model takes the right gray frame; the batch has none")
             return left, batch["right_gray"].to(self.device, torch.float32)
-        return left, self.right_from_voxel(batch["right_voxel"])
+        return left, self.right_from_voxel(batch["right_voxel"], history=batch.get(HISTORY_KEY))
 
     def predict_batch(
         self, left: torch.Tensor, right: torch.Tensor
@@ -418,8 +476,12 @@ class StereoPipeline:
                     f"{events.height}x{events.width}; rectify the pair to one size first "
                     "(`evstereo rectify`)"
                 )
-            voxel, window_us = self.voxel_of(events, t_end_us=t_end_us, window_ms=window_ms)
-            right_t = self.right_from_voxel(voxel[None], window_us=window_us)
+            windows, window_us = self.windows_of(events, t_end_us=t_end_us, window_ms=window_ms)
+            right_t = self.right_from_voxel(
+                windows[-1][None],
+                window_us=window_us,
+                history=windows[None, :-1] if self.inputs.recon_history else None,
+            )
         d_left, d_right = self.predict_batch(left_t, right_t)
         return (
             d_left[0, 0].cpu().numpy().astype(np.float32),

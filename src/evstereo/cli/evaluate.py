@@ -29,6 +29,14 @@ def eval_stereo(
             "reconstruction, else voxel).",
         ),
     ] = None,
+    recon_history: Annotated[
+        int,
+        typer.Option(
+            "--recon-history",
+            help="SGBM with --right recon:<name>: earlier event windows the reconstructor "
+            "steps through before each frame's own (a model's is in its card).",
+        ),
+    ] = 0,
     max_disp: Annotated[
         float | None,
         typer.Option("--max-disp", help="Leave out ground truth >= this; SGBM's search range."),
@@ -51,6 +59,7 @@ def eval_stereo(
         max_disp=max_disp,
         limit=limit,
         right=right,
+        recon_history=recon_history,
         batch_size=batch_size,
         device=device,
     )

@@ -18,6 +18,10 @@ sequence           str                  sequence name (``seq_00000``)
 frame_index        int                  frame index inside the sequence
 =================  ===================  =========================================================
 
+With ``history_windows=K > 0`` a sample also holds ``right_voxel_history`` ``(K, B, H, W)``
+float32: the voxel grids of the ``K`` windows of the same length just before the frame's own,
+oldest first, which a recurrent reconstructor steps through to warm its state up.
+
 With ``with_ground_truth=False`` the ground-truth keys are absent, so self-supervised code
 cannot read them by mistake.
 """
@@ -37,6 +41,8 @@ from evstereo.errors import FormatError
 
 FORMAT_NAME = "evstereo-synthetic-stereo"
 GROUND_TRUTH_KEYS = ("disparity_left", "disparity_right", "right_gray")
+HISTORY_KEY = "right_voxel_history"
+"""The sample key of the voxel grids before the frame's own window (``history_windows``)."""
 
 
 class SyntheticStereo(Dataset):
@@ -48,6 +54,10 @@ class SyntheticStereo(Dataset):
         num_bins: voxel grid bins ``B``.
         window_ms: length of the event window before each left frame, milliseconds.
         normalize_voxel: normalise the voxel grid's non-zero cells (mean 0, std 1).
+        history_windows: ``K``, the number of earlier windows (each ``window_ms`` long, just
+            before the frame's own window) whose voxel grids go under
+            ``right_voxel_history``; 0 (the default) leaves the key out. Windows before the
+            first simulated time are empty (zero voxels), as a stream's start is.
         sequences: indices (into ``index.json``'s list) of the sequences to use; all by default.
         frames: frame indices to use in every sequence (negative counts from the end); all by
             default. Frames whose window starts before the first simulated time are skipped.
@@ -69,6 +79,7 @@ class SyntheticStereo(Dataset):
         num_bins: int = 5,
         window_ms: float = 50.0,
         normalize_voxel: bool = True,
+        history_windows: int = 0,
         sequences: Sequence[int] | None = None,
         frames: Sequence[int] | None = None,
     ) -> None:
@@ -77,6 +88,9 @@ class SyntheticStereo(Dataset):
         self.num_bins = int(num_bins)
         self.window_us = round(float(window_ms) * 1e3)
         self.normalize_voxel = bool(normalize_voxel)
+        self.history_windows = int(history_windows)
+        if self.history_windows < 0:
+            raise ValueError(f"history_windows must be >= 0, got {history_windows}")
         if self.num_bins < 1:
             raise ValueError(f"num_bins must be >= 1, got {num_bins}")
         if self.window_us <= 0:
@@ -120,7 +134,7 @@ class SyntheticStereo(Dataset):
                     "left": _rgb(f["left/sharp"][k]),
                     "left_blurred": _rgb(f["left/blurred"][k]),
                 }
-                events = DsecEventsFile(f).read(t0, t_us)
+                events = DsecEventsFile(f).read(t0 - self.history_windows * self.window_us, t_us)
                 if self.with_ground_truth:
                     sample["disparity_left"] = _plane(f["disparity/left"][k])
                     sample["disparity_right"] = _plane(f["disparity/right"][k])
@@ -129,16 +143,27 @@ class SyntheticStereo(Dataset):
             if isinstance(exc, FormatError):
                 raise
             raise FormatError(f"{path}: cannot read frame {k}: {exc}") from exc
-        voxel = to_voxel_grid(
-            events,
-            self.num_bins,
-            normalize=self.normalize_voxel,
-            t_start_us=t0,
-            t_end_us=t_us,
-            allow_empty=True,
-        )
-        sample["right_events"] = events
-        sample["right_voxel"] = torch.from_numpy(np.ascontiguousarray(voxel, np.float32))
+        starts = [t0 - j * self.window_us for j in range(self.history_windows, -1, -1)]
+        voxels = [
+            torch.from_numpy(
+                np.ascontiguousarray(
+                    to_voxel_grid(
+                        events.window(a, a + self.window_us),
+                        self.num_bins,
+                        normalize=self.normalize_voxel,
+                        t_start_us=a,
+                        t_end_us=a + self.window_us,
+                        allow_empty=True,
+                    ),
+                    np.float32,
+                )
+            )
+            for a in starts
+        ]
+        sample["right_events"] = events.window(t0, t_us) if self.history_windows else events
+        sample["right_voxel"] = voxels[-1]
+        if self.history_windows:
+            sample[HISTORY_KEY] = torch.stack(voxels[:-1])
         sample["t_us"] = t_us
         sample["sequence"] = path.stem
         sample["frame_index"] = k

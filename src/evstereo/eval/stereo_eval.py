@@ -26,7 +26,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
+from evstereo.data.synthetic import HISTORY_KEY
 from evstereo.errors import ConfigError, WeightsError
 from evstereo.eval.metrics import METRIC_KEYS, MetricsAccumulator
 from evstereo.eval.sgbm import (
@@ -68,9 +70,14 @@ def _parse_right(right: str) -> tuple[str, str | None]:
 class _SgbmRunner:
     """SGBM with its right-input preparation, on a collated batch."""
 
-    def __init__(self, right: str, max_disp_px: float | None) -> None:
+    def __init__(self, right: str, max_disp_px: float | None, recon_history: int = 0) -> None:
         self.kind, recon = _parse_right(right)
         self.label = right
+        self.recon_history = int(recon_history)
+        if self.recon_history < 0 or (self.recon_history and recon is None):
+            raise ConfigError(
+                f"recon_history {recon_history} needs a --right recon:<name> input and must be >= 0"
+            )
         # equalise intensity-like inputs only: the signed voxel sum is mostly mid gray
         self.matcher = SgbmMatcher(
             **({} if max_disp_px is None else {"max_disp_px": float(max_disp_px)}),
@@ -97,9 +104,10 @@ class _SgbmRunner:
         if self.kind == "voxel":
             return signed_sum_uint8(voxel.numpy())
         assert self.reconstructor is not None
-        self.reconstructor.reset()
-        image = self.reconstructor.step(voxel[None], duration_us=SGBM_WINDOW_MS * 1e3)
-        self.reconstructor.reset()
+        windows = voxel[None, None]
+        if self.recon_history:
+            windows = torch.cat([sample[HISTORY_KEY][i][None], windows], dim=1)
+        image = self.reconstructor.run_windows(windows, duration_us=SGBM_WINDOW_MS * 1e3)
         return image[0, 0].cpu().numpy()
 
     def predict(self, batch: dict[str, Any]) -> list[np.ndarray]:
@@ -131,6 +139,7 @@ def evaluate_stereo(
     max_disp: float | None = None,
     limit: int | None = None,
     right: str | None = None,
+    recon_history: int = 0,
     batch_size: int = 4,
     device: str = "cpu",
 ) -> dict[str, Any]:
@@ -145,6 +154,8 @@ def evaluate_stereo(
         limit: evaluate this many frames, spread evenly over the set (default all).
         right: SGBM's right input (``gray``, ``voxel``, ``recon:<name>``; default see the
             module docstring); a model takes its right input from its card.
+        recon_history: for SGBM with ``recon:<name>``, the earlier windows the reconstructor
+            steps through before each frame's own (a model's is in its card).
         batch_size: frames per net pass.
         device: where a loaded model runs.
 
@@ -178,23 +189,39 @@ def evaluate_stereo(
         elif right == "voxel":
             note = "the voxel grid's signed sum as an 8-bit image (no reconstruction)"
         elif right.startswith("recon:"):
-            note = f"the {right[6:]} reconstruction of the voxel grid (one window, fresh state)"
-        runner = _SgbmRunner(right, max_disp)
+            note = (
+                f"the {right[6:]} reconstruction of the voxel grid (one window, fresh state)"
+                if not recon_history
+                else f"the {right[6:]} reconstruction of the voxel grid after "
+                f"{recon_history} earlier windows (recurrent, from a fresh state)"
+            )
+        runner = _SgbmRunner(right, max_disp, recon_history)
         num_bins, window_ms, label, name = SGBM_NUM_BINS, SGBM_WINDOW_MS, right, "sgbm"
+        history = runner.recon_history
+        if history:
+            label = f"{right}+{history} windows"
     else:
-        if right is not None:
-            raise ConfigError("--right applies to sgbm only; a model's right input is in its card")
+        if right is not None or recon_history:
+            raise ConfigError(
+                "--right and --recon-history apply to sgbm only; a model's right input is in "
+                "its card"
+            )
         pipe = (
             model
             if isinstance(model, StereoPipeline)
             else StereoPipeline.load(model, device=device)
         )
         num_bins, window_ms = pipe.inputs.num_bins, pipe.inputs.window_ms
+        history = pipe.inputs.recon_history
         label, note = pipe.inputs.describe(), "from the model card"
         name = pipe.source or pipe.describe()
         report["card"] = {k: pipe.card.get(k) for k in ("command", "data", "seed", "metrics")}
     dataset = SyntheticStereo(
-        data_dir, with_ground_truth=True, num_bins=num_bins, window_ms=window_ms
+        data_dir,
+        with_ground_truth=True,
+        num_bins=num_bins,
+        window_ms=window_ms,
+        history_windows=history,
     )
     if len(dataset) == 0:
         raise ConfigError(f"{data_dir} holds no frame with a full {window_ms} ms event window")
@@ -243,6 +270,7 @@ def evaluate_stereo(
             "invalid_fraction": runner.invalid / runner.counted if runner.counted else None,
             "num_bins": num_bins,
             "window_ms": window_ms,
+            "recon_history": history,
         }
     out["seconds"] = round(time.perf_counter() - start, 3)
     return out

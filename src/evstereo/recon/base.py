@@ -184,6 +184,39 @@ class Reconstructor(abc.ABC):
             out[k] = self.step(voxel, duration_us=float(t1 - t0))[0, 0].cpu().numpy()
         return out
 
+    def run_windows(self, voxels: Tensor, *, duration_us: float | None = None) -> Tensor:
+        """From the initial state, step through consecutive windows; the image after the last.
+
+        This is how a stereo front end reconstructs one frame with history: the ``K - 1``
+        windows before the frame's own window warm the recurrent state up, and the state is
+        forgotten again afterwards (so calls do not leak into each other).
+
+        Args:
+            voxels: ``(N, K, B, H, W)`` float32, ``K >= 1`` windows of equal length, oldest
+                first; the last is the frame's own window.
+            duration_us: each window's length in microseconds (see :meth:`step`).
+
+        Returns:
+            ``(N, 1, H, W)`` float32 tensor in [0, 1].
+
+        Raises:
+            ShapeError: ``voxels`` is not five-dimensional with ``K >= 1``, or has the wrong
+                number of bins.
+        """
+        if voxels.ndim != 5 or voxels.shape[1] < 1:
+            raise ShapeError(
+                f"voxels must be (N, K, {self.num_bins}, H, W) with K >= 1, "
+                f"got {tuple(voxels.shape)}"
+            )
+        self.reset()
+        try:
+            with torch.no_grad():
+                for k in range(voxels.shape[1]):
+                    image = self.step(voxels[:, k], duration_us=duration_us)
+        finally:
+            self.reset()
+        return image
+
     def voxel_for(self, window: Events, t_start_us: int, t_end_us: int) -> Tensor:
         """The ``(B, H, W)`` float32 voxel grid this reconstructor takes for one window.
 

@@ -52,6 +52,10 @@ class DataConfig:
         recon_weights: a ``.safetensors`` file to load instead of the shipped weights.
         num_bins: voxel grid bins ``B``.
         window_ms: event window before each left frame, milliseconds.
+        recon_history: with ``right_input == "recon"``, the number of earlier windows (each
+            ``window_ms`` long, just before the frame's own) that the recurrent reconstructor
+            steps through from its initial state before the frame's window; 0 reconstructs
+            every frame from a fresh state on its own window alone.
         crop: ``(height, width)`` random training crop in pixels, or ``None`` for full frames.
         batch_size: samples per step and process (the global batch is this times the world
             size).
@@ -70,6 +74,7 @@ class DataConfig:
     recon_weights: Path | None = None
     num_bins: int = 5
     window_ms: float = 50.0
+    recon_history: int = 0
     crop: tuple[int, int] | None = None
     batch_size: int = 4
     workers: int = 0
@@ -90,6 +95,13 @@ class DataConfig:
             raise ConfigError(f"data.workers must be >= 0, got {self.workers}")
         if not self.window_ms > 0:
             raise ConfigError(f"data.window_ms must be > 0, got {self.window_ms}")
+        if self.recon_history < 0:
+            raise ConfigError(f"data.recon_history must be >= 0, got {self.recon_history}")
+        if self.recon_history and self.right_input != "recon":
+            raise ConfigError(
+                f"data.recon_history warms up a reconstructor; it needs data.right_input "
+                f"'recon', not {self.right_input!r}"
+            )
         if self.crop is not None and min(self.crop) < 1:
             raise ConfigError(f"data.crop must be positive (height, width), got {self.crop}")
         if self.val_max_samples is not None and self.val_max_samples < 1:

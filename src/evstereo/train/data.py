@@ -17,7 +17,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset
 
 from evstereo.data import SyntheticStereo, collate
-from evstereo.data.synthetic import GROUND_TRUTH_KEYS
+from evstereo.data.synthetic import GROUND_TRUTH_KEYS, HISTORY_KEY
 from evstereo.errors import ConfigError
 from evstereo.train.config import DataConfig
 
@@ -76,6 +76,7 @@ class TrainSamples(Dataset):
             with_ground_truth=with_ground_truth,
             num_bins=data.num_bins,
             window_ms=data.window_ms,
+            history_windows=data.recon_history,
             sequences=data.sequences if subset else None,
             frames=data.frames if subset else None,
         )
@@ -103,6 +104,8 @@ class TrainSamples(Dataset):
             "left": to_gray(left) if self.left_channels == 1 else left,
             self.right_key: raw[self.right_key],
         }
+        if HISTORY_KEY in raw:
+            sample[HISTORY_KEY] = raw[HISTORY_KEY]
         if self.with_ground_truth:
             sample["disparity_left"] = raw["disparity_left"]
             sample["disparity_right"] = raw["disparity_right"]

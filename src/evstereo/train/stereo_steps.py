@@ -18,6 +18,7 @@ from typing import Any
 import torch
 from torch import nn
 
+from evstereo.data.synthetic import HISTORY_KEY
 from evstereo.errors import TrainingError
 from evstereo.losses import (
     SelfSupervisedLoss,
@@ -62,7 +63,8 @@ class RightInput:
     """Turns a batch into the net's ``(left, right)`` inputs on a device.
 
     ``gray`` and ``voxel`` pass the sample's tensor through; ``recon`` runs the reconstruction
-    net (from a zero state, no gradient) on the voxel grid of each sample.
+    net (from a zero state, no gradient) on the voxel grid of each sample, after the
+    ``data.recon_history`` windows before it when the batch holds them.
 
     Args:
         data: the data config.
@@ -94,10 +96,11 @@ class RightInput:
         left = batch["left"].to(self.device, torch.float32, non_blocking=True)
         right = batch[self.key].to(self.device, torch.float32, non_blocking=True)
         if self.reconstructor is not None:
-            self.reconstructor.reset()
-            with torch.no_grad():
-                right = self.reconstructor.step(right, duration_us=self.window_us)
-            self.reconstructor.reset()
+            windows = right[:, None]
+            if HISTORY_KEY in batch:
+                history = batch[HISTORY_KEY].to(self.device, torch.float32, non_blocking=True)
+                windows = torch.cat([history, windows], dim=1)
+            right = self.reconstructor.run_windows(windows, duration_us=self.window_us)
             right = right.to(self.device, torch.float32)
         return left, right
 
