@@ -96,8 +96,7 @@ def find_crossings(
 @numba.njit(cache=True, nogil=True)
 def emit_events(
     cand, d0s, d1s, n_cand, ref, c_on, c_off, last_us, refractory_us, t0, dt_us, xy_table,
-    out_xy, out_off, out_pol, j_start, n_out, x=None, x_prev=None, knee=None, log_slope=None,
-    bconst=None, bexp=None, blin=None,
+    out_xy, out_off, out_pol, j_start, n_out,
 ):  # fmt: skip
     """Pass 2 over the crossing pixels ``j_start..n_cand`` (from :func:`find_crossings`): their
     events, in pixel order then crossing order, and the moves of their references.
@@ -109,32 +108,17 @@ def emit_events(
     ``x | y << 16``), offset (int64 µs) and polarity (int8, ±1) at ``out_*[n_out:]``; stops
     before a pixel whose events would not fit.
 
-    Given ``bexp`` (:func:`bounded_frame`; compiled apart: numba prunes the ``is None``
-    branches), ``d0s`` and ``d1s`` are the rows of the ``logs`` of
-    :func:`bounded_candidates` after numpy's ``log`` (frame, previous frame), the differences
-    are formed here from them, ``x``, ``x_prev``, ``knee``, ``log_slope``; and the arguments
-    of each candidate's new bounds are written to ``bexp``, ``blin`` (see
-    :func:`bounded_frame`).
-
     Returns:
         ``(next candidate, n_out)``.
     """
-    if bexp is not None:
-        shift_hi, shift_lo, ln_knee = bconst[0], bconst[1], bconst[2]
-        slope_hi, slope_lo = bconst[3], bconst[4]
     cap = out_xy.size
     dt_f = np.float32(dt_us)
     zero = np.float32(0.0)
-    one = np.float32(1.0)
     for j in range(j_start, n_cand):
         i = cand[j]
-        if bexp is not None:  # the numpy path's _shifted_log(x) - ref
-            r = ref[i]
-            d1 = (d0s[j] + min(x[i], knee) * log_slope) - r
-            d0 = (d1s[j] + min(x_prev[i], knee) * log_slope) - r
-        else:
-            d0 = d0s[j]
-            d1 = d1s[j]
+        xy = xy_table[i]
+        d0 = d0s[j]
+        d1 = d1s[j]
         up = d1 > zero
         # selects rather than branches: the sign is unpredictable
         con = c_on[i]
@@ -142,57 +126,33 @@ def emit_events(
         step = con if up else neg_coff
         count_f = np.floor(d1 / step)
         count = np.int64(count_f)
-        if n_out + max(count, 1) > cap:
+        if n_out + count > cap:
             return j, n_out
-        r = ref[i] + count_f * step
-        ref[i] = r
-        if bexp is not None:  # the numpy path's _bound of r + c_on and r - c_off
-            level_hi = r + con
-            level_lo = r + neg_coff
-            bexp[0, j] = level_hi - shift_hi
-            bexp[1, j] = level_lo - shift_lo
-            blin[0, j] = (level_hi - ln_knee) * slope_hi
-            blin[1, j] = (level_lo - ln_knee) * slope_lo
+        ref[i] = ref[i] + count_f * step
         denom = d1 - d0
         denom_on = max(denom, _TINY)
         denom_off = min(denom, -_TINY)
         denom = denom_on if up else denom_off
         pol = np.int8(up) * np.int8(2) - np.int8(1)
         per_unit = dt_f / denom
-        xy = xy_table[i]
-        if refractory_us > 0:
-            last = last_us[i]
-            for k in range(1, count + 1):
-                off = np.rint((np.float32(k) * step - d0) * per_unit)
-                off = min(max(off, zero), dt_f)
-                o = np.int64(off)
+        last = last_us[i]
+        for k in range(1, count + 1):
+            off = np.rint((np.float32(k) * step - d0) * per_unit)
+            if off < zero:
+                off = zero
+            elif off > dt_f:
+                off = dt_f
+            o = np.int64(off)
+            if refractory_us > 0:
                 if o + t0 - last < refractory_us:
                     continue
                 last = o + t0
-                out_xy[n_out] = xy
-                out_off[n_out] = o
-                out_pol[n_out] = pol
-                n_out += 1
-            last_us[i] = last
-            continue
-        # the first event written whatever the count (kept when count >= 1: no branch on the
-        # common counts 0 and 1); a pixel's further events in a loop
-        off = np.rint((one * step - d0) * per_unit)
-        off = min(max(off, zero), dt_f)
-        out_xy[n_out] = xy
-        out_off[n_out] = np.int64(off)
-        out_pol[n_out] = pol
-        if count <= 1:
-            n_out += count
-            continue
-        n_out += 1
-        for k in range(2, count + 1):
-            off = np.rint((np.float32(k) * step - d0) * per_unit)
-            off = min(max(off, zero), dt_f)
             out_xy[n_out] = xy
-            out_off[n_out] = np.int64(off)
+            out_off[n_out] = o
             out_pol[n_out] = pol
             n_out += 1
+        if refractory_us > 0:
+            last_us[i] = last
     return n_cand, n_out
 
 
@@ -296,101 +256,3 @@ def run_frames(
         base += n
         f, phase = f + 1, 0
     return DONE, f, phase, j, m, n, base
-
-
-@numba.njit(cache=True, nogil=True)
-def bounded_candidates(x, x_prev, lo, hi, knee, n_pend, pend, bexp, blin, mask, cand, logs):
-    """Pass 1 of the ``bounded`` settings (no filter, no leak): applies the bounds of the
-    previous interval's candidates, then lists the pixels of frame ``x`` outside their
-    intensity bounds.
-
-    Args:
-        x, x_prev: ``(P,)`` float32 frame (linear intensity) and the previous one.
-        lo, hi: ``(P,)`` float32 intensity bounds; a pixel inside ``(lo, hi)`` does not cross.
-        knee: the response's knee (float32).
-        n_pend, pend, bexp, blin: bounds to apply first: pixel ``pend[j]`` (``j < n_pend``) gets
-            ``hi = max(bexp[0, j], blin[0, j])``, ``lo = max(bexp[1, j], blin[1, j])`` (the
-            numpy path's ``_bound``: the exponential piece exponentiated by numpy, the line).
-        mask: uint8 scratch of ``P`` rounded up to a multiple of 8, zero beyond ``P``.
-        cand: ``(P,)`` int64 output, the candidates' flat indices in pixel order (may be
-            ``pend``: it is read first).
-        logs: ``(2, P)`` float32 output: ``max(x, knee)`` and ``max(x_prev, knee)`` of the
-            candidates, the arguments of numpy's ``log`` in the numpy path's ``_shifted_log``.
-
-    Returns:
-        ``(K, in_range)`` as :func:`find_crossings`.
-    """
-    for j in range(n_pend):
-        i = pend[j]
-        hi[i] = max(bexp[0, j], blin[0, j])
-        lo[i] = max(bexp[1, j], blin[1, j])
-    one = np.float32(1.0)
-    zero = np.float32(0.0)
-    bad = False
-    # a vectorisable pass writing one byte per pixel, then a compaction skipping the 8-pixel
-    # words without candidates
-    for i in range(x.size):
-        xi = x[i]
-        mask[i] = np.uint8((xi >= hi[i]) | (xi <= lo[i]))
-        bad |= not ((xi >= zero) & (xi <= one))
-    words = mask.view(np.uint64)
-    n = 0
-    for w in range(words.size):
-        v = words[w]
-        if v == 0:
-            continue
-        first = w * 8
-        for b in range(8):  # branch-free: every byte written at slot n, kept if set
-            cand[n] = first + b
-            n += (v >> np.uint64(8 * b)) & np.uint64(1)
-    for j in range(n):
-        i = cand[j]
-        logs[0, j] = max(x[i], knee)
-        logs[1, j] = max(x_prev[i], knee)
-    return n, not bad
-
-
-@numba.njit(cache=True, nogil=True)
-def bounded_frame(
-    x, x_prev, logs, cand, m, phase, j, n, base, t0, dt_us, knee, log_slope, bconst, ref,
-    c_on, c_off, last_us, refractory_us, xy_table, d0, d1, s_xy, s_off, s_pol, counts, perm,
-    noise_xy, noise_off, noise_pol, out_x, out_y, out_t, out_p, bexp, blin,
-):  # fmt: skip
-    """Pass 2 of the ``bounded`` settings for one interval: the candidates' differences to
-    the reference (``logs`` of :func:`bounded_candidates`, taken by numpy), their events
-    (:func:`emit_events`), the noise, the sort into ``out_*[base:]``, then the arguments of
-    the candidates' new bounds (``bexp`` to be exponentiated by numpy, ``blin`` the line).
-
-    ``bconst``: float32 ``(hi exp shift, lo exp shift, ln knee, hi line slope, lo line
-    slope)`` of the numpy path's ``_bound``. Resumable like :func:`run_frames` (``phase`` 0:
-    nothing done; 1: ``n`` events emitted from the first ``j`` candidates; 2: sort pending).
-
-    Returns:
-        ``(status, phase, j, n, base)``.
-    """
-    if phase == 0:
-        phase, j, n = 1, 0, 0
-    if phase == 1:
-        j, n = emit_events(
-            cand, logs[0], logs[1], m, ref, c_on, c_off, last_us, refractory_us, t0, dt_us, xy_table,
-            s_xy, s_off, s_pol, j, n, x, x_prev, knee, log_slope, bconst, bexp, blin,
-        )  # fmt: skip
-        if j < m or n + noise_xy.size > s_xy.size:
-            return NEED_SCRATCH, phase, j, n, base
-        for k in range(noise_xy.size):
-            s_xy[n] = noise_xy[k]
-            s_off[n] = noise_off[k]
-            s_pol[n] = noise_pol[k]
-            n += 1
-        phase = 2
-    if base + n > out_x.size:
-        return NEED_OUT, phase, j, n, base
-    if dt_us < (1 << 16) or dt_us <= min(16 * n, 1 << 22):
-        if counts.size < dt_us + 2:
-            counts = np.empty(dt_us + 2, np.int64)
-        sort_by_offset(s_xy, s_off, s_pol, n, dt_us, t0, counts, perm, out_x, out_y, out_t,
-                       out_p, base)  # fmt: skip
-    else:
-        order = np.argsort(s_off[:n], kind="mergesort")
-        gather_events(s_xy, s_off, s_pol, order, n, t0, out_x, out_y, out_t, out_p, base)
-    return DONE, phase, j, n, base + n

@@ -125,18 +125,6 @@ class EventSimulator:
         self._log_slope = np.float32(math.log(255.0 * c.log_knee) / c.log_knee)
         # numpy's float32 ln(knee), the numpy path's value below the knee (a full SIMD block)
         self._log_knee = np.log(np.full(64, self._knee, np.float32))[0]
-        # kernels.bounded_frame's constants of _bound: exponent shifts, ln knee, line slopes
-        knee, slope = float(self._knee), float(self._log_slope)
-        self._bound_consts = np.array(
-            [
-                slope * knee - math.log1p(-_WIDEN),
-                slope * knee - math.log1p(_WIDEN),
-                math.log(knee),
-                (1.0 - _WIDEN) / slope,
-                (1.0 + _WIDEN) / slope,
-            ],
-            np.float32,
-        )
         self._empty = Events.empty(self.height, self.width)
         self._row, self._col = (
             a.reshape(-1).astype(np.uint16) for a in np.indices((self.height, self.width))
@@ -185,7 +173,7 @@ class EventSimulator:
         self._ref = self._log.copy()
         if self._has_leak:  # random phase: each pixel is somewhere inside its leak cycle
             self._ref -= self._rng.random(self._ref.size, dtype=np.float32) * self._c_on
-        if self._bounded:
+        if self._bounded and self.backend == "numpy":
             self._x_prev = x.copy()
             self._hi = np.empty_like(x)
             self._lo = np.empty_like(x)
@@ -492,8 +480,6 @@ class EventSimulator:
         events to ``out`` after its first ``total``; ``out`` is regrown to
         ``capacity(needed, frame, size)`` elements when full (``frame``: index in ``x``,
         ``size``: the present length). Returns ``(out, total)``."""
-        if self._bounded:
-            return self._run_numba_bounded(x, times, out, total, capacity)
         s, c = self._scratch, self.config
         n_frames = len(x)
         logs = s.logs(n_frames)
@@ -522,69 +508,6 @@ class EventSimulator:
                 self._started = False
                 self._check_values(x[resume[0]], "frame")  # raises ShapeError, naming the values
                 raise AssertionError("unreachable: the kernel found values outside [0, 1]")
-        self._t_us = int(times[-1])
-        return out, total
-
-    def _run_numba_bounded(
-        self,
-        x: np.ndarray,
-        times: np.ndarray,
-        out: tuple[np.ndarray, ...],
-        total: int,
-        capacity,
-    ) -> tuple[tuple[np.ndarray, ...], int]:
-        """:meth:`_run_numba` without filter and leak: per frame, the compiled comparison with
-        the intensity bounds (:func:`kernels.bounded_candidates`), numpy's ``log`` of the
-        candidates only, the compiled events and sort (:func:`kernels.bounded_frame`), then
-        numpy's ``exp`` of the candidates' new bounds (applied at the next frame's pass)."""
-        s, c = self._scratch, self.config
-        noise_start, noise_xy, noise_off, noise_pol = self._noise_events(times)
-        has_noise = noise_xy.size > 0
-        refractory = int(c.refractory_us)
-        knee, slope, bconst = self._knee, self._log_slope, self._bound_consts
-        lo, hi, ref, c_on, c_off = self._lo, self._hi, self._ref, self._c_on, self._c_off
-        cand, blog, bexp, blin = s.cand, s.blog, s.bexp, s.blin
-        prev = self._x_prev
-        t_list = times.tolist()
-        for f in range(len(x)):
-            xf = x[f]
-            m, in_range = kernels.bounded_candidates(
-                xf, prev, lo, hi, knee, s.n_pend, cand, bexp, blin, s.mask, cand, blog
-            )
-            s.n_pend = 0
-            if not in_range:
-                self._started = False
-                self._check_values(xf, "frame")  # raises ShapeError, naming the values
-                raise AssertionError("unreachable: the kernel found values outside [0, 1]")
-            logs = blog[:, :m]
-            np.log(logs, out=logs)
-            if has_noise:
-                k0, k1 = noise_start[f], noise_start[f + 1]
-                noise = noise_xy[k0:k1], noise_off[k0:k1], noise_pol[k0:k1]
-            else:
-                noise = noise_xy, noise_off, noise_pol
-            t0 = t_list[f]
-            dt_us = t_list[f + 1] - t0
-            phase = j = n = 0
-            while True:
-                status, phase, j, n, total = kernels.bounded_frame(
-                    xf, prev, blog, cand, m, phase, j, n, total, t0, dt_us, knee, slope, bconst,
-                    ref, c_on, c_off, self._last_us, refractory, self._xy, s.d0, s.d1, s.xy,
-                    s.off, s.pol, s.counts, s.perm, *noise, *out, bexp, blin,
-                )  # fmt: skip
-                if status == kernels.DONE:
-                    break
-                if status == kernels.NEED_SCRATCH:
-                    s.reserve(2 * s.xy.size)
-                else:  # NEED_OUT
-                    cap = capacity(total + n, f, out[0].size)
-                    out = tuple(_grown(a, total, cap) for a in out)
-            args = bexp[:, :m]
-            np.exp(args, out=args)
-            s.n_pend = m
-            prev = xf
-        if prev is not self._x_prev:
-            np.copyto(self._x_prev, prev)
         self._t_us = int(times[-1])
         return out, total
 
@@ -662,12 +585,7 @@ class _Scratch:
         self.n_px = n_px
         self._logs = np.empty((0, n_px), np.float32)
         self.d0, self.d1 = (np.empty(n_px, np.float32) for _ in range(2))
-        self.cand = np.empty(n_px + 8, np.int64)  # + 8: the compaction's last word
-        self.mask = np.zeros(-(-n_px // 8) * 8, np.uint8)
-        # bounded settings: the candidates' log arguments, their new bounds' exponential
-        # arguments and lines (rows: hi, lo), and how many bounds wait to be applied
-        self.blog, self.bexp, self.blin = (np.empty((2, n_px), np.float32) for _ in range(3))
-        self.n_pend = 0
+        self.cand = np.empty(n_px, np.int64)
         cap = max(4096, n_px // 4)
         self.xy, self.off = np.empty(cap, np.uint32), np.empty(cap, np.int64)
         self.pol, self.perm = np.empty(cap, np.int8), np.empty(cap, np.int32)
