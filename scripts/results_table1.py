@@ -308,6 +308,18 @@ _BOUNDS: tuple[Row, ...] = (
         "`pretrain (full, longer, wide)`: does capacity move the event-input bound?",
     ),
     Row(
+        "upper-recon-pf-h5",
+        "upper (FireNet input, full pretrain, 5-window history)",
+        "firenet",
+        "modality_specific",
+        "supervised (ground truth)",
+        "train",
+        "diagnostic: the FireNet reconstruction after 5 earlier windows, fine-tuned with ground "
+        "truth from `pretrain (full, longer)` (what that input allows; all* (full pretrain, "
+        "5-window history) is the same input without ground truth)",
+        "firenet",
+    ),
+    Row(
         "upper-voxel-b10",
         "upper (voxel input, 10 bins)",
         "none",
@@ -417,6 +429,33 @@ _HISTORY = (
     ),
     *_chains(_FULL_PRETRAIN, "h5", _HISTORY_LABEL, _HISTORY_WHAT, of="-pf")[:2],
 )
+_E2VID_HISTORY = (
+    dataclasses.replace(
+        _HISTORY[1],
+        stem="gd+sm-star-e2vid-pf-h5",
+        name="gd+sm* (E2VID, full pretrain, 5-window history)",
+        recon="e2vid",
+        needs_recon="e2vid",
+        about="gd+sm* (E2VID) from `pretrain (full, longer)`, "
+        + _HISTORY_WHAT.replace("FireNet", "E2VID"),
+    ),
+    dataclasses.replace(
+        _HISTORY[2],
+        stem="all-star-e2vid-pf-h5",
+        name="all* (E2VID, full pretrain, 5-window history)",
+        recon="e2vid",
+        needs_recon="e2vid",
+        about="all* (E2VID) from gd+sm* (E2VID, full pretrain, 5-window history)",
+    ),
+)
+_HISTORY_NO_WARM_UP = dataclasses.replace(
+    _HISTORY[2],
+    stem="all-star-pf-h5-nowarm",
+    name="all* (full pretrain, 5-window history, no warm-up)",
+    about="recipe ablation: all* (full pretrain, 5-window history) straight from `pretrain "
+    "(full, longer)` (features split there), without the L_gd + L_sm warm-up; L_cc and L_itn "
+    "ramped in over 100 steps as in the recipe",
+)
 _HISTORY_SEED1 = tuple(
     _variant(row, "seed1", "seed 1", f"{row.name} with seed 1") for row in _HISTORY[1:]
 )
@@ -480,6 +519,8 @@ ROWS: tuple[Row, ...] = (
     *_chains(_FULL_PRETRAIN, "seed1", "seed 1", "with seed 1", of="-pf"),
     *_HISTORY,
     *_HISTORY_SEED1,
+    *_E2VID_HISTORY,
+    _HISTORY_NO_WARM_UP,
     *_BOUNDS,
 )
 """Every row, in the table's order; the seed-1 and full-pretrain rows derive from their bases."""

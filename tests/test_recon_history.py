@@ -215,3 +215,34 @@ def test_sgbm_with_history(tiny_set):
         evaluate_stereo("sgbm", tiny_set, right="voxel", recon_history=2)
     with pytest.raises(ConfigError, match="apply to sgbm only"):
         evaluate_stereo("default", tiny_set, recon_history=2)
+
+
+def test_a_run_with_history_records_it_and_predicts_with_it(tiny_set, tmp_path):
+    from evstereo.train import train
+    from tests.train.train_helpers import tiny_config, tiny_model
+
+    config = tiny_config(
+        tiny_set,
+        tmp_path / "run",
+        steps=1,
+        data={
+            "right_input": "recon",
+            "recon": "filter",
+            "recon_history": 2,
+            "window_ms": 10,
+            "crop": [16, 16],
+        },
+        model=tiny_model("recon", 1),
+    )
+    result = train(config)
+    pipe = StereoPipeline.load(result.run_dir)
+    assert pipe.inputs.recon_history == 2 and pipe.inputs.describe() == "recon:filter+2 windows"
+    from evstereo.train.export import read_card
+
+    card = read_card(result.weights)
+    assert card["data"]["recon_history"] == 2
+    # a card written before "data" recorded the key: the run's train_config says it
+    del card["data"]["recon_history"]
+    assert ModelInputs.from_card(card).recon_history == 2
+    card["train_config"]["data"].pop("recon_history")
+    assert ModelInputs.from_card(card).recon_history == 0

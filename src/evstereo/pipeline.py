@@ -110,7 +110,11 @@ class ModelInputs:
                 f"{right.get('channels')} channels"
             )
         weights = fields.get("recon_weights")
-        history = int(fields.get("recon_history", 0) or 0)
+        history = fields.get("recon_history")
+        if history is None:  # cards written before the key was recorded in "data"
+            trained = (card.get("train_config") or {}).get("data") or {}
+            history = trained.get("recon_history", 0) if isinstance(trained, Mapping) else 0
+        history = int(history or 0)
         if history < 0 or (history and kind != "recon"):
             raise WeightsError(
                 f"{where}: recon_history {history} needs a 'recon' right input and must be >= 0"

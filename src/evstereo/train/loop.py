@@ -382,6 +382,7 @@ def _card(
             "left_frame": data.left_frame,
             "num_bins": data.num_bins,
             "window_ms": data.window_ms,
+            "recon_history": data.recon_history,
             "crop": None if data.crop is None else list(data.crop),
         },
         "seed": config.seed,
