@@ -308,18 +308,6 @@ _BOUNDS: tuple[Row, ...] = (
         "`pretrain (full, longer, wide)`: does capacity move the event-input bound?",
     ),
     Row(
-        "upper-recon-pf-h5",
-        "upper (FireNet input, full pretrain, 5-window history)",
-        "firenet",
-        "modality_specific",
-        "supervised (ground truth)",
-        "train",
-        "diagnostic: the FireNet reconstruction after 5 earlier windows, fine-tuned with ground "
-        "truth from `pretrain (full, longer)` (what that input allows; all* (full pretrain, "
-        "5-window history) is the same input without ground truth)",
-        "firenet",
-    ),
-    Row(
         "upper-voxel-b10",
         "upper (voxel input, 10 bins)",
         "none",
@@ -456,6 +444,51 @@ _HISTORY_NO_WARM_UP = dataclasses.replace(
     "(full, longer)` (features split there), without the L_gd + L_sm warm-up; L_cc and L_itn "
     "ramped in over 100 steps as in the recipe",
 )
+_HISTORY_SHARED = dataclasses.replace(
+    _HISTORY[2],
+    stem="all-pf-h5",
+    name="all (full pretrain, 5-window history)",
+    features="shared",
+    about="all (shared features) from `pretrain (full, longer)`, " + _HISTORY_WHAT,
+)
+_UPPER_RECON_HISTORY = Row(
+    "upper-recon-pf-h5",
+    "upper (FireNet input, full pretrain, 5-window history)",
+    "firenet",
+    "modality_specific",
+    "supervised (ground truth)",
+    "train",
+    "diagnostic: the FireNet reconstruction after 5 earlier windows, fine-tuned with ground "
+    "truth from `pretrain (full, longer)` (what that input allows; all* (full pretrain, "
+    "5-window history) is the same input without ground truth)",
+    "firenet",
+)
+_HISTORY_WIDE = tuple(
+    _variant(row, "wide", "wide", f"{row.name} from `pretrain (full, longer, wide)` (a wider net)")
+    for row in (_HISTORY[1], _HISTORY[2], _UPPER_RECON_HISTORY)
+)
+_CORE_BY_STEM = {row.stem: row for row in _CORE}
+_DEEPPRUNER_HISTORY = tuple(
+    _variant(
+        _CORE_BY_STEM[stem],
+        "h5",
+        _HISTORY_LABEL,
+        f"{_CORE_BY_STEM[stem].name} {_HISTORY_WHAT}"
+        if stem != "dp-all-star"
+        else f"{_CORE_BY_STEM[stem].name} from gd+sm* (DeepPruner, 5-window history)",
+    )
+    for stem in ("dp-baseline", "dp-gd+sm-star", "dp-all-star")
+)
+_LONGER_HISTORY_BASELINES = tuple(
+    dataclasses.replace(
+        _HISTORY[0],
+        stem=f"baseline-pf-h{k}",
+        name=f"baseline (full pretrain, {k}-window history)",
+        about=f"{_BASELINE_FULL_PRETRAIN.name} "
+        + _HISTORY_WHAT.replace("5 windows", f"{k} windows").replace(": 5", f": {k}"),
+    )
+    for k in (10, 20)
+)
 _HISTORY_SEED1 = tuple(
     _variant(row, "seed1", "seed 1", f"{row.name} with seed 1") for row in _HISTORY[1:]
 )
@@ -518,10 +551,17 @@ ROWS: tuple[Row, ...] = (
     *_WIDE_RETUNED,
     *_chains(_FULL_PRETRAIN, "seed1", "seed 1", "with seed 1", of="-pf"),
     *_HISTORY,
+    *_LONGER_HISTORY_BASELINES,
     *_HISTORY_SEED1,
     *_E2VID_HISTORY,
     _HISTORY_NO_WARM_UP,
-    *_BOUNDS,
+    _HISTORY_SHARED,
+    *_HISTORY_WIDE[:2],
+    *_DEEPPRUNER_HISTORY,
+    *(row for row in _BOUNDS if row.stem.startswith("upper")),
+    _UPPER_RECON_HISTORY,
+    _HISTORY_WIDE[2],
+    *(row for row in _BOUNDS if not row.stem.startswith("upper")),
 )
 """Every row, in the table's order; the seed-1 and full-pretrain rows derive from their bases."""
 
