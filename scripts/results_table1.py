@@ -492,6 +492,9 @@ _LONGER_HISTORY_BASELINES = tuple(
 _HISTORY_SEED1 = tuple(
     _variant(row, "seed1", "seed 1", f"{row.name} with seed 1") for row in _HISTORY[1:]
 )
+_E2VID_HISTORY_SEED1 = tuple(
+    _variant(row, "seed1", "seed 1", f"{row.name} with seed 1") for row in _E2VID_HISTORY
+)
 
 _VOXEL_FULL_PRETRAIN = {row.stem: row for row in _FULL_PRETRAIN}
 _TEN_BINS = (
@@ -554,6 +557,7 @@ ROWS: tuple[Row, ...] = (
     *_LONGER_HISTORY_BASELINES,
     *_HISTORY_SEED1,
     *_E2VID_HISTORY,
+    *_E2VID_HISTORY_SEED1,
     _HISTORY_NO_WARM_UP,
     _HISTORY_SHARED,
     *_HISTORY_WIDE[:2],

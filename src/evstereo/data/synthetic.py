@@ -143,23 +143,21 @@ class SyntheticStereo(Dataset):
             if isinstance(exc, FormatError):
                 raise
             raise FormatError(f"{path}: cannot read frame {k}: {exc}") from exc
-        starts = [t0 - j * self.window_us for j in range(self.history_windows, -1, -1)]
-        voxels = [
-            torch.from_numpy(
-                np.ascontiguousarray(
-                    to_voxel_grid(
-                        events.window(a, a + self.window_us),
-                        self.num_bins,
-                        normalize=self.normalize_voxel,
-                        t_start_us=a,
-                        t_end_us=a + self.window_us,
-                        allow_empty=True,
-                    ),
-                    np.float32,
-                )
+
+        def voxel_from(start: int) -> torch.Tensor:
+            window = events.window(start, start + self.window_us)
+            grid = to_voxel_grid(
+                window,
+                self.num_bins,
+                normalize=self.normalize_voxel,
+                t_start_us=start,
+                t_end_us=start + self.window_us,
+                allow_empty=True,
             )
-            for a in starts
-        ]
+            return torch.from_numpy(np.ascontiguousarray(grid, np.float32))
+
+        # oldest first; the last is the frame's own window [t0, t_us)
+        voxels = [voxel_from(t0 - j * self.window_us) for j in range(self.history_windows, -1, -1)]
         sample["right_events"] = events.window(t0, t_us) if self.history_windows else events
         sample["right_voxel"] = voxels[-1]
         if self.history_windows:
