@@ -5,9 +5,9 @@ docs/results/sgbm.md.
 
 It runs `evstereo eval stereo --model sgbm` once per right input (the voxel grid's signed sum;
 the filter, FireNet and E2VID reconstructions, the issue's anchor being SGBM on the
-reconstruction the stereo rows use; FireNet after five earlier windows; and the right sensor's
-gray frame, an upper-bound-style input that no event camera gives) and collects the JSON
-files. Every number in the written files comes from those runs.
+reconstruction the stereo rows use; FireNet and E2VID after five earlier windows; and the
+right sensor's gray frame, an upper-bound-style input that no event camera gives) and collects
+the JSON files. Every number in the written files comes from those runs.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ RIGHT_INPUTS = {
     ("recon:firenet", 0): "the shipped FireNet reconstruction, one window from a fresh state",
     ("recon:e2vid", 0): "the shipped E2VID reconstruction, one window from a fresh state",
     ("recon:firenet", 5): "the shipped FireNet reconstruction after 5 earlier windows",
+    ("recon:e2vid", 5): "the shipped E2VID reconstruction after 5 earlier windows",
     ("gray", 0): "the right sensor's gray frame (simulator ground truth: an upper-bound-style "
     "input)",
 }

@@ -1111,8 +1111,11 @@ def update_recipe(rows: list[dict[str, Any]], script_command: str) -> None:
     write_text_atomic(RECIPE, head + recipe_block(rows, script_command) + tail)
 
 
-def ship(name: str, rows: list[dict[str, Any]], runs: Path, data: str) -> None:
-    """Export row ``name`` as ``stereo-default`` with its benchmark figures in the card."""
+def ship(
+    name: str, rows: list[dict[str, Any]], runs: Path, data: str, model: str = "default"
+) -> None:
+    """Export row ``name`` as the shipped model ``stereo-<model>`` with its benchmark figures
+    in the card."""
     from evstereo.errors import ConfigError
     from evstereo.train.export import export_weights
 
@@ -1123,14 +1126,18 @@ def ship(name: str, rows: list[dict[str, Any]], runs: Path, data: str) -> None:
     if row.kind != "train" or "supervised" in row.losses:
         raise ConfigError(f"--ship takes a self-supervised row (no ground truth), got {name!r}")
     target = export_weights(
-        runs / row.stem, ROOT / "src" / "evstereo" / "weights", "stereo-default"
+        runs / row.stem, ROOT / "src" / "evstereo" / "weights", f"stereo-{model}"
     )
     card_file = target.with_suffix(".json")
     card = json.loads(card_file.read_text(encoding="utf-8"))
+    trained = (card.get("train_config") or {}).get("data") or {}
+    card.setdefault("data", {}).setdefault("recon_history", trained.get("recon_history", 0))
     card.setdefault("metrics", {})["benchmark"] = {
         "dataset": data,
         "table1_row": name,
-        "script": "uv run python scripts/results_table1.py --ship " + shlex.quote(name),
+        "script": "uv run python scripts/results_table1.py --ship "
+        + shlex.quote(name)
+        + ("" if model == "default" else f" --ship-as {shlex.quote(model)}"),
         **{k: measured[k] for k in ("epe", "bad1", "bad3", "bad5")},
         "range": measured["details"].get("range"),
         "n_frames": measured["details"].get("n_frames"),
@@ -1145,6 +1152,30 @@ def ship(name: str, rows: list[dict[str, Any]], runs: Path, data: str) -> None:
     print(f"shipped {name} as {target}", file=sys.stderr)
 
 
+def train_order() -> list[str]:
+    """The stems of every trained row, each after the run its ``init_from`` (or a baseline's
+    ``model``) reads: the order in which to train them."""
+    stems = [row.stem for row in ROWS if row.kind == "train"]
+    parents: dict[str, str | None] = {}
+    for stem in stems:
+        spec = yaml.safe_load((CONFIG_DIR / f"{stem}.yaml").read_text(encoding="utf-8")) or {}
+        source = (spec.get("init_from") or {}).get("path")
+        parent = Path(source).parent.name if source else None
+        parents[stem] = parent if parent in stems else None
+    order: list[str] = []
+
+    def visit(stem: str) -> None:
+        if stem in order:
+            return
+        if parents[stem] is not None:
+            visit(parents[stem])
+        order.append(stem)
+
+    for stem in stems:
+        visit(stem)
+    return order
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", default="runs/table1", help="folder of the run folders")
@@ -1157,9 +1188,23 @@ def main(argv: list[str] | None = None) -> int:
         "row) with its test-set figures in the card's metrics",
     )
     parser.add_argument(
+        "--ship-as",
+        default="default",
+        help="the shipped model's name: stereo-<name>.safetensors (default: default)",
+    )
+    parser.add_argument(
         "--only", nargs="*", default=None, help="evaluate only these rows (others: from cache)"
     )
+    parser.add_argument(
+        "--train-order",
+        action="store_true",
+        help="print the config stems of the trained rows in an order that trains every run "
+        "after the run it starts from, and exit",
+    )
     args = parser.parse_args(argv)
+    if args.train_order:
+        print(" ".join(train_order()))
+        return 0
     os.environ.setdefault("EVSTEREO_NO_PROGRESS", "1")
     import torch
 
@@ -1243,7 +1288,7 @@ def main(argv: list[str] | None = None) -> int:
     write_text_atomic(MD_OUT, fragment(table_rows, args.data, sgbm, images, script_command))
     update_recipe(rows, script_command)
     if args.ship is not None:
-        ship(args.ship, rows, runs, args.data)
+        ship(args.ship, rows, runs, args.data, args.ship_as)
     for r in rows:
         print(f"{r['name']:>16}  epe={fmt(r['epe'])}  bad3={fmt(r['bad3'], percent=True)}")
     return 0
