@@ -467,6 +467,26 @@ _HISTORY_WIDE = tuple(
     _variant(row, "wide", "wide", f"{row.name} from `pretrain (full, longer, wide)` (a wider net)")
     for row in (_HISTORY[1], _HISTORY[2], _UPPER_RECON_HISTORY)
 )
+_HISTORY_RETUNED = (
+    _variant(
+        _HISTORY[1],
+        "s200",
+        "200 steps",
+        f"{_HISTORY[1].name} for 200 steps instead of 500 (a shorter warm-up)",
+    ),
+    _variant(
+        _HISTORY[2],
+        "s200",
+        "200-step warm-up",
+        f"{_HISTORY[2].name} from gd+sm* (full pretrain, 5-window history, 200 steps)",
+    ),
+    _variant(
+        _HISTORY[2],
+        "x2w",
+        "2x L_cc, L_itn",
+        f"{_HISTORY[2].name} with twice the paper's weights of L_cc and L_itn (0.05, 0.01)",
+    ),
+)
 _CORE_BY_STEM = {row.stem: row for row in _CORE}
 _DEEPPRUNER_HISTORY = tuple(
     _variant(
@@ -559,6 +579,7 @@ ROWS: tuple[Row, ...] = (
     *_E2VID_HISTORY,
     *_E2VID_HISTORY_SEED1,
     _HISTORY_NO_WARM_UP,
+    *_HISTORY_RETUNED,
     _HISTORY_SHARED,
     *_HISTORY_WIDE[:2],
     *_DEEPPRUNER_HISTORY,
