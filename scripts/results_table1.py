@@ -463,6 +463,16 @@ _UPPER_RECON_HISTORY = Row(
     "5-window history) is the same input without ground truth)",
     "firenet",
 )
+_UPPER_E2VID_HISTORY = dataclasses.replace(
+    _UPPER_RECON_HISTORY,
+    stem="upper-recon-e2vid-pf-h5",
+    name="upper (E2VID input, full pretrain, 5-window history)",
+    recon="e2vid",
+    needs_recon="e2vid",
+    about=_UPPER_RECON_HISTORY.about.replace("FireNet", "E2VID").replace(
+        "all* (full pretrain,", "all* (E2VID, full pretrain,"
+    ),
+)
 _HISTORY_WIDE = tuple(
     _variant(row, "wide", "wide", f"{row.name} from `pretrain (full, longer, wide)` (a wider net)")
     for row in (_HISTORY[1], _HISTORY[2], _UPPER_RECON_HISTORY)
@@ -586,6 +596,7 @@ ROWS: tuple[Row, ...] = (
     *(row for row in _BOUNDS if row.stem.startswith("upper")),
     _UPPER_RECON_HISTORY,
     _HISTORY_WIDE[2],
+    _UPPER_E2VID_HISTORY,
     *(row for row in _BOUNDS if not row.stem.startswith("upper")),
 )
 """Every row, in the table's order; the seed-1 and full-pretrain rows derive from their bases."""
