@@ -3,6 +3,8 @@ the frame's own window (``recon_history``), in the data set, training, the pipel
 
 from __future__ import annotations
 
+import dataclasses
+
 import h5py
 import numpy as np
 import pytest
@@ -19,6 +21,7 @@ from evstereo.stereo import Modality
 from evstereo.testing import random_events
 from evstereo.train.config import DataConfig
 from evstereo.train.stereo_steps import RightInput
+from tests.data.test_synthetic import TINY
 from tests.test_pipeline import H, W, save_run
 
 pytestmark = pytest.mark.usefixtures("one_thread")
@@ -26,26 +29,12 @@ pytestmark = pytest.mark.usefixtures("one_thread")
 
 @pytest.fixture(scope="module")
 def tiny_set(tmp_path_factory):
-    """2 sequences x 4 frames at 20x26, 50 fps, events from 30 ms before the first frame."""
-    from evstereo.sim.dataset import SimConfig, generate_dataset
+    """The loader tests' tiny set (20x26, 50 fps) with 4 frames and events from 30 ms before
+    the first frame."""
+    from evstereo.sim.dataset import generate_dataset
 
     out = tmp_path_factory.mktemp("history_set")
-    config = SimConfig(
-        name="tiny",
-        family="pretrain",
-        height=20,
-        width=26,
-        sequences=2,
-        frames=4,
-        fps=50.0,
-        exposure_ms=6.0,
-        lead_ms=30.0,
-        supersample=1,
-        right_supersample=1,
-        seed=11,
-        preview=False,
-    )
-    generate_dataset(config, out)
+    generate_dataset(dataclasses.replace(TINY, frames=4, lead_ms=30.0, seed=11), out)
     return out
 
 
