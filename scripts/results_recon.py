@@ -4,10 +4,11 @@ docs/results/recon.json, docs/results/recon.md and the results block of docs/rec
     uv run python scripts/results_recon.py \
         --data data/synth-target-test --data data/recon-test
 
-For every data set and model it runs `evstereo eval recon` twice: over the whole stream
-(recurrently, one window between consecutive frames: the goal figure) and with every frame
-from a fresh state on the 50 ms of events before it (how the stereo trainer feeds a
-reconstructor). With --previews it also writes small PNG previews to docs/images/recon/. Every
+For every data set and model it runs `evstereo eval recon` three times: over the whole stream
+(recurrently, one window between consecutive frames: the goal figure), with every frame from
+a fresh state on the 50 ms of events before it (how the stereo trainer feeds a reconstructor
+by default), and the same after the five 50 ms windows before that one (the stereo trainer's
+`data.recon_history: 5`). With --previews it also writes small PNG previews to docs/images/recon/. Every
 number in the written files comes from those runs.
 """
 
@@ -30,18 +31,23 @@ from evstereo.fileio import write_text_atomic  # noqa: E402
 
 MODELS = ("filter", "firenet", "e2vid", "firenet@bfloat16")
 """Models to evaluate; ``NAME@PRECISION`` runs NAME with ``--precision PRECISION``."""
-MODES = {"stream": None, "window_50ms": 50.0}
+MODES = {"stream": (None, 0), "window_50ms": (50.0, 0), "window_50ms_history5": (50.0, 5)}
+"""Mode name: (``--window-ms``, ``--history``)."""
 GOAL_MARGIN = 0.10
 BEGIN, END = "<!-- results_recon:begin -->", "<!-- results_recon:end -->"
 
 
-def run_eval(model: str, data: str, window_ms: float | None, out: Path) -> tuple[dict, str]:
+def run_eval(
+    model: str, data: str, window_ms: float | None, history: int, out: Path
+) -> tuple[dict, str]:
     name, _, precision = model.partition("@")
     command = ["evstereo", "eval", "recon", "--model", name, "--data", data]
     if precision:
         command += ["--precision", precision]
     if window_ms is not None:
         command += ["--window-ms", f"{window_ms:g}"]
+    if history:
+        command += ["--history", str(history)]
     command += ["--json", out.name]
     env = {**os.environ, "EVSTEREO_NO_PROGRESS": "1", "OMP_NUM_THREADS": "1"}
     executable = str(Path(sys.executable).parent / "evstereo")  # the venv's console script
@@ -77,7 +83,9 @@ def fragment(summary: dict) -> str:
         "gray frame, averaged over all frames; *affine* = after a per-frame least-squares fit "
         "`a * output + b` (events give intensity only up to scale and offset). *stream*: the "
         "whole sequence recurrently from the initial state; *window 50 ms*: every frame from a "
-        "fresh state on the 50 ms of events before it (the stereo trainer's use). The goal "
+        "fresh state on the 50 ms of events before it (the stereo trainer's default); *window "
+        "50 ms history 5*: the same after the five 50 ms windows before it (the stereo "
+        "trainer's `data.recon_history: 5`). The goal "
         f"figure is the plain SSIM in stream mode: each learned net >= filter + {GOAL_MARGIN}.",
         "",
         "| data | mode | model | frames | SSIM | MSE | SSIM affine | MSE affine | command |",
@@ -153,10 +161,10 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for data in args.data:
-            for mode, window_ms in MODES.items():
+            for mode, (window_ms, history) in MODES.items():
                 for model in args.models:
                     out = Path(tmp) / f"recon-{model}-{Path(data).name}-{mode}.json"
-                    result, command = run_eval(model, data, window_ms, out)
+                    result, command = run_eval(model, data, window_ms, history, out)
                     rows.append(
                         {**result, "model": model, "data": data, "mode": mode, "command": command}
                     )

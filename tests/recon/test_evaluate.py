@@ -74,6 +74,32 @@ def test_evaluate_net_object_and_window_mode(tiny_set):
     assert stream["ssim"] != single["ssim"]
 
 
+def test_window_mode_with_history_steps_through_the_earlier_windows(tiny_set):
+    from evstereo.recon.data import load_sequences, window_voxel
+    from evstereo.recon.evaluate import reconstruct_sequence
+
+    torch.manual_seed(0)
+    rec = build("firenet", pretrained=False, base_channels=4)
+    seq = load_sequences([str(tiny_set)], limit=1)[0]
+    got = reconstruct_sequence(rec, seq, window_ms=10.0, history=2)
+    assert got.shape == (FRAMES, *seq.targets.shape[1:])
+    t = int(seq.frame_t_us[-1])
+    voxels = np.stack(
+        [
+            window_voxel(seq.events, end - 10_000, end, rec.num_bins)
+            for end in (t - 20_000, t - 10_000, t)
+        ]
+    )
+    expected = rec.run_windows(torch.from_numpy(voxels)[None], duration_us=10_000.0)
+    np.testing.assert_array_equal(got[-1], expected[0, 0].numpy())
+    fresh = reconstruct_sequence(rec, seq, window_ms=10.0)
+    assert not np.array_equal(got[-1], fresh[-1])
+    summary = evaluate(rec, [str(tiny_set)], max_sequences=1, window_ms=10.0, history=2)
+    assert summary["mode"] == "window_10ms_history2"
+    with pytest.raises(ConfigError, match="history 2 needs a window_ms"):
+        reconstruct_sequence(rec, seq, history=2)
+
+
 def test_bad_model_and_data(tmp_path, tiny_set):
     with pytest.raises(ConfigError, match="unknown model 'nope'"):
         resolve_reconstructor("nope")

@@ -90,6 +90,14 @@ def eval_recon(
             "before it (default: the whole stream, recurrently).",
         ),
     ] = None,
+    history: Annotated[
+        int,
+        typer.Option(
+            "--history",
+            help="With --window-ms: step through this many earlier windows of that length "
+            "before each frame's own (the stereo trainer's data.recon_history).",
+        ),
+    ] = 0,
     max_sequences: Annotated[
         int | None, typer.Option("--max-sequences", help="At most this many per folder.")
     ] = None,
@@ -108,6 +116,7 @@ def eval_recon(
         model,
         [str(d) for d in data],
         window_ms=window_ms,
+        history=history,
         max_sequences=max_sequences,
         progress=True,
         precision=precision,

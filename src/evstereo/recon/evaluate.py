@@ -6,7 +6,9 @@ Two ways to run a reconstructor over a sequence:
   consecutive frame times (:meth:`~evstereo.recon.Reconstructor.reconstruct`), the
   reconstructor's intended use;
 - ``window_ms`` given: every frame from a fresh state with only the events of the
-  ``window_ms`` before it (how the stereo trainer feeds a reconstructor, one window per sample).
+  ``window_ms`` before it (how the stereo trainer feeds a reconstructor, one window per sample);
+  with ``history=K`` as well, the ``K`` windows of that length before it first (the stereo
+  trainer's ``data.recon_history``).
 
 Metrics per frame, averaged over all frames (and per sequence):
 
@@ -89,19 +91,44 @@ def frame_metrics(pred: np.ndarray, target: np.ndarray) -> dict[str, np.ndarray]
 
 
 def reconstruct_sequence(
-    reconstructor: Reconstructor, sequence: ReconSequence, *, window_ms: float | None = None
+    reconstructor: Reconstructor,
+    sequence: ReconSequence,
+    *,
+    window_ms: float | None = None,
+    history: int = 0,
 ) -> np.ndarray:
-    """The ``(T, H, W)`` float32 reconstruction of every target frame of ``sequence``."""
+    """The ``(T, H, W)`` float32 reconstruction of every target frame of ``sequence``.
+
+    Raises:
+        ConfigError: ``history`` without ``window_ms``, or below 0.
+    """
     times = sequence.frame_t_us
+    if history < 0 or (history and window_ms is None):
+        raise ConfigError(f"history {history} needs a window_ms and must be >= 0")
     if window_ms is None:
         return reconstructor.reconstruct(sequence.events, times)
     window_us = round(window_ms * 1e3)
     frames = []
     for t in times:
-        t0 = max(0, int(t) - window_us)
-        reconstructor.reset()
-        voxel = torch.from_numpy(window_voxel(sequence.events, t0, int(t), reconstructor.num_bins))
-        frames.append(reconstructor.step(voxel, duration_us=float(t - t0))[0, 0].cpu().numpy())
+        if history == 0:  # the frame's own window, clipped at the stream's start
+            t0 = max(0, int(t) - window_us)
+            reconstructor.reset()
+            voxel = torch.from_numpy(
+                window_voxel(sequence.events, t0, int(t), reconstructor.num_bins)
+            )
+            image = reconstructor.step(voxel, duration_us=float(t - t0))
+        else:  # oldest first; windows before the stream's start are empty
+            ends = [int(t) - j * window_us for j in range(history, -1, -1)]
+            voxels = np.stack(
+                [
+                    window_voxel(sequence.events, end - window_us, end, reconstructor.num_bins)
+                    for end in ends
+                ]
+            )
+            image = reconstructor.run_windows(
+                torch.from_numpy(voxels)[None], duration_us=float(window_us)
+            )
+        frames.append(image[0, 0].cpu().numpy())
     reconstructor.reset()
     return np.stack(frames).astype(np.float32)
 
@@ -111,6 +138,7 @@ def evaluate_sequences(
     sequences: list[ReconSequence],
     *,
     window_ms: float | None = None,
+    history: int = 0,
     progress: bool = False,
 ) -> dict[str, Any]:
     """Metrics of ``reconstructor`` over ``sequences`` (see the module docstring).
@@ -125,7 +153,7 @@ def evaluate_sequences(
     items = track(sequences, f"evaluating {reconstructor.name}") if progress else sequences
     per_sequence, all_frames = [], {k: [] for k in METRIC_KEYS}
     for seq in items:
-        pred = reconstruct_sequence(reconstructor, seq, window_ms=window_ms)
+        pred = reconstruct_sequence(reconstructor, seq, window_ms=window_ms, history=history)
         metrics = frame_metrics(pred, seq.targets)
         for key in METRIC_KEYS:
             all_frames[key].append(metrics[key])
@@ -142,6 +170,8 @@ def evaluate_sequences(
     summary["frames"] = int(sum(p["frames"] for p in per_sequence))
     summary["sequences"] = len(per_sequence)
     summary["mode"] = "stream" if window_ms is None else f"window_{window_ms:g}ms"
+    if history:
+        summary["mode"] += f"_history{history}"
     summary["per_sequence"] = per_sequence
     return summary
 
@@ -170,6 +200,7 @@ def evaluate(
     data: str | Path | list[str | Path],
     *,
     window_ms: float | None = None,
+    history: int = 0,
     max_sequences: int | None = None,
     progress: bool = False,
     precision: str = "float32",
@@ -185,7 +216,9 @@ def evaluate(
         resolve_reconstructor(model, precision=precision) if isinstance(model, str) else model
     )
     sequences = load_sequences(data, limit=max_sequences)
-    summary = evaluate_sequences(reconstructor, sequences, window_ms=window_ms, progress=progress)
+    summary = evaluate_sequences(
+        reconstructor, sequences, window_ms=window_ms, history=history, progress=progress
+    )
     data_list = [str(d) for d in data] if isinstance(data, list) else str(data)
     return {
         "model": str(model if isinstance(model, str) else model.name),
