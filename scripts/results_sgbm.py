@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from evstereo.fileio import write_text_atomic  # noqa: E402
+from evstereo.pipeline import right_input_label  # noqa: E402
 
 RIGHT_INPUTS = {
     ("voxel", 0): "the voxel grid's signed sum (no reconstruction)",
@@ -37,11 +38,6 @@ RIGHT_INPUTS = {
     ("gray", 0): "the right sensor's gray frame (simulator ground truth: an upper-bound-style "
     "input)",
 }
-
-
-def label(right: str, history: int) -> str:
-    """The right input's label, as `evstereo eval stereo` reports it."""
-    return f"{right}+{history} windows" if history else right
 
 
 def run_eval(data: str, right: str, history: int, out: Path, limit: int | None) -> dict:
@@ -97,7 +93,12 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for right, history in RIGHT_INPUTS:
-            name = label(right, history).replace(":", "-").replace("+", "-").replace(" ", "-")
+            name = (
+                right_input_label(right, history)
+                .replace(":", "-")
+                .replace("+", "-")
+                .replace(" ", "-")
+            )
             out = Path(tmp) / f"sgbm-{name}.json"
             rows.append(run_eval(args.data, right, history, out, args.limit))
             print(f"{rows[-1]['right_input']}: EPE {rows[-1]['epe']:.3f} px")

@@ -53,6 +53,12 @@ def shipped_stereo_names() -> list[str]:
     return sorted(p.stem.removeprefix("stereo-") for p in folder.glob("stereo-*.safetensors"))
 
 
+def right_input_label(right: str, history: int = 0) -> str:
+    """``right`` (``gray``, ``voxel``, ``recon:<name>``), with ``+<K> windows`` for a
+    reconstruction after ``K`` earlier windows: how reports name a right input."""
+    return f"{right}+{history} windows" if history else right
+
+
 @dataclass(frozen=True)
 class ModelInputs:
     """What a stereo model was trained on (read from its card).
@@ -135,8 +141,7 @@ class ModelInputs:
         history, ``recon:<name>+<K> windows``."""
         if self.right != "recon":
             return self.right
-        history = f"+{self.recon_history} windows" if self.recon_history else ""
-        return f"recon:{self.recon}{history}"
+        return right_input_label(f"recon:{self.recon}", self.recon_history)
 
 
 def resolve_weights(name_or_path: str | Path) -> Path:
@@ -359,7 +364,7 @@ class StereoPipeline:
         Raises:
             EmptyWindowError: no event in the last window.
         """
-        from evstereo.events import to_voxel_grid
+        from evstereo.events import voxel_windows
 
         window_us = round(
             float(window_ms if window_ms is not None else self.inputs.window_ms) * 1e3
@@ -379,20 +384,8 @@ class StereoPipeline:
                 f"{int(events.t[-1]) if len(events) else 0}] us (set --t-end-us / --window-ms)"
             )
         count = self.inputs.recon_history if history is None else int(history)
-        starts = [t_end - (j + 1) * window_us for j in range(count, -1, -1)]
-        voxels = [
-            to_voxel_grid(
-                events.window(a, a + window_us),
-                self.inputs.num_bins,
-                normalize=True,
-                t_start_us=a,
-                t_end_us=a + window_us,
-                allow_empty=True,
-            )
-            for a in starts
-        ]
-        stacked = np.ascontiguousarray(np.stack(voxels), np.float32)
-        return torch.from_numpy(stacked), float(window_us)
+        grids = voxel_windows(events, t_end, window_us, count + 1, self.inputs.num_bins)
+        return torch.from_numpy(grids), float(window_us)
 
     # -- prediction ------------------------------------------------------------------------------
     def prepare_batch(self, batch: Mapping[str, Any]) -> tuple[torch.Tensor, torch.Tensor]:

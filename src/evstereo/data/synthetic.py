@@ -122,7 +122,7 @@ class SyntheticStereo(Dataset):
         import h5py
 
         from evstereo.events.io.dsec import DsecEventsFile
-        from evstereo.events.representations import to_voxel_grid
+        from evstereo.events.representations import voxel_windows
 
         seq, k = self.samples[item]
         path = self._files[seq]
@@ -144,24 +144,21 @@ class SyntheticStereo(Dataset):
                 raise
             raise FormatError(f"{path}: cannot read frame {k}: {exc}") from exc
 
-        def voxel_from(start: int) -> torch.Tensor:
-            window = events.window(start, start + self.window_us)
-            grid = to_voxel_grid(
-                window,
+        # oldest first; the last is the frame's own window [t0, t_us)
+        voxels = torch.from_numpy(
+            voxel_windows(
+                events,
+                t_us,
+                self.window_us,
+                self.history_windows + 1,
                 self.num_bins,
                 normalize=self.normalize_voxel,
-                t_start_us=start,
-                t_end_us=start + self.window_us,
-                allow_empty=True,
             )
-            return torch.from_numpy(np.ascontiguousarray(grid, np.float32))
-
-        # oldest first; the last is the frame's own window [t0, t_us)
-        voxels = [voxel_from(t0 - j * self.window_us) for j in range(self.history_windows, -1, -1)]
+        )
         sample["right_events"] = events.window(t0, t_us) if self.history_windows else events
         sample["right_voxel"] = voxels[-1]
         if self.history_windows:
-            sample[HISTORY_KEY] = torch.stack(voxels[:-1])
+            sample[HISTORY_KEY] = voxels[:-1]
         sample["t_us"] = t_us
         sample["sequence"] = path.stem
         sample["frame_index"] = k

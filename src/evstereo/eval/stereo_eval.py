@@ -72,7 +72,6 @@ class _SgbmRunner:
 
     def __init__(self, right: str, max_disp_px: float | None, recon_history: int = 0) -> None:
         self.kind, recon = _parse_right(right)
-        self.label = right
         self.recon_history = int(recon_history)
         if self.recon_history < 0 or (self.recon_history and recon is None):
             raise ConfigError(
@@ -174,7 +173,7 @@ def evaluate_stereo(
     from torch.utils.data import DataLoader, Subset
 
     from evstereo.data import SyntheticStereo, collate
-    from evstereo.pipeline import StereoPipeline
+    from evstereo.pipeline import StereoPipeline, right_input_label
     from evstereo.progress import track
 
     start = time.perf_counter()
@@ -196,10 +195,9 @@ def evaluate_stereo(
                 f"{recon_history} earlier windows (recurrent, from a fresh state)"
             )
         runner = _SgbmRunner(right, max_disp, recon_history)
-        num_bins, window_ms, label, name = SGBM_NUM_BINS, SGBM_WINDOW_MS, right, "sgbm"
+        num_bins, window_ms, name = SGBM_NUM_BINS, SGBM_WINDOW_MS, "sgbm"
         history = runner.recon_history
-        if history:
-            label = f"{right}+{history} windows"
+        label = right_input_label(right, history)
     else:
         if right is not None or recon_history:
             raise ConfigError(

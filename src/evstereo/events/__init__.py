@@ -10,6 +10,7 @@ from evstereo.events.representations import (
     to_event_frame,
     to_voxel_grid,
     voxel_grid_from_arrays,
+    voxel_windows,
 )
 from evstereo.events.voxel_torch import to_voxel_grid_torch, to_voxel_grid_torch_batched
 from evstereo.events.warp import SubpixelEvents, warp_by_disparity, warp_by_disparity_subpixel
@@ -27,6 +28,7 @@ __all__ = [
     "to_voxel_grid_torch",
     "to_voxel_grid_torch_batched",
     "voxel_grid_from_arrays",
+    "voxel_windows",
     "warp_by_disparity",
     "warp_by_disparity_subpixel",
 ]

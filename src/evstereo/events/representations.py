@@ -267,6 +267,40 @@ def to_voxel_grid(
     return _finish(grid.reshape(num_bins, H, W), normalize)
 
 
+def voxel_windows(
+    events: Events,
+    t_end_us: int,
+    window_us: int,
+    count: int,
+    num_bins: int,
+    *,
+    normalize: bool = True,
+) -> np.ndarray:
+    """Voxel grids of ``count`` consecutive windows of ``window_us`` ending at ``t_end_us``.
+
+    Window ``k`` (oldest first) is ``[t_end - (count - k) window, t_end - (count - k - 1)
+    window)``, its grid :func:`to_voxel_grid` over exactly that span; an empty window (before
+    the stream's start, say) gives zeros. The recurrent reconstructors' history
+    (``data.recon_history``) is built this way.
+
+    Returns:
+        ``(count, B, H, W)`` float32.
+    """
+    starts = [int(t_end_us) - j * int(window_us) for j in range(int(count), 0, -1)]
+    grids = [
+        to_voxel_grid(
+            events.window(a, a + int(window_us)),
+            num_bins,
+            normalize,
+            t_start_us=a,
+            t_end_us=a + int(window_us),
+            allow_empty=True,
+        )
+        for a in starts
+    ]
+    return np.ascontiguousarray(np.stack(grids), np.float32)
+
+
 def to_count_image(events: Events) -> np.ndarray:
     """Per-pixel event counts by polarity.
 

@@ -29,6 +29,7 @@ import numpy as np
 import torch
 
 from evstereo.errors import ConfigError, ShapeError
+from evstereo.events.representations import voxel_windows
 from evstereo.recon.base import Reconstructor
 from evstereo.recon.data import ReconSequence, load_sequences, window_voxel
 
@@ -118,12 +119,8 @@ def reconstruct_sequence(
             )
             image = reconstructor.step(voxel, duration_us=float(t - t0))
         else:  # oldest first; windows before the stream's start are empty
-            ends = [int(t) - j * window_us for j in range(history, -1, -1)]
-            voxels = np.stack(
-                [
-                    window_voxel(sequence.events, end - window_us, end, reconstructor.num_bins)
-                    for end in ends
-                ]
+            voxels = voxel_windows(
+                sequence.events, int(t), window_us, history + 1, reconstructor.num_bins
             )
             image = reconstructor.run_windows(
                 torch.from_numpy(voxels)[None], duration_us=float(window_us)
