@@ -86,11 +86,17 @@ class ModelInputs:
     recon_history: int = 0
 
     @classmethod
-    def from_card(cls, card: Mapping[str, Any], where: str = "model card") -> ModelInputs:
+    def from_card(
+        cls,
+        card: Mapping[str, Any],
+        where: str = "model card",
+        folder: str | Path | None = None,
+    ) -> ModelInputs:
         """Read the inputs from a card: its architecture's modalities, and its ``data``
         mapping (the run's data config: ``right_input``, ``num_bins``, ``window_ms``,
         ``recon``, ``recon_pretrained``, ``recon_weights``, ``recon_history``), or an ``inputs``
-        mapping with the same keys, which wins.
+        mapping with the same keys, which wins. A relative ``recon_weights`` (the model's own
+        fine-tuned reconstructor) is taken from ``folder``, the card's folder.
 
         Raises:
             WeightsError: the card's inputs contradict its architecture.
@@ -116,6 +122,8 @@ class ModelInputs:
                 f"{right.get('channels')} channels"
             )
         weights = fields.get("recon_weights")
+        if weights is not None and folder is not None and not Path(str(weights)).is_absolute():
+            weights = Path(folder) / str(weights)
         history = fields.get("recon_history")
         if history is None:  # cards written before the key was recorded in "data"
             trained = (card.get("train_config") or {}).get("data") or {}
@@ -268,7 +276,7 @@ class StereoPipeline:
 
         path = resolve_weights(name_or_path)
         card = read_card(path)
-        inputs = ModelInputs.from_card(card, where=str(card_path(path)))
+        inputs = ModelInputs.from_card(card, where=str(card_path(path)), folder=Path(path).parent)
         net = load_stereo_weights(path)
         return cls(net, inputs, device=device, card=card, source=str(name_or_path))
 

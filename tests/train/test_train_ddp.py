@@ -66,19 +66,23 @@ def _worker(rank: int, world: int, port: int, config: TrainConfig, out: Path) ->
 
 
 @pytest.mark.skipif("fork" not in mp.get_all_start_methods(), reason="needs the fork start method")
-@pytest.mark.parametrize("mode", ["supervised", "self_supervised"])
+@pytest.mark.parametrize("mode", ["supervised", "self_supervised", "joint"])
 def test_two_forked_processes_train_one_model(tiny_data, tmp_path, mode):
+    """``joint`` also trains FireNet, outside DDP: the replicas check at every checkpoint
+    fails the run unless its gradients are all-reduced too."""
     changes = {"steps": 2, "checkpoint_every": 1}
-    if mode == "self_supervised":  # all four terms in step 2: six passes through DDP
+    data = {"crop": None, "right_input": "gray"}
+    if mode != "supervised":  # all four terms in step 2: six passes through DDP
+        right = ("voxel", 5) if mode == "self_supervised" else ("recon", 1)
         changes.update(
-            mode=mode,
-            model=tiny_model("voxel", 5, feature_sharing="modality_specific"),
+            mode="self_supervised",
+            model=tiny_model(*right, feature_sharing="modality_specific"),
             loss={"ramp_start_step": 1},
         )
-    right = "gray" if mode == "supervised" else "voxel"
-    cfg = tiny_config(
-        tiny_data, tmp_path / "run", data={"crop": None, "right_input": right}, **changes
-    )
+        data["right_input"] = right[0]
+        if mode == "joint":
+            data.update(recon="firenet", recon_trainable=True)
+    cfg = tiny_config(tiny_data, tmp_path / "run", data=data, **changes)
     mp.start_processes(
         _worker,
         args=(2, _free_port(), cfg, tmp_path),

@@ -50,6 +50,10 @@ class DataConfig:
         recon_pretrained: load the shipped reconstruction weights (a ``WeightsError`` when
             none ship); false starts from random weights (for tests and timing only).
         recon_weights: a ``.safetensors`` file to load instead of the shipped weights.
+        recon_trainable: fine-tune the learned reconstructor together with the stereo net
+            (end to end through the run's losses, at ``optimizer.recon_lr``); its weights are
+            saved beside the stereo net's and named in the card, so evaluation and prediction
+            use them. False keeps it frozen.
         num_bins: voxel grid bins ``B``.
         window_ms: event window before each left frame, milliseconds.
         recon_history: with ``right_input == "recon"``, the number of earlier windows (each
@@ -72,6 +76,7 @@ class DataConfig:
     recon: str = "firenet"
     recon_pretrained: bool = True
     recon_weights: Path | None = None
+    recon_trainable: bool = False
     num_bins: int = 5
     window_ms: float = 50.0
     recon_history: int = 0
@@ -101,6 +106,12 @@ class DataConfig:
             raise ConfigError(
                 f"data.recon_history warms up a reconstructor; it needs data.right_input "
                 f"'recon', not {self.right_input!r}"
+            )
+        if self.recon_trainable and (self.right_input != "recon" or self.recon == "filter"):
+            raise ConfigError(
+                "data.recon_trainable fine-tunes a learned reconstructor; it needs "
+                f"data.right_input 'recon' and a learned data.recon (e2vid, firenet), not "
+                f"{self.right_input!r} / {self.recon!r}"
             )
         if self.crop is not None and min(self.crop) < 1:
             raise ConfigError(f"data.crop must be positive (height, width), got {self.crop}")
@@ -155,6 +166,8 @@ class OptimizerConfig:
         min_lr_ratio: the cosine schedule's floor, a fraction of ``lr``.
         step_size, gamma: the step schedule.
         grad_clip: clip the global gradient norm to this (``None``: no clipping).
+        recon_lr: peak learning rate of the reconstructor when ``data.recon_trainable`` (on the
+            same schedule; ``None``: ``lr``).
     """
 
     lr: float = 1e-4
@@ -166,10 +179,13 @@ class OptimizerConfig:
     step_size: int = 1000
     gamma: float = 0.5
     grad_clip: float | None = None
+    recon_lr: float | None = None
 
     def __post_init__(self) -> None:
         if not self.lr > 0:
             raise ConfigError(f"optimizer.lr must be > 0, got {self.lr}")
+        if self.recon_lr is not None and not self.recon_lr > 0:
+            raise ConfigError(f"optimizer.recon_lr must be > 0, got {self.recon_lr}")
         if not all(0 <= b < 1 for b in self.betas):
             raise ConfigError(f"optimizer.betas must lie in [0, 1), got {self.betas}")
         if self.warmup_steps < 0 or self.step_size < 1:

@@ -157,6 +157,17 @@ def wrap_ddp(model: nn.Module, device: torch.device, find_unused: bool) -> nn.Mo
     )
 
 
+def average_gradients(module: nn.Module, ctx: DistContext) -> None:
+    """All-reduce the gradients of a module that DDP does not wrap to their mean over ranks
+    (no-op for a world of one)."""
+    if not ctx.distributed:
+        return
+    for p in module.parameters():
+        if p.grad is not None:
+            dist.all_reduce(p.grad, op=dist.ReduceOp.SUM)
+            p.grad.div_(ctx.world_size)
+
+
 def check_replicas(net: nn.Module, ctx: DistContext, step: int) -> None:
     """Raise TrainingError unless every rank holds the same weights (DDP keeps them equal)."""
     with torch.no_grad():

@@ -21,8 +21,12 @@ from evstereo.modelcard import CARD_KEYS, card_path, read_card, read_tensors, sa
 from evstereo.stereo import StereoConfig, StereoNet, build
 
 WEIGHTS_NAME = "model.safetensors"
+RECON_WEIGHTS_NAME = "recon.safetensors"
+"""A run's fine-tuned reconstructor (``data.recon_trainable``), named in its card's
+``data.recon_weights`` relative to the card's folder."""
 __all__ = [
     "CARD_KEYS",
+    "RECON_WEIGHTS_NAME",
     "WEIGHTS_NAME",
     "architecture_of",
     "card_path",
@@ -89,7 +93,9 @@ def export_weights(run_dir: str | Path, dest: str | Path, name: str) -> Path:
     """Copy a run's final weights and card to ``dest/<name>.safetensors`` and ``<name>.json``.
 
     The copy is checked against the card's checksum first; the card's ``weights_file`` and
-    ``exported_from`` are updated. Use it to ship weights into ``src/evstereo/weights/``.
+    ``exported_from`` are updated. A reconstructor fine-tuned with the net (a card whose
+    ``data.recon_weights`` names a file beside it) goes along as ``<name>.recon.safetensors``
+    with its card. Use it to ship weights into ``src/evstereo/weights/``.
 
     Args:
         run_dir: a finished run's folder (``model.safetensors``, ``model.json``).
@@ -112,7 +118,36 @@ def export_weights(run_dir: str | Path, dest: str | Path, name: str) -> Path:
         )
     _, card = read_tensors(source)  # checks the checksum
     target = Path(dest) / f"{name}.safetensors"
-    write_bytes_atomic(target, source.read_bytes())
     card = {**card, "weights_file": target.name, "exported_from": str(Path(run_dir).resolve())}
+    own_recon = own_recon_weights(card, source.parent)
+    if own_recon is not None:
+        read_tensors(own_recon)  # checks the reconstructor's checksum too
+        recon_target = Path(dest) / f"{name}.recon.safetensors"
+        recon_card = {**read_card(own_recon), "weights_file": recon_target.name}
+        write_bytes_atomic(recon_target, own_recon.read_bytes())
+        write_text_atomic(card_path(recon_target), json.dumps(recon_card, indent=2) + "\n")
+        card["data"] = {**card["data"], "recon_weights": recon_target.name}
+    write_bytes_atomic(target, source.read_bytes())
     write_text_atomic(card_path(target), json.dumps(card, indent=2) + "\n")
     return target
+
+
+def own_recon_weights(card: Mapping[str, Any], folder: str | Path) -> Path | None:
+    """The reconstruction weights a stereo card names in ``data.recon_weights`` (relative to
+    ``folder``, the card's folder, as a run with ``data.recon_trainable`` writes them), or None
+    for the shipped ones.
+
+    Raises:
+        WeightsError: the card names a file that is missing.
+    """
+    data = card.get("data")
+    name = data.get("recon_weights") if isinstance(data, Mapping) else None
+    if not name:
+        return None
+    path = Path(folder) / str(name)  # an absolute name stays as it is
+    if not path.is_file():
+        raise WeightsError(
+            f"the model card in {folder} names its reconstruction weights {name}, which are "
+            "missing; keep them along with the stereo weights"
+        )
+    return path

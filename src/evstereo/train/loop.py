@@ -41,6 +41,7 @@ from evstereo.train.data import StepSampler, TrainSamples, make_train_loader, ma
 from evstereo.train.distributed import (
     DistContext,
     any_true,
+    average_gradients,
     barrier,
     check_replicas,
     gather_objects,
@@ -48,9 +49,9 @@ from evstereo.train.distributed import (
     teardown_distributed,
     wrap_ddp,
 )
-from evstereo.train.export import WEIGHTS_NAME, save_stereo_weights
+from evstereo.train.export import RECON_WEIGHTS_NAME, WEIGHTS_NAME, save_stereo_weights
 from evstereo.train.logging import MetricsLogger, TrainProgress, truncate_metrics
-from evstereo.train.model import initial_model
+from evstereo.train.model import inherited_reconstructor, initial_model
 from evstereo.train.optim import bad_gradients, build_optimizer, grad_norm
 
 
@@ -95,6 +96,7 @@ def evaluate(
     """EPE and bad-pixel rates of ``net`` over a validation loader (full frames, no grad)."""
     was_training = net.training
     net.eval()
+    right_input.train(False)
     acc = MetricsAccumulator(max_disp_px=max_disp_px)
     with torch.no_grad():
         for batch in loader:
@@ -103,6 +105,7 @@ def evaluate(
             for i in range(pred.shape[0]):
                 acc.update(pred[i], batch["disparity_left"][i], sequence=batch["sequence"][i])
     net.train(was_training)
+    right_input.train(was_training)
     overall = acc.result()["overall"]
     return {k: float(overall[k]) for k in ("epe", "bad1", "bad3", "bad5", "d1", "n_valid")}
 
@@ -184,6 +187,10 @@ def _run(
         net, model_cfg, report = initial_model(config)
         init_card = report.as_card()
         config = with_model(config, model_cfg)
+        inherited = inherited_reconstructor(config)
+        if inherited is not None:  # keep the reconstructor the source net was tuned with
+            data = dataclasses.replace(config.data, recon_weights=inherited.resolve())
+            config = dataclasses.replace(config, data=data)
         start = 0
     net.to(device).train()
     model_cfg = config.model
@@ -230,9 +237,20 @@ def _run(
             val_set, batch_size=data.batch_size, limit=data.val_max_samples
         )
     right_input = stereo_steps.RightInput(data, device)
+    recon_net = right_input.trainable
+    if recon_net is not None and checkpoint is not None:
+        if "reconstructor" not in checkpoint:
+            raise TrainingError(
+                "data.recon_trainable is set, but the checkpoint holds no reconstructor weights"
+            )
+        recon_net.load_state_dict(checkpoint["reconstructor"])
+    # what the optimizer updates: the stereo net, and a trainable reconstructor beside it
+    trained: nn.Module = (
+        net if recon_net is None else nn.ModuleDict({"stereo": net, "recon": recon_net})
+    )
     # -- optimizer --------------------------------------------------------------------------
     opt = config.optimizer
-    optimizer, scheduler = build_optimizer(net, opt, config.steps)
+    optimizer, scheduler = build_optimizer(net, opt, config.steps, recon=recon_net)
     metrics: dict[str, float] = {}
     if checkpoint is not None:
         optimizer.load_state_dict(checkpoint["optimizer"])
@@ -256,8 +274,9 @@ def _run(
 
     def write_checkpoint(step: int) -> None:
         if ctx.distributed:
-            check_replicas(net, ctx, step)
+            check_replicas(trained, ctx, step)
         rng = gather_objects(capture_rng_state(), ctx)
+        extra = {} if recon_net is None else {"reconstructor": recon_net.state_dict()}
         if ctx.is_main:
             save_checkpoint(
                 checkpoint_path(run_dir),
@@ -272,6 +291,7 @@ def _run(
                     "git_revision": git_revision(),
                     "metrics": metrics,
                     "init": init_card,
+                    **extra,
                 },
             )
         barrier(ctx)
@@ -310,9 +330,11 @@ def _run(
                 )
             optimizer.zero_grad(set_to_none=True)
             total.backward()
-            norm = grad_norm(net, opt.grad_clip)
+            if recon_net is not None:
+                average_gradients(recon_net, ctx)
+            norm = grad_norm(trained, opt.grad_clip)
             if any_true(not bool(torch.isfinite(norm)), ctx):
-                bad = bad_gradients(net)
+                bad = bad_gradients(trained)
                 raise TrainingError(
                     f"non-finite gradient at step {step} of {config.steps} in "
                     f"{len(bad)} parameter(s) {bad[:4]} (loss terms {_describe(terms)}); "
@@ -343,12 +365,16 @@ def _run(
             if step % config.checkpoint_every == 0 or step == config.steps:
                 write_checkpoint(step)
             elif ctx.distributed and step == start + 1:
-                check_replicas(net, ctx, step)
+                check_replicas(trained, ctx, step)
     logger.close()
     # -- final weights ------------------------------------------------------------------------
     weights = run_dir / WEIGHTS_NAME
     if ctx.is_main:
-        save_stereo_weights(net, weights, _card(config, command, metrics, last_terms, init_card))
+        card = _card(config, command, metrics, last_terms, init_card)
+        if recon_net is not None:
+            _save_reconstructor(recon_net, run_dir / RECON_WEIGHTS_NAME, card)
+            card["data"]["recon_weights"] = RECON_WEIGHTS_NAME  # beside the card
+        save_stereo_weights(net, weights, card)
     barrier(ctx)
     return TrainResult(
         run_dir=run_dir,
@@ -379,6 +405,11 @@ def _card(
             "val_dir": None if data.val_dir is None else str(data.val_dir),
             "right_input": data.right_input,
             "recon": data.recon if data.right_input == "recon" else None,
+            "recon_pretrained": data.recon_pretrained,
+            "recon_weights": None
+            if data.recon_weights is None
+            else str(Path(data.recon_weights).resolve()),
+            "recon_trainable": data.recon_trainable,
             "left_frame": data.left_frame,
             "num_bins": data.num_bins,
             "window_ms": data.window_ms,
@@ -392,3 +423,17 @@ def _card(
         "git_revision": git_revision(),
         "train_config": to_dict(config),
     }
+
+
+def _save_reconstructor(recon_net: nn.Module, path: Path, card: dict[str, Any]) -> None:
+    """The fine-tuned reconstructor's tensors and card (``recon.safetensors`` of the run)."""
+    from evstereo.recon.weights import save_weights
+
+    recon_card = {
+        "command": card["command"],
+        "data": dict(card["data"]),
+        "seed": card["seed"],
+        "metrics": card["metrics"],
+        "fine_tuned_with": f"stereo run {card['name']} ({card['mode']}, {card['steps']} steps)",
+    }
+    save_weights(recon_net, recon_net.config, path, recon_card)

@@ -156,3 +156,36 @@ def initial_model(config: TrainConfig) -> tuple[StereoNet, StereoConfig, InitRep
         net = build(model)
         new = _load_into(net, tensors, where)
     return net, model, InitReport(where, source, new, init.split_features)
+
+
+def inherited_reconstructor(config: TrainConfig) -> Path | None:
+    """The fine-tuned reconstructor that ``init_from`` weights were trained with, when the run
+    should keep it: a ``recon`` right input, no ``data.recon_weights`` of its own, and a source
+    card that names its reconstruction weights (a run with ``data.recon_trainable``, see
+    :func:`evstereo.train.export.own_recon_weights`). Otherwise None, and the run's data config
+    decides.
+
+    Raises:
+        ConfigError: the source is such a run's checkpoint (``.pt``), whose reconstructor has
+            no file to load: start from its ``model.safetensors`` instead.
+        WeightsError: the source card names its reconstructor and the file is missing.
+    """
+    init, data = config.init_from, config.data
+    if init is None or data.right_input != "recon" or data.recon_weights is not None:
+        return None
+    path = Path(init.path)
+    if path.suffix == ".pt":
+        from evstereo.train.checkpoint import load_checkpoint
+
+        trained = (load_checkpoint(path)["config"].get("data") or {}).get("recon_trainable")
+        if trained:
+            raise ConfigError(
+                f"init_from.path {path} is a checkpoint of a run that fine-tuned its "
+                "reconstructor; start from its model.safetensors, which names the "
+                "reconstructor's weights"
+            )
+        return None
+    from evstereo.modelcard import read_card
+    from evstereo.train.export import own_recon_weights
+
+    return own_recon_weights(read_card(path), path.parent)

@@ -12,12 +12,17 @@ from evstereo.train.config import OptimizerConfig
 
 
 def build_optimizer(
-    net: nn.Module, opt: OptimizerConfig, total_steps: int
+    net: nn.Module, opt: OptimizerConfig, total_steps: int, recon: nn.Module | None = None
 ) -> tuple[torch.optim.Adam, torch.optim.lr_scheduler.LambdaLR]:
-    """Adam over ``net``'s parameters and its ``LambdaLR`` schedule (:func:`lr_factor`)."""
-    optimizer = torch.optim.Adam(
-        net.parameters(), lr=opt.lr, betas=opt.betas, weight_decay=opt.weight_decay
-    )
+    """Adam over ``net``'s parameters and its ``LambdaLR`` schedule (:func:`lr_factor`).
+
+    A trainable reconstructor ``recon`` is a second parameter group at ``opt.recon_lr`` (or
+    ``opt.lr``), on the same schedule.
+    """
+    groups: list[dict] = [{"params": list(net.parameters())}]
+    if recon is not None:
+        groups.append({"params": list(recon.parameters()), "lr": opt.recon_lr or opt.lr})
+    optimizer = torch.optim.Adam(groups, lr=opt.lr, betas=opt.betas, weight_decay=opt.weight_decay)
     return optimizer, torch.optim.lr_scheduler.LambdaLR(optimizer, lr_factor(opt, total_steps))
 
 

@@ -63,8 +63,10 @@ class RightInput:
     """Turns a batch into the net's ``(left, right)`` inputs on a device.
 
     ``gray`` and ``voxel`` pass the sample's tensor through; ``recon`` runs the reconstruction
-    net (from a zero state, no gradient) on the voxel grid of each sample, after the
-    ``data.recon_history`` windows before it when the batch holds them.
+    net from a zero state on the voxel grid of each sample, after the ``data.recon_history``
+    windows before it when the batch holds them. A frozen reconstructor runs without gradients;
+    with ``data.recon_trainable`` its net (:attr:`trainable`) runs with them, so the losses
+    reach its weights through every window.
 
     Args:
         data: the data config.
@@ -80,6 +82,7 @@ class RightInput:
         self.key = right_key(data.right_input)
         self.device = device
         self.reconstructor = None
+        self.trainable: nn.Module | None = None
         self.window_us = float(data.window_ms) * 1e3
         if self.kind == "recon":
             from evstereo.recon import build
@@ -90,6 +93,13 @@ class RightInput:
                 device=device,
                 weights=data.recon_weights,
             )
+            if data.recon_trainable:
+                self.trainable = self.reconstructor.net.train()
+
+    def train(self, mode: bool = True) -> None:
+        """Put a trainable reconstructor in training (or evaluation) mode."""
+        if self.trainable is not None:
+            self.trainable.train(mode)
 
     def __call__(self, batch: dict[str, Any]) -> tuple[torch.Tensor, torch.Tensor]:
         """``left`` ``(N, C_l, H, W)`` and ``right`` ``(N, C_r, H, W)``, float32 on the device."""
@@ -100,7 +110,12 @@ class RightInput:
             if HISTORY_KEY in batch:
                 history = batch[HISTORY_KEY].to(self.device, torch.float32, non_blocking=True)
                 windows = torch.cat([history, windows], dim=1)
-            right = self.reconstructor.run_windows(windows, duration_us=self.window_us)
+            if self.trainable is not None and torch.is_grad_enabled():
+                state = None
+                for k in range(windows.shape[1]):
+                    right, state = self.trainable(windows[:, k], state)
+            else:
+                right = self.reconstructor.run_windows(windows, duration_us=self.window_us)
             right = right.to(self.device, torch.float32)
         return left, right
 
