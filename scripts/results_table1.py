@@ -497,6 +497,57 @@ _HISTORY_RETUNED = (
         f"{_HISTORY[2].name} with twice the paper's weights of L_cc and L_itn (0.05, 0.01)",
     ),
 )
+_HISTORY_JOINT = (
+    _variant(
+        _HISTORY[2],
+        "cont",
+        "250 more steps",
+        f"recipe control: {_HISTORY[2].name} continued for 250 more steps, FireNet frozen",
+    ),
+    _variant(
+        _HISTORY[2],
+        "joint",
+        "FireNet fine-tuned",
+        f"recipe: {_HISTORY[2].name} continued for 250 more steps with FireNet fine-tuned "
+        "together with the net through the four losses (`data.recon_trainable`, FireNet's lr "
+        "that of the net)",
+    ),
+    _variant(
+        _HISTORY[2],
+        "joint-all",
+        "FireNet fine-tuned throughout",
+        f"recipe: {_HISTORY[2].name} with FireNet fine-tuned together with the net from its "
+        "first step (`data.recon_trainable`, FireNet's lr that of the net)",
+    ),
+    _variant(
+        _HISTORY[2],
+        "joint-all-lr5",
+        "FireNet fine-tuned throughout, its lr 5e-4",
+        f"recipe: {_HISTORY[2].name} with FireNet fine-tuned together with the net from its "
+        "first step at 5x the net's lr (`optimizer.recon_lr: 5e-4`)",
+    ),
+)
+_FL_LABEL = "FireNet longer"
+_FL_WHAT = (
+    "with FireNet trained about 8x longer (`configs/recon/train-firenet-long.yaml`, "
+    "`data.recon_weights`) instead of the shipped one"
+)
+_HISTORY_FIRENET_LONG = (
+    *(
+        _variant(row, "fl", _FL_LABEL, f"{row.name} {_FL_WHAT}")
+        for row in (_HISTORY[0], _HISTORY[1])
+    ),
+    _variant(
+        _HISTORY[2],
+        "fl",
+        _FL_LABEL,
+        f"{_HISTORY[2].name} {_FL_WHAT}, from gd+sm* (full pretrain, 5-window history, "
+        "FireNet longer)",
+    ),
+)
+_UPPER_FIRENET_LONG = _variant(
+    _UPPER_RECON_HISTORY, "fl", _FL_LABEL, f"diagnostic: {_UPPER_RECON_HISTORY.name} {_FL_WHAT}"
+)
 _CORE_BY_STEM = {row.stem: row for row in _CORE}
 _DEEPPRUNER_HISTORY = tuple(
     _variant(
@@ -592,9 +643,12 @@ ROWS: tuple[Row, ...] = (
     *_HISTORY_RETUNED,
     _HISTORY_SHARED,
     *_HISTORY_WIDE[:2],
+    *_HISTORY_JOINT,
+    *_HISTORY_FIRENET_LONG,
     *_DEEPPRUNER_HISTORY,
     *(row for row in _BOUNDS if row.stem.startswith("upper")),
     _UPPER_RECON_HISTORY,
+    _UPPER_FIRENET_LONG,
     _HISTORY_WIDE[2],
     _UPPER_E2VID_HISTORY,
     *(row for row in _BOUNDS if not row.stem.startswith("upper")),
@@ -745,6 +799,9 @@ def evaluate_row(
                 "status": "not run",
                 "reason": f"no shipped recon-{row.needs_recon} weights yet",
             }
+    own_recon = spec.get("recon_weights") if row.kind == "baseline" else None
+    if own_recon is not None and not (ROOT / str(own_recon)).is_file():
+        return {"status": "not run", "reason": f"reconstruction weights {own_recon} absent"}
     run_dir = Path(spec["model"]) if row.kind == "baseline" else runs / row.stem
     weights = run_dir / WEIGHTS_NAME
     if not weights.is_file():
@@ -765,6 +822,9 @@ def evaluate_row(
             recon=str(spec["recon"]),
             recon_pretrained=True,
             recon_history=int(spec.get("recon_history", 0)),
+            recon_weights=None
+            if spec.get("recon_weights") is None
+            else str(ROOT / str(spec["recon_weights"])),
         )
         pipe = StereoPipeline(net, inputs, card=card, source=str(run_dir))
     else:
@@ -808,6 +868,9 @@ def cached_row(row: Row, spec: dict[str, Any], runs: Path, data: str) -> dict[st
     """A row's cached evaluation when it matches the current weights, else "not run"."""
     from evstereo.train.export import WEIGHTS_NAME
 
+    own_recon = spec.get("recon_weights") if row.kind == "baseline" else None
+    if own_recon is not None and not (ROOT / str(own_recon)).is_file():
+        return {"status": "not run", "reason": f"reconstruction weights {own_recon} absent"}
     run_dir = Path(spec["model"]) if row.kind == "baseline" else runs / row.stem
     cache = runs / row.stem / EVAL_CACHE
     weights = run_dir / WEIGHTS_NAME

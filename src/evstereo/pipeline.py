@@ -145,11 +145,13 @@ class ModelInputs:
         )
 
     def describe(self) -> str:
-        """A short label of the right input: ``gray``, ``voxel``, ``recon:<name>`` or, with
-        history, ``recon:<name>+<K> windows``."""
+        """A short label of the right input: ``gray``, ``voxel``, ``recon:<name>`` (with
+        `` (own weights)`` when they are not the shipped ones) or, with history,
+        ``recon:<name>+<K> windows``."""
         if self.right != "recon":
             return self.right
-        return right_input_label(f"recon:{self.recon}", self.recon_history)
+        own = " (own weights)" if self.recon_weights is not None else ""
+        return right_input_label(f"recon:{self.recon}{own}", self.recon_history)
 
 
 def resolve_weights(name_or_path: str | Path) -> Path:
