@@ -28,23 +28,34 @@ sys.path.insert(0, str(ROOT / "src"))
 from evstereo.fileio import write_text_atomic  # noqa: E402
 from evstereo.pipeline import right_input_label  # noqa: E402
 
+FIRENET_LONG = "runs/recon-firenet-long/model.safetensors"
+"""FireNet trained about 8x longer (``configs/recon/train-firenet-long.yaml``), not shipped."""
+
 RIGHT_INPUTS = {
-    ("voxel", 0): "the voxel grid's signed sum (no reconstruction)",
-    ("recon:filter", 0): "the non-learned high-pass filter reconstruction",
-    ("recon:firenet", 0): "the shipped FireNet reconstruction, one window from a fresh state",
-    ("recon:e2vid", 0): "the shipped E2VID reconstruction, one window from a fresh state",
-    ("recon:firenet", 5): "the shipped FireNet reconstruction after 5 earlier windows",
-    ("recon:e2vid", 5): "the shipped E2VID reconstruction after 5 earlier windows",
-    ("gray", 0): "the right sensor's gray frame (simulator ground truth: an upper-bound-style "
-    "input)",
+    ("voxel", 0, None): "the voxel grid's signed sum (no reconstruction)",
+    ("recon:filter", 0, None): "the non-learned high-pass filter reconstruction",
+    ("recon:firenet", 0, None): "the shipped FireNet reconstruction, one window from a fresh state",
+    ("recon:e2vid", 0, None): "the shipped E2VID reconstruction, one window from a fresh state",
+    ("recon:firenet", 5, None): "the shipped FireNet reconstruction after 5 earlier windows",
+    ("recon:e2vid", 5, None): "the shipped E2VID reconstruction after 5 earlier windows",
+    ("recon:firenet", 5, FIRENET_LONG): "FireNet trained about 8x longer "
+    "(`configs/recon/train-firenet-long.yaml`, its run's weights) after 5 earlier windows",
+    ("gray", 0, None): "the right sensor's gray frame (simulator ground truth: an "
+    "upper-bound-style input)",
 }
+"""``(right, recon_history, recon_weights)`` -> what the input is; a row whose weights are
+absent (their run not trained here) is left out with a message."""
 
 
-def run_eval(data: str, right: str, history: int, out: Path, limit: int | None) -> dict:
+def run_eval(
+    data: str, right: str, history: int, weights: str | None, out: Path, limit: int | None
+) -> dict:
     command = ["evstereo", "eval", "stereo", "--model", "sgbm", "--data", data]
     command += ["--right", right]
     if history:
         command += ["--recon-history", str(history)]
+    if weights is not None:
+        command += ["--recon-weights", weights]
     command += ["--json", str(out)]
     if limit is not None:
         command += ["--limit", str(limit)]
@@ -57,6 +68,7 @@ def run_eval(data: str, right: str, history: int, out: Path, limit: int | None) 
     result = json.loads(out.read_text(encoding="utf-8"))
     result["command"] = shlex.join(command).replace(str(out), out.name)
     result["right"], result["recon_history"] = right, history
+    result["recon_weights"] = weights
     return result
 
 
@@ -75,7 +87,8 @@ def fragment(rows: list[dict], data: str) -> str:
     ]
     for row in rows:
         lines.append(
-            f"| {row['right_input']} ({RIGHT_INPUTS[row['right'], row['recon_history']]}) "
+            f"| {row['right_input']} "
+            f"({RIGHT_INPUTS[row['right'], row['recon_history'], row['recon_weights']]}) "
             f"| {row['n_frames']} "
             f"| {row['epe']:.3f} | {100 * row['bad1']:.2f} | {100 * row['bad3']:.2f} "
             f"| {100 * row['bad5']:.2f} | {100 * row['sgbm']['invalid_fraction']:.1f} "
@@ -92,15 +105,13 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for right, history in RIGHT_INPUTS:
-            name = (
-                right_input_label(right, history)
-                .replace(":", "-")
-                .replace("+", "-")
-                .replace(" ", "-")
-            )
-            out = Path(tmp) / f"sgbm-{name}.json"
-            rows.append(run_eval(args.data, right, history, out, args.limit))
+        for k, (right, history, weights) in enumerate(RIGHT_INPUTS):
+            if weights is not None and not (ROOT / weights).is_file():
+                print(f"{right} with {weights}: left out, the weights are absent")
+                continue
+            name = right_input_label(right, history).replace(":", "-").replace("+", "-")
+            out = Path(tmp) / f"sgbm-{k}-{name.replace(' ', '-')}.json"
+            rows.append(run_eval(args.data, right, history, weights, out, args.limit))
             print(f"{rows[-1]['right_input']}: EPE {rows[-1]['epe']:.3f} px")
     summary = {
         "dataset": args.data,
@@ -114,6 +125,7 @@ def main(argv: list[str] | None = None) -> int:
                 if row["right"].startswith("recon:")
                 else "none",
                 "recon_history": row["recon_history"],
+                "recon_weights": row["recon_weights"],
                 "network": "sgbm",
                 **{k: row[k] for k in ("epe", "bad1", "bad3", "bad5", "d1", "n_valid", "n_frames")},
                 "command": row["command"],

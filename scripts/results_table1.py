@@ -545,6 +545,13 @@ _HISTORY_FIRENET_LONG = (
         "FireNet longer)",
     ),
 )
+_JOINT_FIRENET_LONG = _variant(
+    _HISTORY_FIRENET_LONG[2],
+    "joint-all",
+    "fine-tuned throughout",
+    f"recipe: {_HISTORY_FIRENET_LONG[2].name} with that FireNet fine-tuned together with the "
+    "net from its first step (`data.recon_trainable`, FireNet's lr that of the net)",
+)
 _UPPER_FIRENET_LONG = _variant(
     _UPPER_RECON_HISTORY, "fl", _FL_LABEL, f"diagnostic: {_UPPER_RECON_HISTORY.name} {_FL_WHAT}"
 )
@@ -645,6 +652,7 @@ ROWS: tuple[Row, ...] = (
     *_HISTORY_WIDE[:2],
     *_HISTORY_JOINT,
     *_HISTORY_FIRENET_LONG,
+    _JOINT_FIRENET_LONG,
     *_DEEPPRUNER_HISTORY,
     *(row for row in _BOUNDS if row.stem.startswith("upper")),
     _UPPER_RECON_HISTORY,

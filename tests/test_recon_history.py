@@ -206,6 +206,27 @@ def test_sgbm_with_history(tiny_set):
         evaluate_stereo("default", tiny_set, recon_history=2)
 
 
+def test_sgbm_with_own_reconstruction_weights(tiny_set, tmp_path):
+    from evstereo.eval.stereo_eval import evaluate_stereo
+    from evstereo.recon.weights import save_weights
+
+    torch.manual_seed(3)
+    rec = build_recon("firenet", pretrained=False)
+    card = {"command": "test", "data": {}, "seed": 3, "metrics": {}}
+    path, _ = save_weights(rec.net, rec.net.config, tmp_path / "random.safetensors", card)
+    shipped = evaluate_stereo("sgbm", tiny_set, right="recon:firenet", recon_history=1)
+    own = evaluate_stereo(
+        "sgbm", tiny_set, right="recon:firenet", recon_history=1, recon_weights=path
+    )
+    assert own["right_input"] == "recon:firenet (own weights)+1 windows"
+    assert str(path) in own["right_input_note"]
+    assert own["n_frames"] == shipped["n_frames"] and own["epe"] != shipped["epe"]
+    with pytest.raises(ConfigError, match="learned reconstructor"):
+        evaluate_stereo("sgbm", tiny_set, right="recon:filter", recon_weights=path)
+    with pytest.raises(ConfigError, match="apply to sgbm only"):
+        evaluate_stereo("default", tiny_set, recon_weights=path)
+
+
 def test_a_run_with_history_records_it_and_predicts_with_it(tiny_set, tmp_path):
     from evstereo.train import train
     from tests.train.train_helpers import tiny_config, tiny_model

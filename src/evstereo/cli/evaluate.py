@@ -37,6 +37,14 @@ def eval_stereo(
             "steps through before each frame's own (a model's is in its card).",
         ),
     ] = 0,
+    recon_weights: Annotated[
+        Path | None,
+        typer.Option(
+            "--recon-weights",
+            help="SGBM with --right recon:<name>: a .safetensors file of that reconstructor "
+            "instead of the shipped weights (a model's is in its card).",
+        ),
+    ] = None,
     max_disp: Annotated[
         float | None,
         typer.Option("--max-disp", help="Leave out ground truth >= this; SGBM's search range."),
@@ -60,6 +68,7 @@ def eval_stereo(
         limit=limit,
         right=right,
         recon_history=recon_history,
+        recon_weights=recon_weights,
         batch_size=batch_size,
         device=device,
     )

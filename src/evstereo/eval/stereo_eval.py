@@ -70,12 +70,23 @@ def _parse_right(right: str) -> tuple[str, str | None]:
 class _SgbmRunner:
     """SGBM with its right-input preparation, on a collated batch."""
 
-    def __init__(self, right: str, max_disp_px: float | None, recon_history: int = 0) -> None:
+    def __init__(
+        self,
+        right: str,
+        max_disp_px: float | None,
+        recon_history: int = 0,
+        recon_weights: str | Path | None = None,
+    ) -> None:
         self.kind, recon = _parse_right(right)
         self.recon_history = int(recon_history)
         if self.recon_history < 0 or (self.recon_history and recon is None):
             raise ConfigError(
                 f"recon_history {recon_history} needs a --right recon:<name> input and must be >= 0"
+            )
+        if recon_weights is not None and recon in (None, "filter"):
+            raise ConfigError(
+                "recon weights need a --right recon:<name> input with a learned reconstructor "
+                f"(e2vid, firenet), not {right!r}"
             )
         # equalise intensity-like inputs only: the signed voxel sum is mostly mid gray
         self.matcher = SgbmMatcher(
@@ -87,7 +98,7 @@ class _SgbmRunner:
             from evstereo.recon import build
 
             try:
-                self.reconstructor = build(recon, pretrained=True)
+                self.reconstructor = build(recon, pretrained=True, weights=recon_weights)
             except WeightsError as exc:
                 raise WeightsError(
                     f"the right input {right!r} needs trained weights: {exc}; use --right voxel "
@@ -139,6 +150,7 @@ def evaluate_stereo(
     limit: int | None = None,
     right: str | None = None,
     recon_history: int = 0,
+    recon_weights: str | Path | None = None,
     batch_size: int = 4,
     device: str = "cpu",
 ) -> dict[str, Any]:
@@ -155,6 +167,8 @@ def evaluate_stereo(
             module docstring); a model takes its right input from its card.
         recon_history: for SGBM with ``recon:<name>``, the earlier windows the reconstructor
             steps through before each frame's own (a model's is in its card).
+        recon_weights: for SGBM with ``recon:<name>``, a ``.safetensors`` file of that
+            reconstructor to use instead of the shipped weights (a model's is in its card).
         batch_size: frames per net pass.
         device: where a loaded model runs.
 
@@ -194,15 +208,18 @@ def evaluate_stereo(
                 else f"the {right[6:]} reconstruction of the voxel grid after "
                 f"{recon_history} earlier windows (recurrent, from a fresh state)"
             )
-        runner = _SgbmRunner(right, max_disp, recon_history)
+        runner = _SgbmRunner(right, max_disp, recon_history, recon_weights)
         num_bins, window_ms, name = SGBM_NUM_BINS, SGBM_WINDOW_MS, "sgbm"
         history = runner.recon_history
-        label = right_input_label(right, history)
+        own = " (own weights)" if recon_weights is not None else ""  # as ModelInputs.describe
+        label = right_input_label(f"{right}{own}", history)
+        if recon_weights is not None:
+            note += f", weights {recon_weights}"
     else:
-        if right is not None or recon_history:
+        if right is not None or recon_history or recon_weights is not None:
             raise ConfigError(
-                "--right and --recon-history apply to sgbm only; a model's right input is in "
-                "its card"
+                "--right, --recon-history and --recon-weights apply to sgbm only; a model's "
+                "right input is in its card"
             )
         pipe = (
             model
