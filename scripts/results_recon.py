@@ -1,4 +1,4 @@
-"""Evaluate the reconstructors (filter, firenet, e2vid; firenet also in bfloat16) on unseen synthetic sequences and write
+"""Evaluate the reconstructors (filter, firenet, e2vid; firenet also in bfloat16; FireNet trained longer when its run is here) on unseen synthetic sequences and write
 docs/results/recon.json, docs/results/recon.md and the results block of docs/reconstruction.md.
 
     uv run python scripts/results_recon.py \
@@ -29,8 +29,11 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from evstereo.fileio import write_text_atomic  # noqa: E402
 
-MODELS = ("filter", "firenet", "e2vid", "firenet@bfloat16")
+MODELS = ("filter", "firenet", "e2vid", "firenet@bfloat16", "firenet-long")
 """Models to evaluate; ``NAME@PRECISION`` runs NAME with ``--precision PRECISION``."""
+RUN_MODELS = {"firenet-long": "runs/recon-firenet-long/model.safetensors"}
+"""Models that are not shipped: their run's weights (``configs/recon/train-firenet-long.yaml``,
+the Table 1 ``FireNet longer`` rows), evaluated when present."""
 MODES = {"stream": (None, 0), "window_50ms": (50.0, 0), "window_50ms_history5": (50.0, 5)}
 """Mode name: (``--window-ms``, ``--history``)."""
 GOAL_MARGIN = 0.10
@@ -41,6 +44,7 @@ def run_eval(
     model: str, data: str, window_ms: float | None, history: int, out: Path
 ) -> tuple[dict, str]:
     name, _, precision = model.partition("@")
+    name = str(ROOT / RUN_MODELS[name]) if name in RUN_MODELS else name
     command = ["evstereo", "eval", "recon", "--model", name, "--data", data]
     if precision:
         command += ["--precision", precision]
@@ -54,7 +58,9 @@ def run_eval(
     # it runs in a scratch folder: the data path as given, resolved from here
     run = [str(Path(data).resolve()) if arg == data else arg for arg in command[1:]]
     subprocess.run([executable, *run], cwd=out.parent, check=True, env=env)
-    return json.loads(out.read_text(encoding="utf-8")), shlex.join(command)
+    return json.loads(out.read_text(encoding="utf-8")), shlex.join(command).replace(
+        str(ROOT) + "/", ""
+    )
 
 
 def card_summary(model: str) -> dict:
@@ -63,7 +69,8 @@ def card_summary(model: str) -> dict:
         return {"parameters": 0, "architecture": "non-learned high-pass filter"}
     from evstereo.recon.weights import read_card, shipped_weights_path
 
-    card = read_card(shipped_weights_path(model))
+    path = ROOT / RUN_MODELS[model] if model in RUN_MODELS else shipped_weights_path(model)
+    card = read_card(path)
     arch = card["architecture"]
     return {
         "parameters": card["parameters"],
@@ -129,7 +136,7 @@ def write_previews(data: str, out_dir: Path) -> None:
     from evstereo.viz import contact_sheet, save_png
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    recs = {m: resolve_reconstructor(m) for m in MODELS if "@" not in m}
+    recs = {m: resolve_reconstructor(m) for m in MODELS if "@" not in m and m not in RUN_MODELS}
     tiles = []
     for seq in load_sequences(data, limit=2):
         tiles.append(seq.targets[-1])
@@ -154,6 +161,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--models", nargs="+", default=list(MODELS))
     parser.add_argument("--previews", action="store_true", help="write docs/images/recon/*.png")
     args = parser.parse_args(argv)
+    for model, path in RUN_MODELS.items():
+        if model in args.models and not (ROOT / path).is_file():
+            print(f"{model}: left out, {path} is absent (train it first)")
+            args.models.remove(model)
 
     import torch
 
@@ -171,7 +182,7 @@ def main(argv: list[str] | None = None) -> int:
     goal = []
     for data in args.data:
         stream = {r["model"]: r for r in rows if r["data"] == data and r["mode"] == "stream"}
-        for model in ("firenet", "e2vid", "firenet@bfloat16"):
+        for model in ("firenet", "e2vid", "firenet@bfloat16", *RUN_MODELS):
             if model in stream and "filter" in stream:
                 gain = stream[model]["ssim"] - stream["filter"]["ssim"]
                 goal.append(

@@ -30,6 +30,8 @@ from evstereo.pipeline import right_input_label  # noqa: E402
 
 FIRENET_LONG = "runs/recon-firenet-long/model.safetensors"
 """FireNet trained about 8x longer (``configs/recon/train-firenet-long.yaml``), not shipped."""
+FIRENET_LONG_TUNED = "runs/table1/all-star-pf-h5-fl-joint-all/recon.safetensors"
+"""That FireNet after fine-tuning with the stereo net (``data.recon_trainable``)."""
 
 RIGHT_INPUTS = {
     ("voxel", 0, None): "the voxel grid's signed sum (no reconstruction)",
@@ -40,6 +42,9 @@ RIGHT_INPUTS = {
     ("recon:e2vid", 5, None): "the shipped E2VID reconstruction after 5 earlier windows",
     ("recon:firenet", 5, FIRENET_LONG): "FireNet trained about 8x longer "
     "(`configs/recon/train-firenet-long.yaml`, its run's weights) after 5 earlier windows",
+    ("recon:firenet", 5, FIRENET_LONG_TUNED): "that FireNet as fine-tuned with the stereo net "
+    "in the Table 1 row `all* (full pretrain, 5-window history, FireNet longer, fine-tuned "
+    "throughout)`, after 5 earlier windows",
     ("gray", 0, None): "the right sensor's gray frame (simulator ground truth: an "
     "upper-bound-style input)",
 }

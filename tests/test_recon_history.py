@@ -218,7 +218,7 @@ def test_sgbm_with_own_reconstruction_weights(tiny_set, tmp_path):
     own = evaluate_stereo(
         "sgbm", tiny_set, right="recon:firenet", recon_history=1, recon_weights=path
     )
-    assert own["right_input"] == "recon:firenet (own weights)+1 windows"
+    assert own["right_input"] == f"recon:firenet ({tmp_path.name}/random.safetensors)+1 windows"
     assert str(path) in own["right_input_note"]
     assert own["n_frames"] == shipped["n_frames"] and own["epe"] != shipped["epe"]
     with pytest.raises(ConfigError, match="learned reconstructor"):

@@ -59,6 +59,15 @@ def right_input_label(right: str, history: int = 0) -> str:
     return f"{right}+{history} windows" if history else right
 
 
+def recon_weights_tag(weights: str | Path | None) -> str:
+    """`` (<folder>/<file>)`` naming reconstruction weights that are not the shipped ones (empty
+    for those): how reports tell reconstructors of one architecture apart."""
+    if weights is None:
+        return ""
+    path = Path(weights)
+    return f" ({path.parent.name}/{path.name})"
+
+
 @dataclass(frozen=True)
 class ModelInputs:
     """What a stereo model was trained on (read from its card).
@@ -146,12 +155,12 @@ class ModelInputs:
 
     def describe(self) -> str:
         """A short label of the right input: ``gray``, ``voxel``, ``recon:<name>`` (with
-        `` (own weights)`` when they are not the shipped ones) or, with history,
+        :func:`recon_weights_tag` for weights that are not the shipped ones) or, with history,
         ``recon:<name>+<K> windows``."""
         if self.right != "recon":
             return self.right
-        own = " (own weights)" if self.recon_weights is not None else ""
-        return right_input_label(f"recon:{self.recon}{own}", self.recon_history)
+        label = f"recon:{self.recon}{recon_weights_tag(self.recon_weights)}"
+        return right_input_label(label, self.recon_history)
 
 
 def resolve_weights(name_or_path: str | Path) -> Path:

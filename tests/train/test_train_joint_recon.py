@@ -94,7 +94,7 @@ def test_prediction_and_export_use_the_tuned_reconstructor(joint_run, tmp_path):
     tuned, _ = read_tensors(joint_run.run_dir / RECON_WEIGHTS_NAME)
     pipe = StereoPipeline.load(joint_run.run_dir)
     _assert_same_state(pipe.reconstructor.net.state_dict(), tuned)
-    assert pipe.inputs.describe() == "recon:firenet (own weights)"
+    assert pipe.inputs.describe() == "recon:firenet (run/recon.safetensors)"
     target = export_weights(joint_run.run_dir, tmp_path / "shipped", "stereo-joint")
     recon_copy = tmp_path / "shipped" / "stereo-joint.recon.safetensors"
     assert read_card(target)["data"]["recon_weights"] == recon_copy.name

@@ -187,7 +187,7 @@ def evaluate_stereo(
     from torch.utils.data import DataLoader, Subset
 
     from evstereo.data import SyntheticStereo, collate
-    from evstereo.pipeline import StereoPipeline, right_input_label
+    from evstereo.pipeline import StereoPipeline, recon_weights_tag, right_input_label
     from evstereo.progress import track
 
     start = time.perf_counter()
@@ -211,8 +211,7 @@ def evaluate_stereo(
         runner = _SgbmRunner(right, max_disp, recon_history, recon_weights)
         num_bins, window_ms, name = SGBM_NUM_BINS, SGBM_WINDOW_MS, "sgbm"
         history = runner.recon_history
-        own = " (own weights)" if recon_weights is not None else ""  # as ModelInputs.describe
-        label = right_input_label(f"{right}{own}", history)
+        label = right_input_label(f"{right}{recon_weights_tag(recon_weights)}", history)
         if recon_weights is not None:
             note += f", weights {recon_weights}"
     else:
