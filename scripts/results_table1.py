@@ -555,6 +555,14 @@ _JOINT_FIRENET_LONG = _variant(
 _UPPER_FIRENET_LONG = _variant(
     _UPPER_RECON_HISTORY, "fl", _FL_LABEL, f"diagnostic: {_UPPER_RECON_HISTORY.name} {_FL_WHAT}"
 )
+_UPPER_JOINT_FIRENET_LONG = _variant(
+    _UPPER_FIRENET_LONG,
+    "joint",
+    "fine-tuned",
+    f"diagnostic: {_UPPER_FIRENET_LONG.name} with that FireNet fine-tuned together with the net "
+    "(`data.recon_trainable`, FireNet's lr 1e-4): what the event input allows when the front "
+    "end may adapt too",
+)
 _CORE_BY_STEM = {row.stem: row for row in _CORE}
 _DEEPPRUNER_HISTORY = tuple(
     _variant(
@@ -661,6 +669,7 @@ ROWS: tuple[Row, ...] = (
     *(row for row in _BOUNDS if row.stem.startswith("upper")),
     _UPPER_RECON_HISTORY,
     _UPPER_FIRENET_LONG,
+    _UPPER_JOINT_FIRENET_LONG,
     _HISTORY_WIDE[2],
     _UPPER_E2VID_HISTORY,
     *(row for row in _BOUNDS if not row.stem.startswith("upper")),

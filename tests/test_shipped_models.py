@@ -20,7 +20,9 @@ pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def test_the_default_model_ships():
-    assert "default" in shipped_stereo_names()
+    names = shipped_stereo_names()
+    assert "default" in names
+    assert not [n for n in names if "." in n], "a model's own reconstructor is not a model"
 
 
 @pytest.mark.parametrize("name", shipped_stereo_names())
@@ -41,3 +43,12 @@ def test_a_shipped_model_predicts_and_matches_its_table_row(name, rng):
     assert d_left.shape == d_right.shape == (height, width)
     assert np.isfinite(d_left).all() and d_left.min() >= 0
     assert d_left.max() <= pipe.max_disp_px
+    own = card["data"].get("recon_weights")
+    if own is not None:  # a reconstructor fine-tuned with the net ships beside it
+        from evstereo.modelcard import read_tensors
+
+        assert own == f"stereo-{name}.recon.safetensors"
+        tensors, _ = read_tensors(ROOT / "src" / "evstereo" / "weights" / own)
+        state = pipe.reconstructor.net.state_dict()
+        assert state.keys() == tensors.keys()
+        assert all(np.array_equal(state[k].numpy(), tensors[k].numpy()) for k in tensors)

@@ -48,9 +48,11 @@ def shipped_stereo_path(name: str) -> Path:
 
 
 def shipped_stereo_names() -> list[str]:
-    """Names of the stereo models that ship with this copy of evstereo, sorted."""
+    """Names of the stereo models that ship with this copy of evstereo, sorted (a model's own
+    reconstructor, ``stereo-<name>.recon.safetensors``, is not a model)."""
     folder = shipped_stereo_path("x").parent
-    return sorted(p.stem.removeprefix("stereo-") for p in folder.glob("stereo-*.safetensors"))
+    paths = folder.glob("stereo-*.safetensors")
+    return sorted(p.stem.removeprefix("stereo-") for p in paths if not p.stem.endswith(".recon"))
 
 
 def right_input_label(right: str, history: int = 0) -> str:
