@@ -663,7 +663,7 @@ ROWS: tuple[Row, ...] = (
     _JOINT_FIRENET_LONG,
     *(
         _variant(row, "seed1", "seed 1", f"{row.name} with seed 1")
-        for row in (_HISTORY_FIRENET_LONG[1], _JOINT_FIRENET_LONG)
+        for row in (_HISTORY_FIRENET_LONG[1], _HISTORY_FIRENET_LONG[2], _JOINT_FIRENET_LONG)
     ),
     *_DEEPPRUNER_HISTORY,
     *(row for row in _BOUNDS if row.stem.startswith("upper")),

@@ -1,0 +1,42 @@
+# Table 1 row as all-star-pf-h5-fl.yaml with seed 1 (the frozen-FireNet control of all-star-pf-h5-fl-joint-all-seed1).
+#   uv run evstereo train --config configs/table1/all-star-pf-h5-fl-seed1.yaml --out runs/table1/all-star-pf-h5-fl-seed1
+name: table1-all-star-pf-h5-fl-seed1
+mode: self_supervised
+data:
+  train_dir: data/synth-target-train-small
+  val_dir: data/synth-target-test
+  val_max_samples: 16
+  right_input: recon
+  recon: firenet
+  recon_pretrained: true
+  num_bins: 5
+  window_ms: 50.0
+  recon_history: 5
+  recon_weights: runs/recon-firenet-long/model.safetensors
+  crop: [96, 128]
+  batch_size: 4
+  workers: 0
+init_from:
+  path: runs/table1/gd+sm-star-pf-h5-fl-seed1/model.safetensors
+  split_features: false
+loss:
+  weight_gd: 1.0
+  weight_sm: 0.1
+  weight_cc: 0.025
+  weight_itn: 0.005
+  rho: 1.0
+  scales: [1, 2, 4]
+  ramp_start_step: 0
+  ramp_steps: 100
+optimizer:
+  lr: 0.0001
+  grad_clip: 10.0
+steps: 250
+checkpoint_every: 50
+eval_every: 50
+log_every: 10
+seed: 1
+device: cpu
+threads: 1
+tensorboard: false
+progress: false
