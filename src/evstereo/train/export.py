@@ -93,9 +93,10 @@ def export_weights(run_dir: str | Path, dest: str | Path, name: str) -> Path:
     """Copy a run's final weights and card to ``dest/<name>.safetensors`` and ``<name>.json``.
 
     The copy is checked against the card's checksum first; the card's ``weights_file`` and
-    ``exported_from`` are updated. A reconstructor fine-tuned with the net (a card whose
-    ``data.recon_weights`` names a file beside it) goes along as ``<name>.recon.safetensors``
-    with its card. Use it to ship weights into ``src/evstereo/weights/``.
+    ``exported_from`` are updated. Reconstruction weights that the card names (see
+    :func:`own_recon_weights`: a reconstructor fine-tuned with the net, or one the run was
+    given) go along as ``<name>.recon.safetensors`` with their card, and the exported card
+    names that copy. Use it to ship weights into ``src/evstereo/weights/``.
 
     Args:
         run_dir: a finished run's folder (``model.safetensors``, ``model.json``).
