@@ -133,8 +133,8 @@ class ModelInputs:
                 f"{right.get('channels')} channels"
             )
         weights = fields.get("recon_weights")
-        if weights is not None and folder is not None and not Path(str(weights)).is_absolute():
-            weights = Path(folder) / str(weights)
+        if weights is not None and folder is not None:
+            weights = Path(folder) / str(weights)  # an absolute path stays as it is
         history = fields.get("recon_history")
         if history is None:  # cards written before the key was recorded in "data"
             trained = (card.get("train_config") or {}).get("data") or {}
