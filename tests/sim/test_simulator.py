@@ -227,7 +227,7 @@ def test_batch_in_runs_of_frames_equals_numpy(rng, monkeypatch, run_length):
     """The numba batch path hands the kernel ``run_length`` frames per call: the filter,
     leak clock, shot noise and refractory state carry over from one call to the next, long
     and short intervals mixed (both sorts)."""
-    monkeypatch.setattr(simulator, "_run_length", lambda n_px: run_length)
+    monkeypatch.setattr(simulator, "_run_length", lambda n_px, blocks: run_length)
     frames, _ = _hard_sequence(rng, 30)
     steps = rng.integers(150, 2_500, 30)
     steps[::5] = rng.integers(70_000, 90_000, 6)

@@ -35,13 +35,15 @@ a frame holds values outside [0, 1] or NaN (its state already moved: the stream 
 @numba.njit(cache=True, nogil=True)
 def find_crossings(
     x, log_x, log_knee, log_state, ref, c_on, c_off, leak_slope, knee, log_slope,
-    filter_on, gain255, gain20, leak_on, leak_old, leak_new, rebase, cand, d0_out, d1_out,
+    filter_on, gain255, gain20, leak_on, leak_old, leak_new, rebase, first, cand, d0_out,
+    d1_out,
 ):  # fmt: skip
-    """Pass 1 over all pixels: the new (filtered) log intensity and its difference to the
-    reference; lists the crossing pixels.
+    """Pass 1 over a frame's pixels, or a block of them: the new (filtered) log intensity and
+    its difference to the reference; lists the crossing pixels.
 
     Args:
-        x: ``(P,)`` float32 frame (linear intensity).
+        x: ``(P,)`` float32 frame (linear intensity), or a block of it (every per-pixel
+            array then the same block: views).
         log_x: ``(P,)`` float32 ``ln(x)`` computed by numpy (``-inf`` at 0 is fine).
         log_knee: float32 ``ln(knee)`` computed by numpy; used below the knee, so that
             ``ln(max(x, knee))`` is the numpy path's value.
@@ -53,12 +55,14 @@ def find_crossings(
         filter_on, gain255, gain20: low-pass filter, ``eps = min(1, gain255 x + gain20)``.
         leak_on, leak_old, leak_new, rebase: leak drift, ``leak_slope * leak_old`` /
             ``leak_new`` at the interval's ends (float32 seconds since the last rebase).
-        cand, d0_out, d1_out: ``(P,)`` outputs: flat index, difference to the reference at the
-            interval's start and end (float32), of each crossing pixel, in pixel order.
+        first: the flat index of the block's first pixel (0 for the whole frame).
+        cand, d0_out, d1_out: outputs as long as the block: flat index (``first`` added),
+            difference to the reference at the interval's start and end (float32), of each
+            crossing pixel, in pixel order.
 
     Returns:
-        ``(K, in_range)``: the number of crossing pixels, and whether every ``x`` lies in
-        ``[0, 1]`` (false for NaN), checked here so the frame is read once.
+        ``(K, in_range)``: the number of crossing pixels, and whether every visited ``x`` lies
+        in ``[0, 1]`` (false for NaN), checked here so the frame is read once.
     """
     one = np.float32(1.0)
     zero = np.float32(0.0)
@@ -86,7 +90,7 @@ def find_crossings(
                 ref[i] = r - leak_slope[i] * leak_new
         # branch-free compaction: every pixel is written at slot n, which only a crossing
         # pixel keeps
-        cand[n] = i
+        cand[n] = first + i
         d0_out[n] = d0
         d1_out[n] = diff
         n += (diff >= c_on[i]) | (diff <= -c_off[i])
@@ -105,8 +109,8 @@ def emit_events(
     ``rint((k C - d0) / (d1 - d0) dt_us)`` µs after ``t0``, clipped to ``[0, dt_us]``; with
     ``refractory_us > 0`` an event closer than that to the pixel's last emitted one (``last_us``,
     int64 µs, updated) is dropped. Writes the pixel's ``xy_table`` entry (uint32
-    ``x | y << 16``), offset (int64 µs) and polarity (int8, ±1) at ``out_*[n_out:]``; stops
-    before a pixel whose events would not fit.
+    ``x | y << 16``), offset (uint32 µs) and polarity (int8, ±1) at ``out_*[n_out:]``; stops
+    before a pixel whose events would not fit. ``cand`` is uint32.
 
     Returns:
         ``(next candidate, n_out)``.
@@ -147,9 +151,10 @@ def emit_events(
                 if o + t0 - last < refractory_us:
                     continue
                 last = o + t0
-            out_xy[n_out] = xy
-            out_off[n_out] = o
-            out_pol[n_out] = pol
+            at = np.uint64(n_out)
+            out_xy[at] = xy
+            out_off[at] = o
+            out_pol[at] = pol
             n_out += 1
         if refractory_us > 0:
             last_us[i] = last
@@ -158,33 +163,51 @@ def emit_events(
 
 @numba.njit(cache=True, nogil=True)
 def sort_by_offset(xy, off, pol, n, dt_us, t0, counts, perm, out_x, out_y, out_t, out_p, base):
-    """Stable counting sort of events ``0..n`` by ``off`` (``(E,)`` int64 µs in
+    """Stable counting sort of events ``0..n`` by ``off`` (``(E,)`` uint32 µs in
     ``[0, dt_us]``), written as ``x = xy & 0xFFFF``, ``y = xy >> 16`` (``xy`` uint32),
     ``t = t0 + off``, ``p = pol`` at ``out_*[base:base + n]``. Scratch: ``counts`` int64 of at
-    least ``dt_us + 2``, ``perm`` int32 of at least ``n``."""
+    least ``dt_us + 2``, ``perm`` uint32 of at least ``n``."""
     for b in range(dt_us + 2):
         counts[b] = 0
     for e in range(n):
-        counts[off[e] + 1] += 1
+        count_offset(counts, off[e])
     for b in range(1, dt_us + 2):
         counts[b] += counts[b - 1]
     for e in range(n):  # the permutation first: one scattered write per event
-        o = off[e]
-        perm[counts[o]] = e
-        counts[o] += 1
+        place(counts, perm, off[e], e)
     gather_events(xy, off, pol, perm, n, t0, out_x, out_y, out_t, out_p, base)
+
+
+# Unsigned indices below: numba checks every signed index for a negative (wrap-around) value,
+# which costs a noticeable share of these short loops.
+
+
+@numba.njit(inline="always")
+def count_offset(counts, o):
+    """One event of offset ``o`` (uint32) into the histogram, shifted by one bin."""
+    counts[o + np.uint32(1)] += 1
+
+
+@numba.njit(inline="always")
+def place(counts, perm, o, e):
+    """Event ``e`` of offset ``o`` at its bin's next place in ``perm``."""
+    at = np.uint64(counts[o])
+    perm[at] = e
+    counts[o] = np.int64(at) + 1
 
 
 @numba.njit(cache=True, nogil=True)
 def gather_events(xy, off, pol, order, n, t0, out_x, out_y, out_t, out_p, base):
-    """Events ``order[:n]`` (int32 or int64 indices) written as in :func:`sort_by_offset`."""
+    """Events ``order[:n]`` (unsigned or int64 indices) written as in :func:`sort_by_offset`."""
+    out_x, out_y = out_x[base : base + n], out_y[base : base + n]
+    out_t, out_p = out_t[base : base + n], out_p[base : base + n]
     for k in range(n):
         e = order[k]
         v = xy[e]
-        out_x[base + k] = np.uint16(v & 0xFFFF)
-        out_y[base + k] = np.uint16(v >> 16)
-        out_t[base + k] = t0 + off[e]
-        out_p[base + k] = pol[e]
+        out_x[k] = np.uint16(v & 0xFFFF)
+        out_y[k] = np.uint16(v >> 16)
+        out_t[k] = t0 + off[e]
+        out_p[k] = pol[e]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -208,7 +231,7 @@ def run_frames(
         gain255, gain20, leak_old, leak_new, rebase: ``(T,)`` per-interval filter gains and leak
             times (see :func:`find_crossings`).
         noise_start: ``(T + 1,)`` int64; interval ``f``'s shot noise is ``noise_*[noise_start[f]:
-            noise_start[f + 1]]`` (``x | y << 16`` uint32, offset int64 µs, polarity int8).
+            noise_start[f + 1]]`` (``x | y << 16`` uint32, offset uint32 µs, polarity int8).
         The rest: as in :func:`find_crossings`, :func:`emit_events`, :func:`sort_by_offset`
         (``counts`` of at least ``max(dt_us) + 2``; ``perm`` as long as ``s_xy``).
 
@@ -224,7 +247,7 @@ def run_frames(
             m, in_range = find_crossings(
                 x[f], log_x[f], log_knee, log_state, ref, c_on, c_off, leak_slope, knee,
                 log_slope, filter_on, gain255[f], gain20[f], leak_on, leak_old[f],
-                leak_new[f], rebase[f], cand, d0, d1,
+                leak_new[f], rebase[f], 0, cand, d0, d1,
             )  # fmt: skip
             if not in_range:
                 return BAD_VALUES, f, phase, j, m, n, base
@@ -256,3 +279,110 @@ def run_frames(
         base += n
         f, phase = f + 1, 0
     return DONE, f, phase, j, m, n, base
+
+
+# --- pixel blocks on several threads ---------------------------------------------------------
+#
+# The threaded driver (:mod:`evstereo.sim.threaded`) splits the pixels into blocks, one per
+# thread. :func:`run_block` lists and emits a block's events over a run of frames into the
+# block's own stretch of scratch; :func:`sort_frames` then sorts each frame's events of all
+# blocks, in block order, into the output (the frames shared out between the threads). The
+# concatenation of the blocks' lists in block order is the single-threaded emission order, and
+# both sorts are stable, so the bytes are those of :func:`run_frames`.
+
+
+@numba.njit(cache=True, nogil=True)
+def run_block(
+    x, log_x, t_us, f, phase, j, m, n, p0, p1, filter_on, gain255, gain20, leak_on, leak_old,
+    leak_new, rebase, log_knee, knee, log_slope, log_state, ref, c_on, c_off, leak_slope,
+    last_us, refractory_us, xy_table, cand, d0, d1, s_xy, s_off, s_pol, frame_end, noise_start,
+    noise_xy, noise_off, noise_pol,
+):  # fmt: skip
+    """The unsorted events of the pixels ``p0..p1`` over the frames ``f..T``, appended to
+    ``s_*`` after its first ``n``; resumable where it stopped.
+
+    Args:
+        frame_end: ``(T,)`` int64 output: the number of events in ``s_*`` once frame ``f`` is
+            in (the block's events of frame ``f`` are ``s_*[frame_end[f - 1]:frame_end[f]]``).
+        noise_start, noise_xy, noise_off, noise_pol: the shot noise, appended after each frame's
+            emitted events (pass it to the last block only, empty to the others).
+        The rest: as in :func:`run_frames`; ``n`` counts the events in ``s_*``, over frames.
+
+    Returns:
+        ``(status, f, phase, j, m, n)``: :data:`DONE`, :data:`NEED_SCRATCH` or
+        :data:`BAD_VALUES`, and the resume point.
+    """
+    n_frames = x.shape[0]
+    while f < n_frames:
+        t0 = t_us[f]
+        dt_us = t_us[f + 1] - t0
+        if phase == 0:
+            m, in_range = find_crossings(
+                x[f, p0:p1], log_x[f, p0:p1], log_knee, log_state[p0:p1], ref[p0:p1],
+                c_on[p0:p1], c_off[p0:p1], leak_slope[p0:p1], knee, log_slope, filter_on,
+                gain255[f], gain20[f], leak_on, leak_old[f], leak_new[f], rebase[f], p0, cand,
+                d0, d1,
+            )  # fmt: skip
+            if not in_range:
+                return BAD_VALUES, f, phase, j, m, n
+            phase, j = 1, 0
+        j, n = emit_events(
+            cand, d0, d1, m, ref, c_on, c_off, last_us, refractory_us, t0, dt_us, xy_table,
+            s_xy, s_off, s_pol, j, n,
+        )  # fmt: skip
+        k0, k1 = noise_start[f], noise_start[f + 1]
+        if j < m or n + (k1 - k0) > s_xy.size:
+            return NEED_SCRATCH, f, phase, j, m, n
+        for k in range(k0, k1):
+            s_xy[n] = noise_xy[k]
+            s_off[n] = noise_off[k]
+            s_pol[n] = noise_pol[k]
+            n += 1
+        frame_end[f] = n
+        f, phase = f + 1, 0
+    return DONE, f, phase, j, m, n
+
+
+@numba.njit(cache=True, nogil=True)
+def sort_frames(
+    f0, f1, t_us, starts, s_xy, s_off, s_pol, counts, perm, out_x, out_y, out_t, out_p, out_at,
+):  # fmt: skip
+    """Frames ``f0..f1``: the events of every block, in block order, stably sorted by time
+    offset into ``out_*[out_at[f]:out_at[f + 1]]`` (written as in :func:`sort_by_offset`).
+
+    Args:
+        starts: ``(B, T + 1)`` int64: block ``b``'s events of frame ``f`` are
+            ``s_*[starts[b, f]:starts[b, f + 1]]``.
+        counts, perm: scratch of this thread: int64 of at least ``dt_us + 2`` (replaced by a
+            larger one when short), uint32 of at least the largest frame's event count.
+        out_at: ``(T + 1,)`` int64 output positions of the frames.
+    """
+    n_blocks = starts.shape[0]
+    for f in range(f0, f1):
+        t0 = t_us[f]
+        dt_us = t_us[f + 1] - t0
+        n = out_at[f + 1] - out_at[f]
+        if dt_us < (1 << 16) or dt_us <= min(16 * n, 1 << 22):
+            if counts.size < dt_us + 2:
+                counts = np.empty(dt_us + 2, np.int64)
+            for b in range(dt_us + 2):
+                counts[b] = 0
+            for b in range(n_blocks):
+                for e in range(starts[b, f], starts[b, f + 1]):
+                    count_offset(counts, s_off[np.uint64(e)])
+            for b in range(1, dt_us + 2):
+                counts[b] += counts[b - 1]
+            for b in range(n_blocks):
+                for e in range(starts[b, f], starts[b, f + 1]):
+                    place(counts, perm, s_off[np.uint64(e)], e)
+            gather_events(s_xy, s_off, s_pol, perm, n, t0, out_x, out_y, out_t, out_p, out_at[f])
+        else:  # a long interval with few events: a stable comparison sort
+            idx = np.empty(n, np.int64)
+            k = 0
+            for b in range(n_blocks):
+                for e in range(starts[b, f], starts[b, f + 1]):
+                    idx[k] = e
+                    k += 1
+            order = idx[np.argsort(s_off[idx], kind="mergesort")]
+            gather_events(s_xy, s_off, s_pol, order, n, t0, out_x, out_y, out_t, out_p,
+                          out_at[f])  # fmt: skip

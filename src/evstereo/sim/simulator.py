@@ -31,7 +31,7 @@ import numpy as np
 
 from evstereo.errors import ConfigError, EventsError, ShapeError
 from evstereo.events.container import Events, _trusted
-from evstereo.sim import kernels
+from evstereo.sim import kernels, threaded
 from evstereo.sim.presets import SimulatorConfig, preset_config
 
 BACKENDS = ("numba", "numpy")
@@ -75,10 +75,15 @@ class EventSimulator:
         backend: ``"numba"`` (compiled kernels, several times faster; the first call in a
             fresh environment compiles them, a few seconds, then they load from the cache) or
             ``"numpy"`` (the reference). Both give identical events.
+        threads: threads of the numba backend (pixel blocks, see
+            :mod:`evstereo.sim.threaded`); ``None``: every core this process may use. Calls
+            with little work (under :data:`threaded.MIN_WORK` pixel-frames, e.g. one
+            :meth:`step` of a small sensor) stay on one thread. The events are the same bytes
+            whatever the count.
 
     Raises:
         ShapeError: sensor size outside 1..65535.
-        ConfigError: unknown backend.
+        ConfigError: unknown backend, or ``threads`` below 1.
 
     Examples:
         >>> sim = EventSimulator.from_preset("clean", 2, 3, seed=0)
@@ -96,6 +101,7 @@ class EventSimulator:
         seed: int = 0,
         *,
         backend: str = "numba",
+        threads: int | None = None,
     ) -> None:
         if int(height) <= 0 or int(width) <= 0 or height > 65535 or width > 65535:
             raise ShapeError(f"sensor size must be in 1..65535, got {height}x{width}")
@@ -103,8 +109,11 @@ class EventSimulator:
             raise ConfigError(
                 f"unknown simulator backend {backend!r}; known backends: {list(BACKENDS)}"
             )
+        if threads is not None and (isinstance(threads, bool) or int(threads) < 1):
+            raise ConfigError(f"threads must be a positive count or None, got {threads!r}")
         self.config = config
         self.backend = backend
+        self.threads = threaded.available_cores() if threads is None else int(threads)
         self.height, self.width, self.seed = int(height), int(width), int(seed)
         params_seq, self._noise_seq = np.random.SeedSequence(self.seed).spawn(2)
         rng = np.random.default_rng(params_seq)
@@ -130,6 +139,8 @@ class EventSimulator:
             a.reshape(-1).astype(np.uint16) for a in np.indices((self.height, self.width))
         )
         self._xy = self._col.astype(np.uint32) | (self._row.astype(np.uint32) << 16)
+        self._scratch: _Scratch | None = None
+        self._blocks: threaded.BlockScratch | None = None
         self._started = False
 
     @classmethod
@@ -141,15 +152,18 @@ class EventSimulator:
         seed: int = 0,
         *,
         backend: str = "numba",
+        threads: int | None = None,
         **overrides: object,
     ) -> EventSimulator:
         """A simulator with the settings of preset ``name`` (``clean``, ``noisy``,
-        ``v2e_default``), fields replaced by ``overrides``, on ``backend``.
+        ``v2e_default``), fields replaced by ``overrides``, on ``backend`` with ``threads``.
 
         Raises:
-            ConfigError: unknown preset, override or backend.
+            ConfigError: unknown preset, override or backend, or bad ``threads``.
         """
-        return cls(preset_config(name, **overrides), height, width, seed, backend=backend)
+        return cls(
+            preset_config(name, **overrides), height, width, seed, backend=backend, threads=threads
+        )
 
     @property
     def thresholds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -181,8 +195,10 @@ class EventSimulator:
         self._last_us = np.full(self._ref.size, _NEVER_US, dtype=np.int64)
         self._leak_s = 0.0
         self._t_us = int(t_us)
-        if self.backend == "numba":
+        if self.backend == "numba" and self._scratch is None:  # kept across resets
             self._scratch = _Scratch(x.size)
+            blocks = min(self.threads, x.size // 16)
+            self._blocks = threaded.BlockScratch(x.size, blocks) if blocks > 1 else None
         self._started = True
 
     def step(self, frame: np.ndarray, t_us: int) -> Events:
@@ -449,7 +465,7 @@ class EventSimulator:
         at the end (``ndarray.resize``: no copy)."""
         flat = frames.reshape(len(frames), -1)
         out, total = _event_arrays(0), 0
-        run = _run_length(flat.shape[1])
+        run = _run_length(flat.shape[1], self._blocks is not None)
         for start in range(1, len(frames), run):
             stop = min(start + run, len(frames))
 
@@ -480,6 +496,8 @@ class EventSimulator:
         events to ``out`` after its first ``total``; ``out`` is regrown to
         ``capacity(needed, frame, size)`` elements when full (``frame``: index in ``x``,
         ``size``: the present length). Returns ``(out, total)``."""
+        if self._blocks is not None and x.size >= threaded.MIN_WORK:
+            return threaded.run(self, x, times, out, total, capacity)
         s, c = self._scratch, self.config
         n_frames = len(x)
         logs = s.logs(n_frames)
@@ -503,7 +521,7 @@ class EventSimulator:
             elif status == kernels.NEED_OUT:
                 frame, pending = resume[0], resume[4]
                 cap = capacity(total + pending, frame, out[0].size)
-                out = tuple(_grown(a, total, cap) for a in out)
+                out = tuple(threaded.grown(a, total, cap) for a in out)
             else:  # BAD_VALUES: the state moved already, the stream must be reset
                 self._started = False
                 self._check_values(x[resume[0]], "frame")  # raises ShapeError, naming the values
@@ -539,14 +557,14 @@ class EventSimulator:
         :func:`kernels.run_frames`)."""
         start = np.zeros(len(times), np.int64)
         if self.config.shot_noise_rate_hz <= 0:
-            return start, self._xy[:0], np.zeros(0, np.int64), np.zeros(0, np.int8)
+            return start, self._xy[:0], np.zeros(0, np.uint32), np.zeros(0, np.int8)
         parts = [
             self._shot_noise(int(t0), int(t1 - t0))
             for t0, t1 in zip(times[:-1], times[1:], strict=True)
         ]
         start[1:] = np.cumsum([len(p[0]) for p in parts])
         pix, off, pol = (np.concatenate([p[i] for p in parts]) for i in range(3))
-        return start, self._xy[pix], off.astype(np.int64), pol
+        return start, self._xy[pix], off.astype(np.uint32), pol
 
     def _check_frame(self, frame: np.ndarray, name: str, values: bool = True) -> np.ndarray:
         frame = np.asarray(frame)
@@ -579,16 +597,17 @@ class EventSimulator:
 class _Scratch:
     """Buffers of one stream on the numba backend: per-pixel candidate lists ``(P,)``, the
     logs of a run of frames, and the unsorted events of an interval (``x | y << 16`` uint32,
-    offset int64 µs, polarity int8), grown by doubling."""
+    offset uint32 µs, polarity int8), grown by doubling. Unsigned indices and offsets spare
+    the kernels numba's negative-index checks."""
 
     def __init__(self, n_px: int) -> None:
         self.n_px = n_px
         self._logs = np.empty((0, n_px), np.float32)
         self.d0, self.d1 = (np.empty(n_px, np.float32) for _ in range(2))
-        self.cand = np.empty(n_px, np.int64)
+        self.cand = np.empty(n_px, np.uint32)
         cap = max(4096, n_px // 4)
-        self.xy, self.off = np.empty(cap, np.uint32), np.empty(cap, np.int64)
-        self.pol, self.perm = np.empty(cap, np.int8), np.empty(cap, np.int32)
+        self.xy, self.off = np.empty(cap, np.uint32), np.empty(cap, np.uint32)
+        self.pol, self.perm = np.empty(cap, np.int8), np.empty(cap, np.uint32)
         self.counts = np.empty((1 << 16) + 2, np.int64)
 
     def logs(self, n_frames: int) -> np.ndarray:
@@ -604,22 +623,16 @@ class _Scratch:
                 a.resize(cap, refcheck=False)
 
 
-def _run_length(n_px: int) -> int:
-    """Frames per :func:`kernels.run_frames` call: about 4 MB of logs, 1 to 64 frames."""
-    return int(np.clip((1 << 20) // n_px, 1, 64))
+def _run_length(n_px: int, blocks: bool) -> int:
+    """Frames per :func:`kernels.run_frames` call, about 4 MB of logs, or per
+    :func:`threaded.run` call, about 8 MB (fewer thread hand-offs); 1 to 64 frames."""
+    pixel_frames = threaded.RUN_PIXEL_FRAMES if blocks else 1 << 20
+    return int(np.clip(pixel_frames // n_px, 1, 64))
 
 
 def _event_arrays(n: int) -> tuple[np.ndarray, ...]:
     """Empty ``x``, ``y`` (uint16), ``t`` (int64), ``p`` (int8) arrays of length ``n``."""
     return tuple(np.empty(n, d) for d in (np.uint16, np.uint16, np.int64, np.int8))
-
-
-def _grown(a: np.ndarray, n: int, cap: int) -> np.ndarray:
-    """A new array of ``cap`` elements of ``a``'s dtype starting with ``a[:n]`` (not
-    ``ndarray.resize``, which zero-fills the new capacity: it would touch all of it)."""
-    b = np.empty(cap, a.dtype)
-    b[:n] = a[:n]
-    return b
 
 
 def _filter_gains(cutoff_hz: float, dt_s: float) -> tuple[np.float32, np.float32]:
