@@ -197,8 +197,9 @@ class EventSimulator:
         self._t_us = int(t_us)
         if self.backend == "numba" and self._scratch is None:  # kept across resets
             self._scratch = _Scratch(x.size)
-            blocks = min(self.threads, x.size // 16)
-            self._blocks = threaded.BlockScratch(x.size, blocks) if blocks > 1 else None
+            blocks = min(self.threads * threaded.BLOCKS_PER_THREAD, x.size // 16)
+            use = self.threads > 1 and blocks > 1
+            self._blocks = threaded.BlockScratch(x.size, blocks) if use else None
         self._started = True
 
     def step(self, frame: np.ndarray, t_us: int) -> Events:

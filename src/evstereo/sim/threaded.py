@@ -1,19 +1,17 @@
 """The numba backend of :class:`evstereo.sim.EventSimulator` on several threads.
 
-The pixels are split into contiguous blocks, one per thread. Over a run of frames each thread
-takes the log of its block (numpy, which releases the GIL), lists and emits the block's events
-(:func:`kernels.run_block`, which releases it too) into its own stretch of a shared scratch;
-then the frames are shared out between the threads, each sorting the events of all blocks of
-its frames into their place in the output (:func:`kernels.sort_frames`). Two hand-offs per run
-of frames. The bytes are the single-threaded kernels' (see :mod:`evstereo.sim.kernels`).
+The pixels are split into contiguous blocks of equal width, :data:`BLOCKS_PER_THREAD` per
+thread. Over a run of frames a thread takes a block, takes its log (numpy, which releases the
+GIL), and lists and emits its events over all the run's frames (:func:`kernels.run_block`,
+which releases it too) into the block's stretch of a shared scratch, so that the block's
+per-pixel state stays in the core's cache for the whole run. Then the threads take the frames
+in turn, each sorting the events of all blocks of a frame into its place in the output
+(:func:`kernels.sort_frames`). Two hand-offs per run of frames. The bytes are the
+single-threaded kernels' (see :mod:`evstereo.sim.kernels`).
 
-Block edges follow the work: after each run they move so that every block's estimated cost
-(pixels plus events, weighted by their measured costs) is the same, assuming the events of the
-last run spread evenly inside each block. Edges stay on 16-pixel boundaries, so two threads
-never write one cache line of the per-pixel state.
-
-The threads are a process-wide pool, started on first use and started again in a forked child
-(a fork copies no threads).
+Block edges lie on 16-pixel boundaries, so two threads never write one cache line of the
+per-pixel state. The threads are a process-wide pool, started on first use and started again
+in a forked child (a fork copies no threads).
 
 Glossary: ``B`` blocks, ``P`` pixels, ``T`` frames of a run.
 """
@@ -29,9 +27,9 @@ import numpy as np
 
 from evstereo.sim import kernels
 
-PIXEL_COST = 0.3
-"""The cost of one pixel of one frame (log and crossing pass) in units of one event's cost
-(emission and sort), measured on the benchmark input; used to place the block edges."""
+BLOCKS_PER_THREAD = 8
+"""Pixel blocks per thread: enough for a thread that ran slow to cost the others little, few
+enough that each block's per-pixel state is worth keeping in one core's cache."""
 
 MIN_WORK = 1 << 18
 """Pixel-frames below which a call stays on one thread (two thread hand-offs cost about as
@@ -55,15 +53,42 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
-def parallel(work: Callable[[int], None], items: Sequence[int]) -> None:
-    """``work(item)`` for every item: the first on the calling thread, the others on the
-    pool's threads; returns once all are done, raising the first error."""
-    if len(items) == 1:
-        work(items[0])
+def parallel(work: Callable[[int], None], n_items: int, n_threads: int) -> None:
+    """``work(i)`` for every ``i < n_items`` on ``n_threads`` threads, the calling one included.
+
+    Thread ``k`` starts on the ``k``-th contiguous share of the items, in order (so a pixel
+    block tends to stay on one core from run to run, its state in that core's cache), then
+    takes the last items of the share with the most left: a thread that ran slow (an uneven
+    block, or a core taken by another job) holds the others up by one item at most. Returns
+    once every item is done, raising the first error.
+    """
+    n_threads = max(1, min(n_threads, n_items))
+    if n_threads == 1:
+        for i in range(n_items):
+            work(i)
         return
-    futures = [_workers(len(items) - 1).submit(work, item) for item in items[1:]]
+    bounds = [k * n_items // n_threads for k in range(n_threads + 1)]
+    low, high = bounds[:-1], bounds[1:]
+    lock = threading.Lock()
+
+    def take(k: int) -> int | None:
+        with lock:
+            if low[k] < high[k]:
+                low[k] += 1
+                return low[k] - 1
+            most = max(range(n_threads), key=lambda v: high[v] - low[v])
+            if low[most] < high[most]:
+                high[most] -= 1
+                return high[most]
+            return None
+
+    def loop(k: int) -> None:
+        while (i := take(k)) is not None:
+            work(i)
+
+    futures = [_workers(n_threads - 1).submit(loop, k) for k in range(1, n_threads)]
     try:
-        work(items[0])
+        loop(0)
     finally:
         errors = [f.exception() for f in futures]  # waits for every one
     for error in errors:
@@ -82,60 +107,37 @@ def _workers(n: int) -> ThreadPoolExecutor:
         return _pool[2]
 
 
-def balanced_edges(edges: np.ndarray, events: np.ndarray) -> np.ndarray:
-    """New block edges ``(B + 1,)`` that give every block the same estimated cost.
-
-    Args:
-        edges: ``(B + 1,)`` int64 present edges, ``edges[0] = 0``, ``edges[-1] = P``.
-        events: ``(B,)`` events each block emitted in the last run.
-
-    Returns:
-        ``(B + 1,)`` int64 edges on multiples of 16 pixels (``P`` excepted), increasing,
-        each block at least 16 pixels wide where ``P`` allows.
-    """
-    n_blocks, n_px = len(events), int(edges[-1])
-    widths = np.diff(edges).astype(np.float64)
-    cost = PIXEL_COST * widths + np.asarray(events, np.float64)
-    if cost.sum() <= 0 or n_px < _ALIGN * n_blocks:
-        return edges
-    # piecewise-linear cumulative cost over the pixels, inverted at equal shares
-    cum = np.concatenate([[0.0], np.cumsum(cost)])
-    targets = cum[-1] * np.arange(1, n_blocks) / n_blocks
-    inner = np.interp(targets, cum, edges.astype(np.float64))
-    inner = np.round(inner / _ALIGN).astype(np.int64) * _ALIGN
-    last = (n_px - 1) // _ALIGN * _ALIGN  # the highest edge that leaves the last block a pixel
-    for k in range(n_blocks - 1):  # every block at least one step wide
-        inner[k] = max(inner[k], (inner[k - 1] if k else 0) + _ALIGN)
-    for k in range(n_blocks - 2, -1, -1):
-        inner[k] = min(inner[k], (inner[k + 1] if k < n_blocks - 2 else last + _ALIGN) - _ALIGN)
-    return np.concatenate([[0], inner, [n_px]]).astype(np.int64)
-
-
-def even_edges(n_px: int, n_blocks: int) -> np.ndarray:
-    """``(B + 1,)`` edges of ``B`` blocks of about equal width (multiples of 16 pixels)."""
-    inner = np.round(np.arange(1, n_blocks) * n_px / n_blocks / _ALIGN).astype(np.int64)
-    return balanced_edges(
-        np.concatenate([[0], inner * _ALIGN, [n_px]]).astype(np.int64), np.zeros(n_blocks)
-    )
+def block_edges(n_px: int, n_blocks: int) -> np.ndarray:
+    """``(B + 1,)`` int64 edges of ``B`` blocks of about equal width, on multiples of 16
+    pixels (``P`` excepted), each at least 16 pixels wide (``P >= 16 B``)."""
+    steps = np.arange(n_blocks + 1) * (n_px // _ALIGN) // n_blocks
+    edges = steps.astype(np.int64) * _ALIGN
+    edges[-1] = n_px
+    return edges
 
 
 class BlockScratch:
-    """Buffers of one stream on several threads: per block the candidate lists ``(P,)`` and a
+    """Buffers of one stream on several threads: per pixel block its candidate lists and a
     stretch of ``cap`` unsorted events in shared arrays (block ``b`` at ``b * cap``), per
-    thread the sort's counts and permutation, and the logs of a run of frames."""
+    frame of a run the sort's counts and permutation, and the logs of a run of frames.
+
+    Args:
+        n_px: pixels ``P``.
+        n_blocks: blocks ``B`` (at most ``P // 16``).
+    """
 
     def __init__(self, n_px: int, n_blocks: int) -> None:
         self.n_px, self.n_blocks = n_px, n_blocks
-        self.edges = even_edges(n_px, n_blocks)
-        self.cand = [np.empty(n_px, np.uint32) for _ in range(n_blocks)]
-        self.d0 = [np.empty(n_px, np.float32) for _ in range(n_blocks)]
-        self.d1 = [np.empty(n_px, np.float32) for _ in range(n_blocks)]
-        self.cap = max(4096, n_px // 2)
+        self.edges = block_edges(n_px, n_blocks)
+        widths = np.diff(self.edges).tolist()
+        self.cand = [np.empty(w, np.uint32) for w in widths]
+        self.d0 = [np.empty(w, np.float32) for w in widths]
+        self.d1 = [np.empty(w, np.float32) for w in widths]
+        self.cap = max(4096, n_px // n_blocks)
         self.xy = np.empty(n_blocks * self.cap, np.uint32)
         self.off = np.empty(n_blocks * self.cap, np.uint32)
         self.pol = np.empty(n_blocks * self.cap, np.int8)
-        self.counts = [np.empty((1 << 16) + 2, np.int64) for _ in range(n_blocks)]
-        self.perm = [np.empty(0, np.uint32) for _ in range(n_blocks)]
+        self._sort: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._logs = np.empty((0, n_px), np.float32)
 
     def logs(self, n_frames: int) -> np.ndarray:
@@ -161,28 +163,20 @@ class BlockScratch:
         self.xy, self.off, self.pol = arrays
         self.cap = cap
 
-    def perm_for(self, b: int, n: int) -> np.ndarray:
-        if self.perm[b].size < n:
-            self.perm[b] = np.empty(max(n, 2 * self.perm[b].size), np.uint32)
-        return self.perm[b]
-
-
-def frame_shares(counts: np.ndarray, n_threads: int) -> list[tuple[int, int]]:
-    """Contiguous frame ranges ``[(f0, f1), ...]`` (at most ``n_threads``, none empty) with
-    about equal numbers of events (``counts``: ``(T,)`` events per frame)."""
-    n_frames = len(counts)
-    if n_frames <= 1 or n_threads <= 1:
-        return [(0, n_frames)]
-    cum = np.concatenate([[0], np.cumsum(counts, dtype=np.float64) + np.arange(1, n_frames + 1)])
-    cuts = np.searchsorted(cum, cum[-1] * np.arange(1, n_threads) / n_threads)
-    cuts = np.unique(np.clip(cuts, 1, n_frames - 1))
-    bounds = [0, *cuts.tolist(), n_frames]
-    return list(zip(bounds[:-1], bounds[1:], strict=True))
+    def sort_buffers(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(counts, perm)`` of the calling thread for :func:`kernels.sort_frames`, ``perm``
+        of at least ``n`` elements."""
+        key = threading.get_ident()
+        counts, perm = self._sort.get(key, (np.empty((1 << 16) + 2, np.int64), np.empty(0)))
+        if perm.size < n:
+            perm = np.empty(max(n, 2 * perm.size), np.uint32)
+        self._sort[key] = (counts, perm)
+        return counts, perm
 
 
 def run(sim, x: np.ndarray, times: np.ndarray, out: tuple, total: int, capacity) -> tuple:
-    """:meth:`EventSimulator._run_numba` on ``sim._blocks.n_blocks`` threads: the same
-    arguments, the same result, the same bytes."""
+    """:meth:`EventSimulator._run_numba` on ``sim.threads`` threads: the same arguments, the
+    same result, the same bytes."""
     s, c = sim._blocks, sim.config
     n_blocks, n_frames = s.n_blocks, len(x)
     logs = s.logs(n_frames)
@@ -212,7 +206,7 @@ def run(sim, x: np.ndarray, times: np.ndarray, out: tuple, total: int, capacity)
 
     pending = list(range(n_blocks))
     while pending:
-        parallel(emit, pending)
+        parallel(lambda k: emit(pending[k]), len(pending), sim.threads)
         bad = [b for b in pending if status[b] == kernels.BAD_VALUES]
         if bad:  # the state moved already, the stream must be reset
             sim._started = False
@@ -222,8 +216,7 @@ def run(sim, x: np.ndarray, times: np.ndarray, out: tuple, total: int, capacity)
         if pending:
             s.grow([r[4] for r in resume])
 
-    per_block = np.diff(frame_end, axis=1, prepend=0)  # (B, T) events per frame
-    counts = per_block.sum(axis=0)
+    counts = np.diff(frame_end, axis=1, prepend=0).sum(axis=0)  # (T,) events per frame
     out_at = total + np.concatenate([[0], np.cumsum(counts)])
     needed = int(out_at[-1])
     if needed > out[0].size:
@@ -233,16 +226,12 @@ def run(sim, x: np.ndarray, times: np.ndarray, out: tuple, total: int, capacity)
     starts += (np.arange(n_blocks, dtype=np.int64) * s.cap)[:, None]
     largest = int(counts.max(initial=0))
 
-    def sort(k: int) -> None:
-        f0, f1 = shares[k]
+    def sort(f: int) -> None:
         kernels.sort_frames(
-            f0, f1, times, starts, s.xy, s.off, s.pol, s.counts[k], s.perm_for(k, largest),
-            *out, out_at,
-        )  # fmt: skip
+            f, f + 1, times, starts, s.xy, s.off, s.pol, *s.sort_buffers(largest), *out, out_at
+        )
 
-    shares = frame_shares(counts, n_blocks)
-    parallel(sort, list(range(len(shares))))
-    s.edges = balanced_edges(edges, frame_end[:, -1])
+    parallel(sort, n_frames, sim.threads)
     sim._t_us = int(times[-1])
     return out, needed
 
