@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from numba.cpython.unsafe.numbers import trailing_zeros
 
 _TINY = np.float32(1e-12)
 
@@ -32,133 +33,174 @@ DONE, NEED_SCRATCH, NEED_OUT, BAD_VALUES = 0, 1, 2, 3
 a frame holds values outside [0, 1] or NaN (its state already moved: the stream is spoilt)."""
 
 
+CHUNK = 256
+"""Pixels per vectorised pass of :func:`pixel_pass` (a multiple of 64: one bit mask per 64)."""
+
+_GATHER_LSB = np.uint64(0x0102040810204080)  # (w * this) >> 56: bit j = low bit of byte j
+
+
 @numba.njit(cache=True, nogil=True)
-def find_crossings(
-    x, log_x, log_knee, log_state, ref, c_on, c_off, leak_slope, knee, log_slope,
-    filter_on, gain255, gain20, leak_on, leak_old, leak_new, rebase, first, cand, d0_out,
-    d1_out,
+def frame_events(
+    x, log_x, log_knee, log_state, ref, c_on, c_off, leak_slope, knee, log_slope, filter_on,
+    gain255, gain20, leak_on, leak_old, leak_new, rebase, last_us, refractory_us, xy_table,
+    t0, dt_us, d0s, d1s, crossing, s_xy, s_off, s_pol, phase, j, m, n, noise_xy, noise_off,
+    noise_pol,
 ):  # fmt: skip
-    """Pass 1 over a frame's pixels, or a block of them: the new (filtered) log intensity and
-    its difference to the reference; lists the crossing pixels.
+    """The unsorted events of one frame interval over a run of pixels (the whole frame, or a
+    block), then the interval's shot noise, appended to ``s_*`` at ``n``; resumable where it
+    stopped.
+
+    The pixels go by chunks of :data:`CHUNK`. Per chunk, a branch-free loop that the compiler
+    vectorises computes the new (filtered) log intensity, its differences to the reference at
+    the interval's start and end, and a crossing flag per pixel. The flags are then read 8 at a
+    time and gathered into one bit mask per 64 pixels, whose set bits are visited in order: one
+    hard-to-predict branch per 64 pixels rather than one per pixel. Event ``k``
+    (``k = 1..floor(d1 / C)``, ``C`` the signed threshold) of a crossing pixel is at
+    ``rint((k C - d0) / (d1 - d0) dt_us)`` µs after ``t0``, clipped to ``[0, dt_us]``; with
+    ``refractory_us > 0`` an event closer than that to the pixel's last emitted one is dropped.
+    Events go in pixel order, then crossing order. Everything is in this one function: a call
+    of a compiled function per chunk or per pixel costs more than the work (the arrays'
+    reference counts), and so do slices.
 
     Args:
-        x: ``(P,)`` float32 frame (linear intensity), or a block of it (every per-pixel
-            array then the same block: views).
-        log_x: ``(P,)`` float32 ``ln(x)`` computed by numpy (``-inf`` at 0 is fine).
+        x: ``(K,)`` float32 linear intensity of the run of pixels (every per-pixel array here
+            is a view of the same ``K`` pixels).
+        log_x: ``(K,)`` float32 ``ln(x)`` computed by numpy (``-inf`` at 0 is fine).
         log_knee: float32 ``ln(knee)`` computed by numpy; used below the knee, so that
             ``ln(max(x, knee))`` is the numpy path's value.
-        log_state: ``(P,)`` float32 previous (filtered) log; overwritten with the new one.
-        ref: ``(P,)`` float32 references; the leak drift is folded in when ``rebase``.
-        c_on, c_off: ``(P,)`` float32 thresholds (positive).
-        leak_slope: ``(P,)`` float32 drift of the reference, log units per second.
+        log_state: ``(K,)`` float32 previous (filtered) log; overwritten with the new one.
+        ref: ``(K,)`` float32 references; the leak drift is folded in when ``rebase``.
+        c_on, c_off: ``(K,)`` float32 thresholds (positive).
+        leak_slope: ``(K,)`` float32 drift of the reference, log units per second.
         knee, log_slope: the response's knee and slope below it (float32).
         filter_on, gain255, gain20: low-pass filter, ``eps = min(1, gain255 x + gain20)``.
         leak_on, leak_old, leak_new, rebase: leak drift, ``leak_slope * leak_old`` /
             ``leak_new`` at the interval's ends (float32 seconds since the last rebase).
-        first: the flat index of the block's first pixel (0 for the whole frame).
-        cand, d0_out, d1_out: outputs as long as the block: flat index (``first`` added),
-            difference to the reference at the interval's start and end (float32), of each
-            crossing pixel, in pixel order.
+        last_us: ``(K,)`` int64 µs of each pixel's last emitted event (updated when
+            ``refractory_us > 0``).
+        xy_table: ``(K,)`` uint32 ``x | y << 16`` of each pixel.
+        t0, dt_us: the interval's start and length (int64 µs).
+        d0s, d1s, crossing: chunk buffers of :data:`CHUNK` (float32, float32, uint8), kept
+            between a stop and its resume.
+        s_xy, s_off, s_pol: the unsorted events (``x | y << 16`` uint32, offset uint32 µs,
+            polarity int8 ±1).
+        phase, j, m: where to resume: 0 starts the interval; 1 resumes in the chunk at pixel
+            ``j`` (its pass done) at its pixel ``m``; 2 has only the noise left.
+        n: events in ``s_*``.
+        noise_xy, noise_off, noise_pol: the interval's shot noise (may be empty).
 
     Returns:
-        ``(K, in_range)``: the number of crossing pixels, and whether every visited ``x`` lies
-        in ``[0, 1]`` (false for NaN), checked here so the frame is read once.
+        ``(status, phase, j, m, n)``: :data:`DONE` (the interval is in), :data:`NEED_SCRATCH`
+        with the resume point (nothing of the pixel that did not fit is written), or
+        :data:`BAD_VALUES` (a value outside [0, 1] or NaN; the state of some pixels moved
+        already: the stream is spoilt).
     """
     one = np.float32(1.0)
     zero = np.float32(0.0)
-    n = 0
-    in_range = True
-    for i in range(x.size):
-        xi = x[i]
-        in_range &= (xi >= zero) & (xi <= one)
-        lc = log_x[i] if xi >= knee else log_knee
-        ln = lc + min(xi, knee) * log_slope
-        l_old = log_state[i]
-        if filter_on:
-            eps = xi * gain255
-            eps = eps + gain20
-            eps = min(eps, one)
-            ln = (ln - l_old) * eps + l_old
-        log_state[i] = ln
-        r = ref[i]
-        diff = ln - r
-        d0 = l_old - r
-        if leak_on:
-            diff = diff + leak_slope[i] * leak_new
-            d0 = d0 + leak_slope[i] * leak_old
-            if rebase:
-                ref[i] = r - leak_slope[i] * leak_new
-        # branch-free compaction: every pixel is written at slot n, which only a crossing
-        # pixel keeps
-        cand[n] = first + i
-        d0_out[n] = d0
-        d1_out[n] = diff
-        n += (diff >= c_on[i]) | (diff <= -c_off[i])
-    return n, in_range
-
-
-@numba.njit(cache=True, nogil=True)
-def emit_events(
-    cand, d0s, d1s, n_cand, ref, c_on, c_off, last_us, refractory_us, t0, dt_us, xy_table,
-    out_xy, out_off, out_pol, j_start, n_out,
-):  # fmt: skip
-    """Pass 2 over the crossing pixels ``j_start..n_cand`` (from :func:`find_crossings`): their
-    events, in pixel order then crossing order, and the moves of their references.
-
-    Event ``k`` (``k = 1..floor(d1 / C)``, ``C`` the signed threshold) of a pixel is at
-    ``rint((k C - d0) / (d1 - d0) dt_us)`` µs after ``t0``, clipped to ``[0, dt_us]``; with
-    ``refractory_us > 0`` an event closer than that to the pixel's last emitted one (``last_us``,
-    int64 µs, updated) is dropped. Writes the pixel's ``xy_table`` entry (uint32
-    ``x | y << 16``), offset (uint32 µs) and polarity (int8, ±1) at ``out_*[n_out:]``; stops
-    before a pixel whose events would not fit. ``cand`` is uint32.
-
-    Returns:
-        ``(next candidate, n_out)``.
-    """
-    cap = out_xy.size
     dt_f = np.float32(dt_us)
-    zero = np.float32(0.0)
-    for j in range(j_start, n_cand):
-        i = cand[j]
-        xy = xy_table[i]
-        d0 = d0s[j]
-        d1 = d1s[j]
-        up = d1 > zero
-        # selects rather than branches: the sign is unpredictable
-        con = c_on[i]
-        neg_coff = -c_off[i]
-        step = con if up else neg_coff
-        count_f = np.floor(d1 / step)
-        count = np.int64(count_f)
-        if n_out + count > cap:
-            return j, n_out
-        ref[i] = ref[i] + count_f * step
-        denom = d1 - d0
-        denom_on = max(denom, _TINY)
-        denom_off = min(denom, -_TINY)
-        denom = denom_on if up else denom_off
-        pol = np.int8(up) * np.int8(2) - np.int8(1)
-        per_unit = dt_f / denom
-        last = last_us[i]
-        for k in range(1, count + 1):
-            off = np.rint((np.float32(k) * step - d0) * per_unit)
-            if off < zero:
-                off = zero
-            elif off > dt_f:
-                off = dt_f
-            o = np.int64(off)
-            if refractory_us > 0:
-                if o + t0 - last < refractory_us:
-                    continue
-                last = o + t0
-            at = np.uint64(n_out)
-            out_xy[at] = xy
-            out_off[at] = o
-            out_pol[at] = pol
-            n_out += 1
-        if refractory_us > 0:
-            last_us[i] = last
-    return n_cand, n_out
+    cap = s_xy.size
+    words = crossing.view(np.uint64)
+    n_px = x.size
+    fresh = phase == 0
+    if phase == 0:
+        j, m = 0, 0
+    while phase != 2 and j < n_px:
+        w = min(CHUNK, n_px - j)
+        first = np.uint64(j)
+        if fresh:
+            # unsigned indices throughout: numba checks every signed index for a negative
+            # (wrap-around) value, which costs a noticeable share of these short loops
+            bad = np.uint8(0)
+            for k in range(w):
+                u = np.uint64(k)
+                i = first + u
+                xi = x[i]
+                bad |= np.uint8(not ((xi >= zero) & (xi <= one)))
+                lc = log_x[i] if xi >= knee else log_knee
+                ln = lc + min(xi, knee) * log_slope
+                l_old = log_state[i]
+                if filter_on:
+                    eps = xi * gain255
+                    eps = eps + gain20
+                    eps = min(eps, one)
+                    ln = (ln - l_old) * eps + l_old
+                log_state[i] = ln
+                r = ref[i]
+                diff = ln - r
+                d0 = l_old - r
+                if leak_on:
+                    diff = diff + leak_slope[i] * leak_new
+                    d0 = d0 + leak_slope[i] * leak_old
+                    if rebase:
+                        ref[i] = r - leak_slope[i] * leak_new
+                d0s[u] = d0
+                d1s[u] = diff
+                crossing[u] = np.uint8(diff >= c_on[i]) | np.uint8(diff <= -c_off[i])
+            if bad:
+                return BAD_VALUES, 1, j, 0, n
+            for k in range(w, CHUNK):
+                crossing[k] = 0
+            m = 0
+        fresh = True
+        for g in range(m // 64, CHUNK // 64):
+            mask = np.uint64(0)
+            for q in range(8):
+                byte_bits = (words[g * 8 + q] * _GATHER_LSB) >> np.uint64(56)
+                mask |= byte_bits << np.uint64(8 * q)
+            skip = m - 64 * g
+            if skip > 0:
+                mask &= ~((np.uint64(1) << np.uint64(skip)) - np.uint64(1))
+            while mask:
+                u = np.uint64(64 * g) + trailing_zeros(mask)
+                i = first + u
+                d0 = d0s[u]
+                d1 = d1s[u]
+                up = d1 > zero
+                # selects rather than branches: the sign is unpredictable
+                con = c_on[i]
+                neg_coff = -c_off[i]
+                step = con if up else neg_coff
+                count_f = np.floor(d1 / step)
+                count = np.int64(count_f)
+                if n + count > cap:
+                    return NEED_SCRATCH, 1, j, np.int64(u), n
+                ref[i] = ref[i] + count_f * step
+                denom = d1 - d0
+                denom_on = max(denom, _TINY)
+                denom_off = min(denom, -_TINY)
+                denom = denom_on if up else denom_off
+                pol = np.int8(up) * np.int8(2) - np.int8(1)
+                per_unit = dt_f / denom
+                xy = xy_table[i]
+                last = last_us[i]
+                for k in range(1, count + 1):
+                    off = np.rint((np.float32(k) * step - d0) * per_unit)
+                    if off < zero:
+                        off = zero
+                    elif off > dt_f:
+                        off = dt_f
+                    o = np.int64(off)
+                    if refractory_us > 0:
+                        if o + t0 - last < refractory_us:
+                            continue
+                        last = o + t0
+                    at = np.uint64(n)
+                    s_xy[at] = xy
+                    s_off[at] = o
+                    s_pol[at] = pol
+                    n += 1
+                if refractory_us > 0:
+                    last_us[i] = last
+                mask &= mask - np.uint64(1)
+        j += CHUNK
+    if n + noise_xy.size > cap:
+        return NEED_SCRATCH, 2, j, m, n
+    for k in range(noise_xy.size):
+        s_xy[n] = noise_xy[k]
+        s_off[n] = noise_off[k]
+        s_pol[n] = noise_pol[k]
+        n += 1
+    return DONE, 0, 0, 0, n
 
 
 @numba.njit(cache=True, nogil=True)
@@ -214,26 +256,25 @@ def gather_events(xy, off, pol, order, n, t0, out_x, out_y, out_t, out_p, base):
 def run_frames(
     x, log_x, t_us, f, phase, j, m, n, base, filter_on, gain255, gain20, leak_on, leak_old,
     leak_new, rebase, log_knee, knee, log_slope, log_state, ref, c_on, c_off, leak_slope,
-    last_us, refractory_us, xy_table, cand, d0, d1, s_xy, s_off, s_pol, counts, perm,
+    last_us, refractory_us, xy_table, d0s, d1s, crossing, s_xy, s_off, s_pol, counts, perm,
     noise_start, noise_xy, noise_off, noise_pol, out_x, out_y, out_t, out_p,
 ):  # fmt: skip
-    """The events of frames ``f..T`` (:func:`find_crossings`, :func:`emit_events`, then the
-    shot noise, then the sort into ``out_*[base:]``), resumable where it stopped.
+    """The events of frames ``f..T`` (:func:`frame_events` over the whole frame, then the sort
+    into ``out_*[base:]``), resumable where it stopped.
 
     Args:
         x, log_x: ``(T, P)`` float32 frames and their numpy ``ln``; frame ``f`` ends the
             interval ``(t_us[f], t_us[f + 1]]`` (``t_us``: ``(T + 1,)`` int64 µs).
-        f, phase, j, m, n: where to resume: frame ``f``, at ``phase`` 0 (its crossings not yet
-            listed), 1 (``m`` crossing pixels listed, ``n`` events emitted from the first ``j``)
-            or 2 (its ``n`` events, noise included, wait for the sort). ``(0, 0, 0, 0, 0)``
-            starts.
+        f, phase, j, m, n: where to resume: frame ``f`` at :func:`frame_events`'s ``phase``,
+            ``j``, ``m`` with ``n`` events in ``s_*``, or at ``phase`` 3: its ``n`` events wait
+            for the sort. ``(0, 0, 0, 0, 0)`` starts.
         base: events already in ``out_*``.
         gain255, gain20, leak_old, leak_new, rebase: ``(T,)`` per-interval filter gains and leak
-            times (see :func:`find_crossings`).
+            times (see :func:`pixel_pass`).
         noise_start: ``(T + 1,)`` int64; interval ``f``'s shot noise is ``noise_*[noise_start[f]:
             noise_start[f + 1]]`` (``x | y << 16`` uint32, offset uint32 µs, polarity int8).
-        The rest: as in :func:`find_crossings`, :func:`emit_events`, :func:`sort_by_offset`
-        (``counts`` of at least ``max(dt_us) + 2``; ``perm`` as long as ``s_xy``).
+        The rest: as in :func:`frame_events` and :func:`sort_by_offset` (``counts`` of at least
+        ``max(dt_us) + 2``; ``perm`` as long as ``s_xy``).
 
     Returns:
         ``(status, f, phase, j, m, n, base)``: a status of :data:`DONE` ... :data:`BAD_VALUES`
@@ -243,29 +284,20 @@ def run_frames(
     while f < n_frames:
         t0 = t_us[f]
         dt_us = t_us[f + 1] - t0
-        if phase == 0:
-            m, in_range = find_crossings(
+        if phase < 3:
+            if phase == 0:
+                n = 0
+            k0, k1 = noise_start[f], noise_start[f + 1]
+            status, phase, j, m, n = frame_events(
                 x[f], log_x[f], log_knee, log_state, ref, c_on, c_off, leak_slope, knee,
                 log_slope, filter_on, gain255[f], gain20[f], leak_on, leak_old[f],
-                leak_new[f], rebase[f], 0, cand, d0, d1,
+                leak_new[f], rebase[f], last_us, refractory_us, xy_table, t0, dt_us, d0s,
+                d1s, crossing, s_xy, s_off, s_pol, phase, j, m, n, noise_xy[k0:k1],
+                noise_off[k0:k1], noise_pol[k0:k1],
             )  # fmt: skip
-            if not in_range:
-                return BAD_VALUES, f, phase, j, m, n, base
-            phase, j, n = 1, 0, 0
-        if phase == 1:
-            j, n = emit_events(
-                cand, d0, d1, m, ref, c_on, c_off, last_us, refractory_us, t0, dt_us, xy_table,
-                s_xy, s_off, s_pol, j, n,
-            )  # fmt: skip
-            k0, k1 = noise_start[f], noise_start[f + 1]
-            if j < m or n + (k1 - k0) > s_xy.size:
-                return NEED_SCRATCH, f, phase, j, m, n, base
-            for k in range(k0, k1):
-                s_xy[n] = noise_xy[k]
-                s_off[n] = noise_off[k]
-                s_pol[n] = noise_pol[k]
-                n += 1
-            phase = 2
+            if status != DONE:
+                return status, f, phase, j, m, n, base
+            phase = 3
         if base + n > out_x.size:
             return NEED_OUT, f, phase, j, m, n, base
         if dt_us < (1 << 16) or dt_us <= min(16 * n, 1 << 22):
@@ -295,11 +327,12 @@ def run_frames(
 def run_block(
     x, log_x, t_us, f, phase, j, m, n, p0, p1, filter_on, gain255, gain20, leak_on, leak_old,
     leak_new, rebase, log_knee, knee, log_slope, log_state, ref, c_on, c_off, leak_slope,
-    last_us, refractory_us, xy_table, cand, d0, d1, s_xy, s_off, s_pol, frame_end, noise_start,
-    noise_xy, noise_off, noise_pol,
+    last_us, refractory_us, xy_table, d0s, d1s, crossing, s_xy, s_off, s_pol, frame_end,
+    noise_start, noise_xy, noise_off, noise_pol,
 ):  # fmt: skip
-    """The unsorted events of the pixels ``p0..p1`` over the frames ``f..T``, appended to
-    ``s_*`` after its first ``n``; resumable where it stopped.
+    """The unsorted events of the pixels ``p0..p1`` over the frames ``f..T``
+    (:func:`frame_events`), appended to ``s_*`` after its first ``n``; resumable where it
+    stopped.
 
     Args:
         frame_end: ``(T,)`` int64 output: the number of events in ``s_*`` once frame ``f`` is
@@ -312,34 +345,23 @@ def run_block(
         ``(status, f, phase, j, m, n)``: :data:`DONE`, :data:`NEED_SCRATCH` or
         :data:`BAD_VALUES`, and the resume point.
     """
-    n_frames = x.shape[0]
-    while f < n_frames:
+    at = slice(p0, p1)
+    log_state, ref, c_on, c_off = log_state[at], ref[at], c_on[at], c_off[at]
+    leak_slope, last_us, xy_table = leak_slope[at], last_us[at], xy_table[at]
+    while f < x.shape[0]:
         t0 = t_us[f]
-        dt_us = t_us[f + 1] - t0
-        if phase == 0:
-            m, in_range = find_crossings(
-                x[f, p0:p1], log_x[f, p0:p1], log_knee, log_state[p0:p1], ref[p0:p1],
-                c_on[p0:p1], c_off[p0:p1], leak_slope[p0:p1], knee, log_slope, filter_on,
-                gain255[f], gain20[f], leak_on, leak_old[f], leak_new[f], rebase[f], p0, cand,
-                d0, d1,
-            )  # fmt: skip
-            if not in_range:
-                return BAD_VALUES, f, phase, j, m, n
-            phase, j = 1, 0
-        j, n = emit_events(
-            cand, d0, d1, m, ref, c_on, c_off, last_us, refractory_us, t0, dt_us, xy_table,
-            s_xy, s_off, s_pol, j, n,
-        )  # fmt: skip
         k0, k1 = noise_start[f], noise_start[f + 1]
-        if j < m or n + (k1 - k0) > s_xy.size:
-            return NEED_SCRATCH, f, phase, j, m, n
-        for k in range(k0, k1):
-            s_xy[n] = noise_xy[k]
-            s_off[n] = noise_off[k]
-            s_pol[n] = noise_pol[k]
-            n += 1
+        status, phase, j, m, n = frame_events(
+            x[f, at], log_x[f, at], log_knee, log_state, ref, c_on, c_off, leak_slope, knee,
+            log_slope, filter_on, gain255[f], gain20[f], leak_on, leak_old[f], leak_new[f],
+            rebase[f], last_us, refractory_us, xy_table, t0, t_us[f + 1] - t0, d0s, d1s,
+            crossing, s_xy, s_off, s_pol, phase, j, m, n, noise_xy[k0:k1], noise_off[k0:k1],
+            noise_pol[k0:k1],
+        )  # fmt: skip
+        if status != DONE:
+            return status, f, phase, j, m, n
         frame_end[f] = n
-        f, phase = f + 1, 0
+        f += 1
     return DONE, f, phase, j, m, n
 
 

@@ -512,8 +512,8 @@ class EventSimulator:
                 x, logs, times, *resume, total, c.cutoff_hz > 0, gain255, gain20, self._has_leak,
                 leak_old, leak_new, rebase, self._log_knee,
                 self._knee, self._log_slope, self._log, self._ref, self._c_on, self._c_off,
-                self._leak_slope, self._last_us, int(c.refractory_us), self._xy, s.cand, s.d0,
-                s.d1, s.xy, s.off, s.pol, s.counts, s.perm, *noise, *out,
+                self._leak_slope, self._last_us, int(c.refractory_us), self._xy, s.d0s, s.d1s,
+                s.crossing, s.xy, s.off, s.pol, s.counts, s.perm, *noise, *out,
             )  # fmt: skip
             if status == kernels.DONE:
                 break
@@ -532,7 +532,7 @@ class EventSimulator:
 
     def _interval_params(self, times: np.ndarray) -> tuple[np.ndarray, ...]:
         """Per interval of ``times``: the filter gains ``(gain255, gain20)`` and the leak times
-        ``(leak_old, leak_new, rebase)`` of :func:`kernels.find_crossings` (float32 seconds since
+        ``(leak_old, leak_new, rebase)`` of :func:`kernels.pixel_pass` (float32 seconds since
         the last rebase of the references); advances the stream's leak clock."""
         c, n = self.config, len(times) - 1
         gain255, gain20, leak_old, leak_new = (np.zeros(n, np.float32) for _ in range(4))
@@ -596,7 +596,7 @@ class EventSimulator:
 
 
 class _Scratch:
-    """Buffers of one stream on the numba backend: per-pixel candidate lists ``(P,)``, the
+    """Buffers of one stream on the numba backend: the chunk buffers of the pixel pass, the
     logs of a run of frames, and the unsorted events of an interval (``x | y << 16`` uint32,
     offset uint32 µs, polarity int8), grown by doubling. Unsigned indices and offsets spare
     the kernels numba's negative-index checks."""
@@ -604,8 +604,8 @@ class _Scratch:
     def __init__(self, n_px: int) -> None:
         self.n_px = n_px
         self._logs = np.empty((0, n_px), np.float32)
-        self.d0, self.d1 = (np.empty(n_px, np.float32) for _ in range(2))
-        self.cand = np.empty(n_px, np.uint32)
+        self.d0s, self.d1s = (np.empty(kernels.CHUNK, np.float32) for _ in range(2))
+        self.crossing = np.zeros(kernels.CHUNK, np.uint8)
         cap = max(4096, n_px // 4)
         self.xy, self.off = np.empty(cap, np.uint32), np.empty(cap, np.uint32)
         self.pol, self.perm = np.empty(cap, np.int8), np.empty(cap, np.uint32)

@@ -117,7 +117,7 @@ def block_edges(n_px: int, n_blocks: int) -> np.ndarray:
 
 
 class BlockScratch:
-    """Buffers of one stream on several threads: per pixel block its candidate lists and a
+    """Buffers of one stream on several threads: per pixel block its chunk buffers and a
     stretch of ``cap`` unsorted events in shared arrays (block ``b`` at ``b * cap``), per
     frame of a run the sort's counts and permutation, and the logs of a run of frames.
 
@@ -129,10 +129,9 @@ class BlockScratch:
     def __init__(self, n_px: int, n_blocks: int) -> None:
         self.n_px, self.n_blocks = n_px, n_blocks
         self.edges = block_edges(n_px, n_blocks)
-        widths = np.diff(self.edges).tolist()
-        self.cand = [np.empty(w, np.uint32) for w in widths]
-        self.d0 = [np.empty(w, np.float32) for w in widths]
-        self.d1 = [np.empty(w, np.float32) for w in widths]
+        self.d0s = [np.empty(kernels.CHUNK, np.float32) for _ in range(n_blocks)]
+        self.d1s = [np.empty(kernels.CHUNK, np.float32) for _ in range(n_blocks)]
+        self.crossing = [np.zeros(kernels.CHUNK, np.uint8) for _ in range(n_blocks)]
         self.cap = max(4096, n_px // n_blocks)
         self.xy = np.empty(n_blocks * self.cap, np.uint32)
         self.off = np.empty(n_blocks * self.cap, np.uint32)
@@ -199,7 +198,7 @@ def run(sim, x: np.ndarray, times: np.ndarray, out: tuple, total: int, capacity)
             x, logs, times, *resume[b], p0, p1, c.cutoff_hz > 0, gain255, gain20,
             sim._has_leak, leak_old, leak_new, rebase, sim._log_knee, sim._knee,
             sim._log_slope, sim._log, sim._ref, sim._c_on, sim._c_off, sim._leak_slope,
-            sim._last_us, int(c.refractory_us), sim._xy, s.cand[b], s.d0[b], s.d1[b],
+            sim._last_us, int(c.refractory_us), sim._xy, s.d0s[b], s.d1s[b], s.crossing[b],
             *s.block(b), frame_end[b], *(noise if b == n_blocks - 1 else no_noise),
         )  # fmt: skip
         status[b], resume[b] = st, tuple(res)
