@@ -39,6 +39,10 @@ BACKENDS = ("numba", "numpy")
 ``numpy`` (the vectorised reference); the same seed gives the same bytes with either."""
 
 _NEVER_US = np.iinfo(np.int64).min // 4
+
+MAX_INTERVAL_US = (1 << 32) - 1
+"""The longest interval between two frames, µs (the kernels keep an event's time inside its
+interval as a 32-bit offset)."""
 _REBASE_LEAK_S = 1.0
 _WIDEN = 4e-6  # relative widening of the intensity bounds, well above float32 rounding
 _TINY = np.float32(1e-12)
@@ -109,7 +113,9 @@ class EventSimulator:
             raise ConfigError(
                 f"unknown simulator backend {backend!r}; known backends: {list(BACKENDS)}"
             )
-        if threads is not None and (isinstance(threads, bool) or int(threads) < 1):
+        if threads is not None and (
+            isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1
+        ):
             raise ConfigError(f"threads must be a positive count or None, got {threads!r}")
         self.config = config
         self.backend = backend
@@ -219,6 +225,8 @@ class EventSimulator:
         frame = self._check_frame(frame, "frame", values=self.backend == "numpy")
         if int(t_us) <= self._t_us:
             raise EventsError(f"frame times must increase: got t_us={int(t_us)} after {self._t_us}")
+        if int(t_us) - self._t_us > MAX_INTERVAL_US:
+            raise EventsError(_long_interval(self._t_us, int(t_us)))
         return self._step(frame.reshape(-1), int(t_us))
 
     # --- batch -------------------------------------------------------------------------
@@ -659,4 +667,14 @@ def _check_times(times_us: np.ndarray, n_frames: int) -> np.ndarray:
             f"times_us must increase strictly: times_us[{bad}]={times[bad]} >= "
             f"times_us[{bad + 1}]={times[bad + 1]}"
         )
+    if n_frames > 1 and np.any(np.diff(times) > MAX_INTERVAL_US):
+        bad = int(np.argmax(np.diff(times) > MAX_INTERVAL_US))
+        raise EventsError(_long_interval(int(times[bad]), int(times[bad + 1])))
     return times
+
+
+def _long_interval(t0: int, t1: int) -> str:
+    return (
+        f"frames {t1 - t0} us apart (at {t0} and {t1} us): intervals must be at most "
+        f"{MAX_INTERVAL_US} us (71 minutes; event offsets inside an interval are 32-bit)"
+    )

@@ -205,7 +205,7 @@ def run(sim, x: np.ndarray, times: np.ndarray, out: tuple, total: int, capacity)
 
     pending = list(range(n_blocks))
     while pending:
-        parallel(lambda k: emit(pending[k]), len(pending), sim.threads)
+        parallel(lambda k, todo=pending: emit(todo[k]), len(pending), sim.threads)
         bad = [b for b in pending if status[b] == kernels.BAD_VALUES]
         if bad:  # the state moved already, the stream must be reset
             sim._started = False
