@@ -8,10 +8,11 @@ The input is a smooth random multi-scale texture translating by ``--speed`` px p
 (default 2.5 right, 1 down; 1 kHz frames) with standard deviation ``--contrast`` (0.12),
 sampled inside a larger texture so no border enters the view. At 260x346 it gives about 17.5k
 events per frame with the ``clean`` preset, the rate of v2e's quoted measurement (5.4 Mev/s at
-308 frames/s). Timings are the best of ``--repeats``
-runs, CPU time of this process by default (the machine is shared; ``--timer wall`` for wall
-clock); the load average is printed before and after. The numba kernels' first-call compile
-time is measured in a subprocess with an empty cache.
+308 frames/s). The numba backend is timed on every core this process may use (``--threads``)
+and on one thread; the rows of a preset are checked to give the same bytes. Timings are the
+best of ``--repeats`` runs of wall-clock time (``--timer cpu`` for this process's CPU time,
+which sums the threads); the load average is printed before and after. The numba kernels'
+first-call compile time is measured in a subprocess with an empty cache.
 """
 
 from __future__ import annotations
@@ -29,8 +30,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from evstereo.sim import EventSimulator, lin_log
-from evstereo.sim.simulator import BACKENDS
+from evstereo.sim import EventSimulator, lin_log, threaded
 
 V2E_QUOTED = {"clean": (308.0, 5.4), "v2e_default": (130.0, None)}  # frames/s, Mev/s at 260x346
 DOC = Path(__file__).resolve().parents[1] / "docs" / "simulator.md"
@@ -146,25 +146,36 @@ def _load() -> float:
 def run(
     n_frames: int,
     repeats: int,
-    timer_name: str = "cpu",
+    timer_name: str = "wall",
     speed_px: float = 2.5,
     contrast: float = 0.12,
+    threads: int | None = None,
 ) -> list[str]:
     timer = TIMERS[timer_name]
+    threads = threads or threaded.available_cores()
     load_before = _load()
     compiled_s, cached_s = compile_seconds()
     rows, goal = [], None
+    variants = [("numba", threads), ("numba", 1), ("numpy", 1)]
+    if threads == 1:
+        variants = variants[1:]
     for height, width in ((260, 346), (128, 160)):
         frames = moving_texture(height, width, n_frames, speed_px, contrast)
         times = np.arange(n_frames, dtype=np.int64) * 1000
         peer_fps = None
         for preset in ("clean", "v2e_default"):
-            for backend in BACKENDS:
-                sim = EventSimulator.from_preset(preset, height, width, seed=0, backend=backend)
-                sim.simulate(frames[:3], times[:3])  # warm (kernels loaded)
+            first = None
+            for backend, n_threads in variants:
+                sim = EventSimulator.from_preset(
+                    preset, height, width, seed=0, backend=backend, threads=n_threads
+                )
+                sim.simulate(frames, times)  # warm: kernels loaded, buffers grown
                 seconds, events = best_time(
                     lambda sim=sim, f=frames, t=times: sim.simulate(f, t), repeats, timer
                 )
+                key = events.to_structured().tobytes()
+                first = first or key
+                assert key == first, f"{preset}: {backend} on {n_threads} threads differs"
                 fps = (n_frames - 1) / seconds
                 mevs = len(events) / seconds / 1e6
                 if preset == "clean" and peer_fps is None:
@@ -183,35 +194,38 @@ def run(
                     v2e_fps, v2e_mev = V2E_QUOTED[preset]
                     quoted_fps = f"{fps / v2e_fps:.1f}"
                     quoted_mev = f"{mevs / v2e_mev:.1f}" if v2e_mev else "-"
-                    if preset == "clean" and backend == "numba":
+                    if preset == "clean" and goal is None:  # the first row: all threads
                         goal = (fps / v2e_fps, mevs / v2e_mev)
                 peer_cell = f"{fps / peer_fps:.1f}" if preset == "clean" else "-"
                 rows.append(
-                    f"{height}x{width:<5} {preset:>12} {backend:>7} {fps:9.0f} {mevs:7.2f} "
+                    f"{height}x{width:<5} {preset:>12} {backend:>7} {n_threads:>7} {fps:9.0f} "
+                    f"{mevs:7.2f} "
                     f"{len(events) / (n_frames - 1):9.0f} {peer_cell:>7} "
                     f"{quoted_fps:>19} {quoted_mev:>21}"
                 )
         rows.append(
-            f"{height}x{width:<5} {'clean':>12} {'peer':>7} {peer_fps:9.0f} "
+            f"{height}x{width:<5} {'clean':>12} {'peer':>7} {1:>7} {peer_fps:9.0f} "
             f"{len(peer[0]) / peer_s / 1e6:7.2f} {len(peer[0]) / (n_frames - 1):9.0f} "
             f"{'1.0':>7} {'-':>19} {'-':>21}"
         )
     lines = [
         f"machine: {platform.machine()}, {os.cpu_count()} CPUs, load average {load_before:.1f} "
         f"before / {_load():.1f} after, numpy {np.__version__}; {n_frames} frames per run "
-        f"({speed_px} px/frame, contrast {contrast}), best of {repeats}, {timer_name} time, single-threaded",
+        f"({speed_px} px/frame, contrast {contrast}), best of {repeats}, {timer_name} time",
         f"numba first use (import + both kinds of settings, fresh process): {compiled_s:.1f} s "
         f"compiling into an empty cache, {cached_s:.1f} s loading from the cache",
         "",
-        f"{'size':>9} {'preset':>12} {'backend':>7} {'frames/s':>9} {'Mev/s':>7} "
+        f"{'size':>9} {'preset':>12} {'backend':>7} {'threads':>7} {'frames/s':>9} {'Mev/s':>7} "
         f"{'ev/frame':>9} {'x peer':>7} {'x v2e f/s (quoted)':>19} {'x v2e Mev/s (quoted)':>21}",
         *rows,
         "",
         "peer: the plain numpy ESIM above, measured in this run (clean model: same thresholds,",
-        "no noise or filter). v2e: QUOTED, not run (not installable here): FACTS.md, 260x346 on",
+        "no noise or filter). Per preset, every row of evstereo gave the same events, byte for",
+        "byte (checked). v2e: QUOTED, not run (not installable here): FACTS.md, 260x346 on",
         "this kind of 2-core machine, its own input: clean 308 frames/s and 5.4 Mev/s (~17.5k",
         "events/frame); command-line defaults 130 frames/s. 10x v2e = 3080 frames/s and 54 Mev/s.",
-        f"goal 10x v2e (clean, 260x346, numba, against the quoted figures): {goal[0]:.1f}x "
+        f"goal 10x v2e (clean, 260x346, numba on {threads} threads, {timer_name} time, against "
+        f"the quoted figures): {goal[0]:.1f}x "
         f"frames/s, {goal[1]:.1f}x Mev/s -> "
         + ("reached" if min(goal) >= 10 else "NOT reached")
         + " in this run",
@@ -228,14 +242,17 @@ def main() -> None:
     parser.add_argument(
         "--timer",
         choices=sorted(TIMERS),
-        default="cpu",
-        help="cpu: process time, robust on a shared machine; wall: wall clock",
+        default="wall",
+        help="wall: wall clock (the throughput of all threads); cpu: this process's CPU time",
+    )
+    parser.add_argument(
+        "--threads", type=int, default=None, help="numba threads (default: the usable cores)"
     )
     parser.add_argument(
         "--write-doc", action="store_true", help="replace the results block of docs/simulator.md"
     )
     args = parser.parse_args()
-    lines = run(args.frames, args.repeats, args.timer, args.speed, args.contrast)
+    lines = run(args.frames, args.repeats, args.timer, args.speed, args.contrast, args.threads)
     text = "\n".join(lines)
     print(text)
     if args.write_doc:
@@ -243,7 +260,8 @@ def main() -> None:
         block = (
             "<!-- bench:start -->\n```\n$ uv run python benchmarks/bench_simulator.py "
             f"--frames {args.frames} --repeats {args.repeats} --timer {args.timer} "
-            f"--speed {args.speed} --contrast {args.contrast} --write-doc\n"
+            + (f"--threads {args.threads} " if args.threads else "")
+            + f"--speed {args.speed} --contrast {args.contrast} --write-doc\n"
             f"{text}\n```\n"
             "<!-- bench:end -->"
         )
