@@ -344,3 +344,36 @@ def test_bad_inputs(backend):
         fresh.step(good[1] * np.array([1, 1, 1, 6], np.float32), 20)
     fresh.reset(good[0], 10)  # a rejected frame may have moved the state: reset restarts
     assert len(fresh.step(good[1], 20)) == 0
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_advance_equals_steps_and_splits_a_batch(rng, backend):
+    """``advance`` over several frames gives the bytes of ``step`` on each, and ``simulate``
+    split into a reset and several advances gives the bytes of the whole batch."""
+    frames, times = _hard_sequence(rng, 24)
+    whole = EventSimulator(STRONG, 14, 18, seed=2, backend=backend).simulate(frames, times)
+    stepped = EventSimulator(STRONG, 14, 18, seed=2, backend=backend)
+    stepped.reset(frames[0], int(times[0]))
+    steps = [stepped.step(frames[i], int(times[i])) for i in range(1, 24)]
+    advanced = EventSimulator(STRONG, 14, 18, seed=2, backend=backend)
+    advanced.reset(frames[0], int(times[0]))
+    parts = [advanced.advance(frames[a:b], times[a:b]) for a, b in ((1, 2), (2, 11), (11, 24))]
+    assert len(whole) > 300
+    assert _structured_bytes(Events.concatenate(parts)) == _structured_bytes(whole)
+    assert _structured_bytes(Events.concatenate(steps)) == _structured_bytes(whole)
+    with pytest.raises(ShapeError, match="empty"):
+        advanced.advance(frames[:0], times[:0])
+
+
+def test_advance_errors():
+    sim = EventSimulator.from_preset("clean", 3, 4)
+    frames = np.full((2, 3, 4), 0.5, np.float32)
+    with pytest.raises(EventsError, match=r"reset\(first_frame, t_us\) before advance"):
+        sim.advance(frames, np.array([10, 20]))
+    sim.reset(frames[0], 10)
+    with pytest.raises(EventsError, match="times_us\\[0\\]=10 after 10"):
+        sim.advance(frames, np.array([10, 20]))
+    with pytest.raises(ShapeError, match=r"\(T, 3, 4\)"):
+        sim.advance(frames[:, :2], np.array([20, 30]))
+    with pytest.raises(EventsError, match="increase strictly"):
+        sim.advance(frames, np.array([30, 20]))

@@ -232,8 +232,8 @@ class EventSimulator:
     # --- batch -------------------------------------------------------------------------
 
     def simulate(self, frames: np.ndarray, times_us: np.ndarray) -> Events:
-        """Events of a whole sequence: :meth:`reset` on the first frame, :meth:`step` on the
-        rest (so the output equals the streaming form's, byte for byte).
+        """Events of a whole sequence: :meth:`reset` on the first frame, :meth:`advance` over
+        the rest (so the output equals the streaming form's, byte for byte).
 
         Args:
             frames: ``(T, H, W)`` float, linear intensity in [0, 1].
@@ -244,8 +244,42 @@ class EventSimulator:
 
         Raises:
             ShapeError: shapes disagree, wrong dtype, NaN, or values outside [0, 1].
-            EventsError: times not integers or not strictly increasing.
+            EventsError: times not integers, not strictly increasing, or more than
+                :data:`MAX_INTERVAL_US` apart.
         """
+        frames, times = self._checked_batch(frames, times_us)
+        self.reset(frames[0], int(times[0]))
+        return self._advance(frames[1:], times)
+
+    def advance(self, frames: np.ndarray, times_us: np.ndarray) -> Events:
+        """Advance the stream over several frames at once: the events of :meth:`step` on each
+        in turn, byte for byte, with less overhead per frame (and, on the numba backend, the
+        frames of a run processed by several threads).
+
+        Args:
+            frames: ``(T, H, W)`` float, linear intensity in [0, 1].
+            times_us: ``(T,)`` integer microseconds, strictly increasing, after the stream's
+                present time.
+
+        Returns:
+            the events in ``(t_prev, times_us[-1]]``, sorted by time.
+
+        Raises:
+            EventsError: :meth:`reset` was not called, or bad times (as in :meth:`simulate`).
+            ShapeError: as in :meth:`simulate`.
+        """
+        if not self._started:
+            raise EventsError("call reset(first_frame, t_us) before advance(frames, times_us)")
+        frames, times = self._checked_batch(frames, times_us)
+        if int(times[0]) <= self._t_us:
+            raise EventsError(
+                f"frame times must increase: got times_us[0]={int(times[0])} after {self._t_us}"
+            )
+        if int(times[0]) - self._t_us > MAX_INTERVAL_US:
+            raise EventsError(_long_interval(self._t_us, int(times[0])))
+        return self._advance(frames, np.concatenate([[self._t_us], times]).astype(np.int64))
+
+    def _checked_batch(self, frames: np.ndarray, times_us: np.ndarray) -> tuple[np.ndarray, ...]:
         frames = np.asarray(frames)
         if frames.ndim != 3 or frames.shape[1:] != (self.height, self.width):
             raise ShapeError(
@@ -253,12 +287,16 @@ class EventSimulator:
             )
         times = _check_times(times_us, len(frames))
         self._check_values(frames, "frames", values=self.backend == "numpy")  # numba: per frame
-        if frames.dtype != np.float32:
-            frames = frames.astype(np.float32)
-        self.reset(frames[0], int(times[0]))
+        return frames.astype(np.float32, copy=False), times
+
+    def _advance(self, frames: np.ndarray, times: np.ndarray) -> Events:
+        """The events of ``frames`` (``(N, H, W)`` float32, checked) ending the intervals of
+        ``times`` (``(N + 1,)`` int64 µs, ``times[0]`` the stream's time)."""
+        if len(frames) == 0:
+            return self._empty
         if self.backend == "numba":
-            return self._simulate_numba(frames, times)
-        parts = [self._step(frames[i].reshape(-1), int(times[i])) for i in range(1, len(frames))]
+            return self._advance_numba(frames, times)
+        parts = [self._step(frame.reshape(-1), int(t)) for frame, t in zip(frames, times[1:])]
         parts = [p for p in parts if len(p)]
         if not parts:
             return self._empty
@@ -465,26 +503,26 @@ class EventSimulator:
             return self._empty
         return _trusted(*out, self.height, self.width)
 
-    def _simulate_numba(self, frames: np.ndarray, times: np.ndarray) -> Events:
-        """The frames after the first (the stream is reset), in runs of :func:`_run_length`
-        frames, each interval sorted straight into the output arrays. They are allocated at
-        twice the count extrapolated from the events so far (four times while fewer than 16
-        intervals are in, which a regrowth's copy would cost more; untouched capacity costs only
-        address space, and large arrays get huge pages), regrown when full, and shrunk in place
-        at the end (``ndarray.resize``: no copy)."""
+    def _advance_numba(self, frames: np.ndarray, times: np.ndarray) -> Events:
+        """:meth:`_advance` in runs of :func:`_run_length` frames, each interval sorted
+        straight into the output arrays. They are allocated at twice the count extrapolated
+        from the events so far (four times while fewer than 16 intervals are in, which a
+        regrowth's copy would cost more; untouched capacity costs only address space, and large
+        arrays get huge pages), regrown when full, and shrunk in place at the end
+        (``ndarray.resize``: no copy)."""
         flat = frames.reshape(len(frames), -1)
         out, total = _event_arrays(0), 0
         run = _run_length(flat.shape[1], self._blocks is not None)
-        for start in range(1, len(frames), run):
-            stop = min(start + run, len(frames))
+        for start in range(0, len(flat), run):
+            stop = min(start + run, len(flat))
 
             def capacity(needed: int, frame: int, size: int, start: int = start) -> int:
-                done = start + frame  # intervals once this frame's is in
+                done = start + frame + 1  # intervals once this frame's is in
                 margin = 4 if done < 16 else 2  # few intervals: a rougher extrapolation
-                return max(2 * size, margin * needed * (len(frames) - 1) // done, 1 << 16)
+                return max(2 * size, margin * needed * len(flat) // done, 1 << 16)
 
             out, total = self._run_numba(
-                flat[start:stop], times[start - 1 : stop], out, total, capacity
+                flat[start:stop], times[start : stop + 1], out, total, capacity
             )
         if total == 0:
             return self._empty

@@ -317,10 +317,12 @@ def events_from_video(
             inserted = interpolate_pair(
                 prev, frame, t_prev, t_us, max_motion_px=max_motion_px, max_inserted=max_inserted
             )
-        for sub, t_sub in [*inserted, (frame, t_us)]:
-            part = simulator.step(sub, t_sub)
-            if len(part):
-                parts.append(part)
+        batch = [*inserted, (frame, t_us)]
+        part = simulator.advance(
+            np.stack([sub for sub, _ in batch]), np.array([t for _, t in batch], np.int64)
+        )
+        if len(part):
+            parts.append(part)
         prev, t_prev = frame, t_us
     if not parts:
         return Events.empty(height, width)
