@@ -128,6 +128,11 @@ def test_cli_simulate_video_writes_events(tmp_path, capsys):
     assert code == 0, capsys.readouterr().err
     assert "events" in capsys.readouterr().out
     events = io.read(out)
+    one = tmp_path / "one.h5"
+    argv = ["simulate-video", str(tmp_path / "f"), "--out", str(one), "--seed", "1"]
+    assert main([*argv, "--threads", "1"]) == 0
+    assert io.read(one).equals(events)  # the same bytes on one thread
+    assert main([*argv, "--threads", "0"]) == 2  # refused by the option's bounds
     assert (events.height, events.width) == (H, W)
     assert len(events) > 50 and np.all(np.diff(events.t) >= 0)
     assert events.t.min() >= 0 and events.t.max() <= 15_000

@@ -34,6 +34,10 @@ def simulate_video(
             help="Insert optical-flow frames where motion exceeds this (px); 0 disables.",
         ),
     ] = 0.5,
+    threads: Annotated[
+        int | None,
+        typer.Option("--threads", help="Simulator threads (default: every usable core).", min=1),
+    ] = None,
 ) -> None:
     """Simulate an event camera watching the frames of SOURCE and write the events."""
     import time
@@ -48,6 +52,7 @@ def simulate_video(
         max_motion_px if max_motion_px > 0 else math.inf,
         fps=fps,
         seed=seed,
+        threads=threads,
     )
     name = write(events, out)
     typer.echo(

@@ -1,18 +1,19 @@
 """Compiled (numba) kernels of :class:`evstereo.sim.EventSimulator`'s ``"numba"`` backend.
 
-One frame interval is one pass over the pixels that lists the crossing ones, one pass over
-those that emits their events into preallocated buffers, then one counting sort of the
-interval's events by time offset straight into the output. :func:`run_frames` drives the three
+One frame interval is one pass over the pixels by chunks (:func:`frame_events`: a vectorised
+loop computing each pixel's differences to its reference and whether it crosses, then the
+emission of the crossing pixels' events into preallocated buffers), then one counting sort of
+the interval's events by time offset straight into the output. :func:`run_frames` drives both
 over a run of frames in one call (per-frame Python calls cost a noticeable share of the time),
 and stops with a status whenever a buffer is too small, to be called again once the caller
-grew it. The arithmetic is the numpy reference path's, operation for operation in float32
-(fastmath off, so no reassociation and no fused multiply-adds), so the two backends give the
-same bytes. The log response is computed by numpy
-outside the kernel and passed in (numpy's vectorised ``log`` and the C library's ``logf`` may
-differ in the last bit; numpy's is also faster). Over all pixels rather than only those that may
-cross (the numpy path's trick for the ``clean`` settings): per candidate, the intensity bounds
-cost two scalar ``exp`` calls, more than numpy's log of the whole frame. The two paths give the
-same events.
+grew it; :func:`run_block` and :func:`sort_frames` are the same work split between threads
+(:mod:`evstereo.sim.threaded`). The arithmetic is the numpy reference path's, operation for
+operation in float32 (fastmath off, so no reassociation and no fused multiply-adds), so the two
+backends give the same bytes. The log response is computed by numpy outside the kernel and
+passed in (numpy's vectorised ``log`` and the C library's ``logf`` may differ in the last bit;
+numpy's is also faster). Over all pixels rather than only those that may cross (the numpy
+path's trick for the ``clean`` settings): per candidate, the intensity bounds cost two scalar
+``exp`` calls, more than numpy's log of the whole frame. The two paths give the same events.
 
 The kernels modify the state arrays they are given (they are internal, not pure functions).
 Compiled on first use and cached under ``__pycache__`` (``cache=True``).
@@ -34,7 +35,7 @@ a frame holds values outside [0, 1] or NaN (its state already moved: the stream 
 
 
 CHUNK = 256
-"""Pixels per vectorised pass of :func:`pixel_pass` (a multiple of 64: one bit mask per 64)."""
+"""Pixels per vectorised pass of :func:`frame_events` (a multiple of 64: one bit mask per 64)."""
 
 _GATHER_LSB = np.uint64(0x0102040810204080)  # (w * this) >> 56: bit j = low bit of byte j
 
@@ -270,7 +271,7 @@ def run_frames(
             for the sort. ``(0, 0, 0, 0, 0)`` starts.
         base: events already in ``out_*``.
         gain255, gain20, leak_old, leak_new, rebase: ``(T,)`` per-interval filter gains and leak
-            times (see :func:`pixel_pass`).
+            times (see :func:`frame_events`).
         noise_start: ``(T + 1,)`` int64; interval ``f``'s shot noise is ``noise_*[noise_start[f]:
             noise_start[f + 1]]`` (``x | y << 16`` uint32, offset uint32 µs, polarity int8).
         The rest: as in :func:`frame_events` and :func:`sort_by_offset` (``counts`` of at least

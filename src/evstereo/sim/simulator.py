@@ -296,7 +296,10 @@ class EventSimulator:
             return self._empty
         if self.backend == "numba":
             return self._advance_numba(frames, times)
-        parts = [self._step(frame.reshape(-1), int(t)) for frame, t in zip(frames, times[1:])]
+        parts = [
+            self._step(frame.reshape(-1), int(t))
+            for frame, t in zip(frames, times[1:], strict=True)
+        ]
         parts = [p for p in parts if len(p)]
         if not parts:
             return self._empty
@@ -578,7 +581,7 @@ class EventSimulator:
 
     def _interval_params(self, times: np.ndarray) -> tuple[np.ndarray, ...]:
         """Per interval of ``times``: the filter gains ``(gain255, gain20)`` and the leak times
-        ``(leak_old, leak_new, rebase)`` of :func:`kernels.pixel_pass` (float32 seconds since
+        ``(leak_old, leak_new, rebase)`` of :func:`kernels.frame_events` (float32 seconds since
         the last rebase of the references); advances the stream's leak clock."""
         c, n = self.config, len(times) - 1
         gain255, gain20, leak_old, leak_new = (np.zeros(n, np.float32) for _ in range(4))

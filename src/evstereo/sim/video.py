@@ -281,13 +281,14 @@ def events_from_video(
     fps: float | None = None,
     seed: int = 0,
     max_inserted: int = 64,
+    threads: int | None = None,
 ) -> Events:
     """Simulate the events of an image folder or video file, streaming (one frame pair and
     its inserted frames in memory at a time), with a progress bar.
 
     Args:
         simulator: an :class:`EventSimulator` of the frames' size, or a preset name (built
-            with ``seed`` at the frames' size).
+            with ``seed`` and ``threads`` at the frames' size).
         max_motion_px: upsample wherever the flow moves more than this between frames;
             ``math.inf`` disables upsampling.
 
@@ -302,7 +303,7 @@ def events_from_video(
     prev, t_prev = first
     height, width = prev.shape
     if isinstance(simulator, str):
-        simulator = EventSimulator.from_preset(simulator, height, width, seed)
+        simulator = EventSimulator.from_preset(simulator, height, width, seed, threads=threads)
     if (simulator.height, simulator.width) != (height, width):
         raise ShapeError(
             f"the simulator is {simulator.height}x{simulator.width}, the frames {height}x{width}"
