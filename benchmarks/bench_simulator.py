@@ -2,7 +2,7 @@
 ESIM measured in the same run, and against v2e's figures quoted in FACTS.md (v2e itself is not
 installable here: `uv pip install v2e` finds no such package in the registry).
 
-Run: ``uv run python benchmarks/bench_simulator.py [--frames 200] [--repeats 5] [--write-doc]``
+Run: ``uv run python benchmarks/bench_simulator.py [--frames 200] [--repeats 8] [--write-doc]``
 
 The input is a smooth random multi-scale texture translating by ``--speed`` px per frame
 (default 2.5 right, 1 down; 1 kHz frames) with standard deviation ``--contrast`` (0.12),
@@ -10,7 +10,7 @@ sampled inside a larger texture so no border enters the view. At 260x346 it give
 events per frame with the ``clean`` preset, the rate of v2e's quoted measurement (5.4 Mev/s at
 308 frames/s). The numba backend is timed on every core this process may use (``--threads``)
 and on one thread; the rows of a preset are checked to give the same bytes. Timings are the
-best of ``--repeats`` runs of wall-clock time (``--timer cpu`` for this process's CPU time,
+best of ``--repeats`` runs (and the median) of wall-clock time (``--timer cpu`` for this process's CPU time,
 which sums the threads); the load average is printed before and after. The numba kernels'
 first-call compile time is measured in a subprocess with an empty cache.
 """
@@ -99,13 +99,14 @@ def plain_esim(frames: np.ndarray, times_us: np.ndarray, c_on: np.ndarray, c_off
 TIMERS = {"cpu": time.process_time, "wall": time.perf_counter}
 
 
-def best_time(fn, repeats: int, timer=time.process_time) -> tuple[float, object]:
-    best, out = float("inf"), None
+def best_time(fn, repeats: int, timer=time.process_time) -> tuple[float, float, object]:
+    """``(best, median, output)`` seconds of ``repeats`` calls of ``fn``."""
+    seconds, out = [], None
     for _ in range(repeats):
         start = timer()
         out = fn()
-        best = min(best, timer() - start)
-    return best, out
+        seconds.append(timer() - start)
+    return min(seconds), float(np.median(seconds)), out
 
 
 COMPILE_SNIPPET = """
@@ -170,7 +171,7 @@ def run(
                     preset, height, width, seed=0, backend=backend, threads=n_threads
                 )
                 sim.simulate(frames, times)  # warm: kernels loaded, buffers grown
-                seconds, events = best_time(
+                seconds, median_s, events = best_time(
                     lambda sim=sim, f=frames, t=times: sim.simulate(f, t), repeats, timer
                 )
                 key = events.to_structured().tobytes()
@@ -180,7 +181,7 @@ def run(
                 mevs = len(events) / seconds / 1e6
                 if preset == "clean" and peer_fps is None:
                     c_on, c_off = sim.thresholds
-                    peer_s, peer = best_time(
+                    peer_s, _, peer = best_time(
                         lambda f=frames, t=times, c_on=c_on, c_off=c_off: list(
                             plain_esim(f, t, c_on, c_off)
                         ),
@@ -195,16 +196,16 @@ def run(
                     quoted_fps = f"{fps / v2e_fps:.1f}"
                     quoted_mev = f"{mevs / v2e_mev:.1f}" if v2e_mev else "-"
                     if preset == "clean" and goal is None:  # the first row: all threads
-                        goal = (fps / v2e_fps, mevs / v2e_mev)
+                        goal = (fps / v2e_fps, mevs / v2e_mev, seconds / median_s * fps / v2e_fps)
                 peer_cell = f"{fps / peer_fps:.1f}" if preset == "clean" else "-"
                 rows.append(
                     f"{height}x{width:<5} {preset:>12} {backend:>7} {n_threads:>7} {fps:9.0f} "
-                    f"{mevs:7.2f} "
+                    f"{(n_frames - 1) / median_s:8.0f} {mevs:7.2f} "
                     f"{len(events) / (n_frames - 1):9.0f} {peer_cell:>7} "
                     f"{quoted_fps:>19} {quoted_mev:>21}"
                 )
         rows.append(
-            f"{height}x{width:<5} {'clean':>12} {'peer':>7} {1:>7} {peer_fps:9.0f} "
+            f"{height}x{width:<5} {'clean':>12} {'peer':>7} {1:>7} {peer_fps:9.0f} {'-':>8} "
             f"{len(peer[0]) / peer_s / 1e6:7.2f} {len(peer[0]) / (n_frames - 1):9.0f} "
             f"{'1.0':>7} {'-':>19} {'-':>21}"
         )
@@ -215,10 +216,12 @@ def run(
         f"numba first use (import + both kinds of settings, fresh process): {compiled_s:.1f} s "
         f"compiling into an empty cache, {cached_s:.1f} s loading from the cache",
         "",
-        f"{'size':>9} {'preset':>12} {'backend':>7} {'threads':>7} {'frames/s':>9} {'Mev/s':>7} "
+        f"{'size':>9} {'preset':>12} {'backend':>7} {'threads':>7} {'frames/s':>9} {'median':>8} "
+        f"{'Mev/s':>7} "
         f"{'ev/frame':>9} {'x peer':>7} {'x v2e f/s (quoted)':>19} {'x v2e Mev/s (quoted)':>21}",
         *rows,
         "",
+        "frames/s, Mev/s and the ratios: the best run; median: frames/s of the median run.",
         "peer: the plain numpy ESIM above, measured in this run (clean model: same thresholds,",
         "no noise or filter). Per preset, every row of evstereo gave the same events, byte for",
         "byte (checked). v2e: QUOTED, not run (not installable here): FACTS.md, 260x346 on",
@@ -227,8 +230,8 @@ def run(
         f"goal 10x v2e (clean, 260x346, numba on {threads} threads, {timer_name} time, against "
         f"the quoted figures): {goal[0]:.1f}x "
         f"frames/s, {goal[1]:.1f}x Mev/s -> "
-        + ("reached" if min(goal) >= 10 else "NOT reached")
-        + " in this run",
+        + ("reached" if min(goal[:2]) >= 10 else "NOT reached")
+        + f" in the best run; the median run: {goal[2]:.1f}x frames/s",
     ]
     return lines
 
@@ -236,7 +239,7 @@ def run(
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=200)
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=8)
     parser.add_argument("--speed", type=float, default=2.5, help="texture motion, px/frame")
     parser.add_argument("--contrast", type=float, default=0.12, help="texture std (0..1 scale)")
     parser.add_argument(

@@ -20,8 +20,11 @@ from tests.sim.test_simulator import STRONG, _hard_sequence, _structured_bytes
 
 @pytest.fixture
 def always_threaded(monkeypatch):
-    """Every call takes the threaded path, however small."""
+    """Every call takes the threaded path, however small, on many blocks and small sort
+    items."""
     monkeypatch.setattr(threaded, "MIN_WORK", 0)
+    monkeypatch.setattr(threaded, "MIN_BLOCK_PX", 16)
+    monkeypatch.setattr(threaded, "SORT_ITEM_EVENTS", 64)
 
 
 def _events(config, frames, times, threads, backend="numba", seed=9):
@@ -100,6 +103,16 @@ def test_threaded_bad_values_raise_and_spoil_the_stream(rng, always_threaded):
 def test_bad_thread_counts(threads):
     with pytest.raises(ConfigError, match="threads must be a positive count"):
         EventSimulator.from_preset("clean", 4, 4, threads=threads)
+
+
+def test_small_sensors_get_fewer_blocks():
+    sim = EventSimulator.from_preset("clean", 128, 160, threads=2)
+    sim.reset(np.full((128, 160), 0.5, np.float32), 0)
+    assert sim._blocks.n_blocks == 128 * 160 // threaded.MIN_BLOCK_PX
+    sim = EventSimulator.from_preset("clean", 260, 346, threads=2)
+    sim.reset(np.full((260, 346), 0.5, np.float32), 0)
+    assert sim._blocks.n_blocks == 2 * threaded.BLOCKS_PER_THREAD
+    assert EventSimulator.from_preset("clean", 260, 346, threads=1)._blocks is None
 
 
 def test_default_threads_are_the_usable_cores():

@@ -204,6 +204,7 @@ class EventSimulator:
         if self.backend == "numba" and self._scratch is None:  # kept across resets
             self._scratch = _Scratch(x.size)
             blocks = min(self.threads * threaded.BLOCKS_PER_THREAD, x.size // 16)
+            blocks = max(min(blocks, x.size // threaded.MIN_BLOCK_PX), min(self.threads, blocks))
             use = self.threads > 1 and blocks > 1
             self._blocks = threaded.BlockScratch(x.size, blocks) if use else None
         self._started = True

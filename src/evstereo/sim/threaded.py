@@ -31,6 +31,12 @@ BLOCKS_PER_THREAD = 8
 """Pixel blocks per thread: enough for a thread that ran slow to cost the others little, few
 enough that each block's per-pixel state is worth keeping in one core's cache."""
 
+MIN_BLOCK_PX = 4096
+"""The narrowest block (fewer blocks on a small sensor): each block costs a Python call."""
+
+SORT_ITEM_EVENTS = 1 << 15
+"""Events per item of the sort phase, at least one frame (each item costs a Python call)."""
+
 MIN_WORK = 1 << 18
 """Pixel-frames below which a call stays on one thread (two thread hand-offs cost about as
 much as this many pixel-frames of work)."""
@@ -225,12 +231,18 @@ def run(sim, x: np.ndarray, times: np.ndarray, out: tuple, total: int, capacity)
     starts += (np.arange(n_blocks, dtype=np.int64) * s.cap)[:, None]
     largest = int(counts.max(initial=0))
 
-    def sort(f: int) -> None:
-        kernels.sort_frames(
-            f, f + 1, times, starts, s.xy, s.off, s.pol, *s.sort_buffers(largest), *out, out_at
-        )
+    # items of whole frames, about SORT_ITEM_EVENTS events each
+    cuts = np.searchsorted(out_at - total, np.arange(0, needed - total, SORT_ITEM_EVENTS), "right")
+    bounds = np.unique(np.concatenate([[0], np.clip(cuts, 1, n_frames), [n_frames]]))
+    bounds = bounds.tolist()
 
-    parallel(sort, n_frames, sim.threads)
+    def sort(k: int) -> None:
+        kernels.sort_frames(
+            bounds[k], bounds[k + 1], times, starts, s.xy, s.off, s.pol,
+            *s.sort_buffers(largest), *out, out_at,
+        )  # fmt: skip
+
+    parallel(sort, len(bounds) - 1, sim.threads)
     sim._t_us = int(times[-1])
     return out, needed
 
