@@ -9,10 +9,12 @@ The input is a smooth random multi-scale texture translating by ``--speed`` px p
 sampled inside a larger texture so no border enters the view. At 260x346 it gives about 17.5k
 events per frame with the ``clean`` preset, the rate of v2e's quoted measurement (5.4 Mev/s at
 308 frames/s). The numba backend is timed on every core this process may use (``--threads``)
-and on one thread; the rows of a preset are checked to give the same bytes. Timings are the
-best of ``--repeats`` runs (and the median) of wall-clock time (``--timer cpu`` for this process's CPU time,
-which sums the threads); the load average is printed before and after. The numba kernels'
-first-call compile time is measured in a subprocess with an empty cache.
+and on one thread; the rows of a preset are checked to give the same bytes. Each row is
+warmed up for ``--warm-up`` seconds of untimed runs (the steady state of a long job: a fresh
+process's first seconds are slower), then timed as the best and the median of ``--repeats``
+runs of wall-clock time (``--timer cpu`` for this process's CPU time, which sums the threads);
+the load average is printed before and after. The numba kernels' first-call compile time is
+measured in a subprocess with an empty cache.
 """
 
 from __future__ import annotations
@@ -109,6 +111,16 @@ def best_time(fn, repeats: int, timer=time.process_time) -> tuple[float, float, 
     return min(seconds), float(np.median(seconds)), out
 
 
+def warm_up(fn, seconds: float) -> None:
+    """Call ``fn`` for ``seconds`` (at least once): kernels loaded, buffers grown, and the
+    first touches of a fresh process's memory done (the kernel's huge-page compaction makes
+    the first seconds of a process slower, most of all on several threads)."""
+    end = time.perf_counter() + seconds
+    fn()
+    while time.perf_counter() < end:
+        fn()
+
+
 COMPILE_SNIPPET = """
 import time, numpy as np
 t = time.perf_counter()
@@ -151,6 +163,7 @@ def run(
     speed_px: float = 2.5,
     contrast: float = 0.12,
     threads: int | None = None,
+    warm_s: float = 4.0,
 ) -> list[str]:
     timer = TIMERS[timer_name]
     threads = threads or threaded.available_cores()
@@ -170,7 +183,7 @@ def run(
                 sim = EventSimulator.from_preset(
                     preset, height, width, seed=0, backend=backend, threads=n_threads
                 )
-                sim.simulate(frames, times)  # warm: kernels loaded, buffers grown
+                warm_up(lambda sim=sim, f=frames, t=times: sim.simulate(f, t), warm_s)
                 seconds, median_s, events = best_time(
                     lambda sim=sim, f=frames, t=times: sim.simulate(f, t), repeats, timer
                 )
@@ -212,7 +225,8 @@ def run(
     lines = [
         f"machine: {platform.machine()}, {os.cpu_count()} CPUs, load average {load_before:.1f} "
         f"before / {_load():.1f} after, numpy {np.__version__}; {n_frames} frames per run "
-        f"({speed_px} px/frame, contrast {contrast}), best of {repeats}, {timer_name} time",
+        f"({speed_px} px/frame, contrast {contrast}), {warm_s:g} s of warm-up per row, then best "
+        f"and median of {repeats}, {timer_name} time",
         f"numba first use (import + both kinds of settings, fresh process): {compiled_s:.1f} s "
         f"compiling into an empty cache, {cached_s:.1f} s loading from the cache",
         "",
@@ -252,10 +266,15 @@ def main() -> None:
         "--threads", type=int, default=None, help="numba threads (default: the usable cores)"
     )
     parser.add_argument(
+        "--warm-up", type=float, default=4.0, help="seconds of untimed runs before each row"
+    )
+    parser.add_argument(
         "--write-doc", action="store_true", help="replace the results block of docs/simulator.md"
     )
     args = parser.parse_args()
-    lines = run(args.frames, args.repeats, args.timer, args.speed, args.contrast, args.threads)
+    lines = run(
+        args.frames, args.repeats, args.timer, args.speed, args.contrast, args.threads, args.warm_up
+    )
     text = "\n".join(lines)
     print(text)
     if args.write_doc:
