@@ -210,3 +210,25 @@ def test_intervals_over_32_bits_of_microseconds_are_refused():
     with pytest.raises(EventsError, match="71 minutes"):
         sim.step(frames[1], 1 << 33)
     assert len(sim.simulate(frames, np.array([0, (1 << 32) - 1]))) == 0
+
+
+def test_two_simulators_on_two_python_threads(rng, always_threaded):
+    """Callers on their own Python threads share the pool (of different sizes) and each gets
+    its own bytes."""
+    frames, times = _hard_sequence(rng, 16)
+    want = {t: _structured_bytes(_events(STRONG, frames, times, 1, seed=t)) for t in (2, 3)}
+    got, errors = {}, []
+
+    def call(t: int) -> None:
+        try:
+            for _ in range(3):
+                got[t] = _structured_bytes(_events(STRONG, frames, times, t, seed=t))
+        except BaseException as exc:  # reported below
+            errors.append(exc)
+
+    callers = [threading.Thread(target=call, args=(t,)) for t in (2, 3)]
+    for c in callers:
+        c.start()
+    for c in callers:
+        c.join(timeout=60)
+    assert not errors and got == want

@@ -92,7 +92,8 @@ def parallel(work: Callable[[int], None], n_items: int, n_threads: int) -> None:
         while (i := take(k)) is not None:
             work(i)
 
-    futures = [_workers(n_threads - 1).submit(loop, k) for k in range(1, n_threads)]
+    pool = _workers(n_threads - 1)
+    futures = [pool.submit(loop, k) for k in range(1, n_threads)]
     try:
         loop(0)
     finally:
@@ -103,12 +104,14 @@ def parallel(work: Callable[[int], None], n_items: int, n_threads: int) -> None:
 
 
 def _workers(n: int) -> ThreadPoolExecutor:
+    """The process's pool of at least ``n`` threads: a new one in a forked child (whose copy
+    of the parent's pool has no threads) or when more are asked for (a smaller one is dropped,
+    not shut down: a caller may still be submitting to it; its threads end once it is
+    collected)."""
     global _pool
     with _pool_lock:
         pid = os.getpid()
         if _pool is None or _pool[0] != pid or _pool[1] < n:
-            if _pool is not None and _pool[0] == pid:
-                _pool[2].shutdown(wait=False)
             _pool = (pid, n, ThreadPoolExecutor(n, thread_name_prefix="evstereo-sim"))
         return _pool[2]
 
