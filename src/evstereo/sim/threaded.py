@@ -3,9 +3,9 @@
 The pixels are split into contiguous blocks of equal width, :data:`BLOCKS_PER_THREAD` per
 thread. Over a run of frames a thread takes a block, takes its log (numpy, which releases the
 GIL), and lists and emits its events over all the run's frames (:func:`kernels.run_block`,
-which releases it too) into the block's stretch of a shared scratch, so that the block's
-per-pixel state stays in the core's cache for the whole run. Then the threads take the frames
-in turn, each sorting the events of all blocks of a frame into its place in the output
+which releases it too) into the block's stretch of a shared scratch. Then the threads take
+the frames in turn, a few at a time (about :data:`SORT_ITEM_EVENTS` events), each sorting the
+events of all blocks of a frame into the frame's place in the output
 (:func:`kernels.sort_frames`). Two hand-offs per run of frames. The bytes are the
 single-threaded kernels' (see :mod:`evstereo.sim.kernels`).
 
