@@ -171,5 +171,45 @@ def test_cli_simulate(tmp_path):
     out = tmp_path / "out"
     assert main(["simulate", "--config", str(config), "--out", str(out), "--sequences", "1"]) == 0
     assert (out / "seq_00000.h5").is_file() and (out / "index.json").is_file()
+    argv = ["simulate", "--config", str(config), "--out", str(tmp_path / "w")]
+    assert main([*argv, "--sequences", "2", "--workers", "2"]) == 0
+    assert json.loads((tmp_path / "w" / "index.json").read_text())["timing"]["workers"] == 2
+    assert main([*argv, "--workers", "0"]) == 2
     assert not (out / "seq_00000.png").exists()
     assert main(["simulate", "--config", str(tmp_path / "none.yaml"), "--out", str(out)]) == 2
+
+
+def _h5_arrays(path) -> dict[str, bytes]:
+    arrays = {}
+    with h5py.File(path, "r") as f:
+        f.visititems(
+            lambda name, obj: arrays.__setitem__(name, obj[()].tobytes())
+            if isinstance(obj, h5py.Dataset)
+            else None
+        )
+    return arrays
+
+
+def test_workers_write_the_same_sequences(tmp_path):
+    """Two worker processes write what one process writes: every array of every file, the
+    index entries (timings aside) in sequence order, the previews."""
+    config = dataclasses.replace(TINY, frames=2, sequences=3)
+    one = json.loads(generate_dataset(config, tmp_path / "one").read_text())
+    two = json.loads(generate_dataset(config, tmp_path / "two", workers=2).read_text())
+    assert two["timing"]["workers"] == 2 and one["timing"]["workers"] == 1
+    drop = [{k: v for k, v in e.items() if k != "seconds"} for e in one["sequences"]]
+    assert [{k: v for k, v in e.items() if k != "seconds"} for e in two["sequences"]] == drop
+    assert one["counts"] == two["counts"] and one["config"] == two["config"]
+    for i in range(3):
+        a = _h5_arrays(tmp_path / "one" / f"seq_{i:05d}.h5")
+        b = _h5_arrays(tmp_path / "two" / f"seq_{i:05d}.h5")
+        assert a.keys() == b.keys() and len(a) > 5
+        assert all(a[k] == b[k] for k in a), i
+        png = f"seq_{i:05d}.png"
+        assert (tmp_path / "one" / png).read_bytes() == (tmp_path / "two" / png).read_bytes()
+
+
+@pytest.mark.parametrize("workers", [0, -1, True, 2.0])
+def test_bad_worker_counts(tmp_path, workers):
+    with pytest.raises(ConfigError, match="workers must be a positive count"):
+        generate_dataset(TINY, tmp_path, workers=workers)

@@ -27,6 +27,10 @@ def simulate(
         list[str] | None,
         typer.Option("--set", help="Config override key=value (repeatable), e.g. --set frames=4."),
     ] = None,
+    workers: Annotated[
+        int,
+        typer.Option("--workers", help="Processes generating sequences side by side.", min=1),
+    ] = 1,
 ) -> None:
     """Render synthetic stereo sequences (left RGB, right events, exact disparity) to HDF5."""
     import json
@@ -37,7 +41,7 @@ def simulate(
 
     cfg = load_config(SimConfig, config, overrides or ())
     start = time.perf_counter()
-    index_path = generate_dataset(cfg, out, sequences=sequences, seed=seed)
+    index_path = generate_dataset(cfg, out, sequences=sequences, seed=seed, workers=workers)
     seconds = time.perf_counter() - start
     counts = json.loads(index_path.read_text(encoding="utf-8"))["counts"]
     typer.echo(

@@ -159,8 +159,9 @@ def sequence_seeds(seed: int, index: int) -> tuple[np.random.Generator, int]:
     return np.random.default_rng(scene_seq), int(events_seq.generate_state(1)[0])
 
 
-def simulate_sequence(config: SimConfig, index: int) -> Sequence:
-    """Render sequence ``index`` of ``config`` and simulate its right events (deterministic)."""
+def simulate_sequence(config: SimConfig, index: int, *, threads: int | None = None) -> Sequence:
+    """Render sequence ``index`` of ``config`` and simulate its right events (deterministic:
+    the same arrays whatever ``threads``, the event simulator's thread count)."""
     from evstereo.sim.simulator import EventSimulator
 
     rig = config.make_rig()
@@ -187,7 +188,7 @@ def simulate_sequence(config: SimConfig, index: int) -> Sequence:
     is_frame = np.isin(right_t, frame_t)
 
     simulator = EventSimulator.from_preset(
-        config.event_preset, rig.height, rig.width, seed=events_seed
+        config.event_preset, rig.height, rig.width, seed=events_seed, threads=threads
     )
     parts: list[Events] = []
     right_gray, disparity_right = [], []
@@ -322,24 +323,37 @@ def generate_dataset(
     *,
     sequences: int | None = None,
     seed: int | None = None,
+    workers: int = 1,
 ) -> Path:
     """Generate ``config``'s sequences into ``out_dir`` and write ``index.json``.
 
     Writes ``seq_00000.h5``, ... (see :func:`write_sequence`), a preview PNG per sequence when
     ``config.preview`` (``seq_00000.png``: left frame | event image | disparity), and
-    ``index.json`` with the resolved config, the seed, per-sequence facts and totals.
+    ``index.json`` with the resolved config, the seed, per-sequence facts and totals. A
+    sequence depends only on the config, the seed and its index, so the files are the same
+    whatever ``workers``.
 
     Args:
         config: the data set.
         out_dir: output folder (created).
         sequences: overrides ``config.sequences``.
         seed: overrides ``config.seed``.
+        workers: processes generating sequences side by side (each started fresh, its event
+            simulator on its share of the cores).
 
     Returns:
         the path of ``index.json``.
+
+    Raises:
+        ConfigError: ``workers`` below 1.
     """
+    import os
+    import time
+
     from evstereo.progress import track
 
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"workers must be a positive count, got {workers!r}")
     changes = {}
     if sequences is not None:
         changes["sequences"] = int(sequences)
@@ -348,31 +362,28 @@ def generate_dataset(
     config = dataclasses.replace(config, **changes)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    import os
-    import time
 
-    entries = []
     start = time.perf_counter()
-    for i in track(range(config.sequences), f"simulating {config.name}"):
-        t_seq = time.perf_counter()
-        sequence = simulate_sequence(config, i)
-        name = f"seq_{i:05d}"
-        write_sequence(out / f"{name}.h5", sequence, config, i)
-        if config.preview:
-            write_preview(out / f"{name}.png", sequence, frame=len(sequence.frame_t_us) - 1)
-        finite = sequence.disparity_left[np.isfinite(sequence.disparity_left)]
-        entries.append(
-            {
-                "file": f"{name}.h5",
-                "frames": int(len(sequence.frame_t_us)),
-                "events": int(len(sequence.events)),
-                "right_subframes": int(len(sequence.right_subframe_t_us)),
-                "max_speed_px_s": round(float(sequence.max_speed_px_s), 3),
-                "disparity_min_px": round(float(finite.min()), 3) if finite.size else None,
-                "disparity_max_px": round(float(finite.max()), 3) if finite.size else None,
-                "seconds": round(time.perf_counter() - t_seq, 3),
+    indices = range(config.sequences)
+    label = f"simulating {config.name}"
+    workers = min(workers, max(1, config.sequences))
+    if workers == 1:
+        entries = [_generate_one(config, i, out) for i in track(indices, label)]
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        from evstereo.sim.threaded import available_cores
+
+        threads = max(1, available_cores() // workers)
+        # spawn, not fork: the parent may hold threads (torch, the simulator's pool)
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(workers, mp_context=context) as pool:
+            futures = {pool.submit(_generate_one, config, i, out, threads): i for i in indices}
+            done = {
+                futures[f]: f.result() for f in track(as_completed(futures), label, len(futures))
             }
-        )
+        entries = [done[i] for i in indices]
     index = {
         "format": FORMAT_NAME,
         "format_version": FORMAT_VERSION,
@@ -387,9 +398,34 @@ def generate_dataset(
         "timing": {  # the only part of the index that differs between identical runs
             "seconds": round(time.perf_counter() - start, 2),
             "cpu_count": os.cpu_count(),
+            "workers": workers,
         },
     }
     return write_text_atomic(out / "index.json", json.dumps(index, indent=2) + "\n")
+
+
+def _generate_one(config: SimConfig, index: int, out: Path, threads: int | None = None) -> dict:
+    """Sequence ``index``: simulated, written (with its preview), and its ``index.json``
+    entry."""
+    import time
+
+    t_seq = time.perf_counter()
+    sequence = simulate_sequence(config, index, threads=threads)
+    name = f"seq_{index:05d}"
+    write_sequence(out / f"{name}.h5", sequence, config, index)
+    if config.preview:
+        write_preview(out / f"{name}.png", sequence, frame=len(sequence.frame_t_us) - 1)
+    finite = sequence.disparity_left[np.isfinite(sequence.disparity_left)]
+    return {
+        "file": f"{name}.h5",
+        "frames": int(len(sequence.frame_t_us)),
+        "events": int(len(sequence.events)),
+        "right_subframes": int(len(sequence.right_subframe_t_us)),
+        "max_speed_px_s": round(float(sequence.max_speed_px_s), 3),
+        "disparity_min_px": round(float(finite.min()), 3) if finite.size else None,
+        "disparity_max_px": round(float(finite.max()), 3) if finite.size else None,
+        "seconds": round(time.perf_counter() - t_seq, 3),
+    }
 
 
 def timing_table(index_paths: list[str | Path]) -> str:
