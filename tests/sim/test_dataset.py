@@ -183,9 +183,11 @@ def _h5_arrays(path) -> dict[str, bytes]:
     arrays = {}
     with h5py.File(path, "r") as f:
         f.visititems(
-            lambda name, obj: arrays.__setitem__(name, obj[()].tobytes())
-            if isinstance(obj, h5py.Dataset)
-            else None
+            lambda name, obj: (
+                arrays.__setitem__(name, obj[()].tobytes())
+                if isinstance(obj, h5py.Dataset)
+                else None
+            )
         )
     return arrays
 

@@ -205,20 +205,45 @@ def frame_events(
 
 
 @numba.njit(cache=True, nogil=True)
-def sort_by_offset(xy, off, pol, n, dt_us, t0, counts, perm, out_x, out_y, out_t, out_p, base):
-    """Stable counting sort of events ``0..n`` by ``off`` (``(E,)`` uint32 µs in
-    ``[0, dt_us]``), written as ``x = xy & 0xFFFF``, ``y = xy >> 16`` (``xy`` uint32),
-    ``t = t0 + off``, ``p = pol`` at ``out_*[base:base + n]``. Scratch: ``counts`` int64 of at
-    least ``dt_us + 2``, ``perm`` uint32 of at least ``n``."""
-    for b in range(dt_us + 2):
-        counts[b] = 0
-    for e in range(n):
-        count_offset(counts, off[e])
-    for b in range(1, dt_us + 2):
-        counts[b] += counts[b - 1]
-    for e in range(n):  # the permutation first: one scattered write per event
-        place(counts, perm, off[e], e)
-    gather_events(xy, off, pol, perm, n, t0, out_x, out_y, out_t, out_p, base)
+def sort_interval(
+    xy, off, pol, lo, hi, dt_us, t0, counts, perm, out_x, out_y, out_t, out_p, base,
+):  # fmt: skip
+    """One interval's events, the segments ``[lo[s], hi[s])`` of ``xy``, ``off``, ``pol`` in
+    segment order, stably sorted by ``off`` (uint32 µs in ``[0, dt_us]``) and written as
+    ``x = xy & 0xFFFF``, ``y = xy >> 16`` (``xy`` uint32), ``t = t0 + off``, ``p = pol`` at
+    ``out_*[base:base + n]`` (``n`` the events of all segments).
+
+    A counting sort on the offset (its histogram, then one scattered write per event into the
+    permutation ``perm``, uint32 of at least ``n``, then a gather); for a long interval with
+    few events, where the histogram would cost more than the events, a stable merge sort.
+    ``counts``: int64 scratch of at least ``dt_us + 2`` (a larger one is made when short).
+    """
+    n = 0
+    for s in range(lo.size):
+        n += hi[s] - lo[s]
+    if dt_us < (1 << 16) or dt_us <= min(16 * n, 1 << 22):
+        if counts.size < dt_us + 2:
+            counts = np.empty(dt_us + 2, np.int64)
+        for b in range(dt_us + 2):
+            counts[b] = 0
+        for s in range(lo.size):
+            for e in range(lo[s], hi[s]):
+                count_offset(counts, off[np.uint64(e)])
+        for b in range(1, dt_us + 2):
+            counts[b] += counts[b - 1]
+        for s in range(lo.size):
+            for e in range(lo[s], hi[s]):
+                place(counts, perm, off[np.uint64(e)], e)
+        gather_events(xy, off, pol, perm, n, t0, out_x, out_y, out_t, out_p, base)
+    else:
+        idx = np.empty(n, np.int64)
+        k = 0
+        for s in range(lo.size):
+            for e in range(lo[s], hi[s]):
+                idx[k] = e
+                k += 1
+        order = idx[np.argsort(off[idx], kind="mergesort")]
+        gather_events(xy, off, pol, order, n, t0, out_x, out_y, out_t, out_p, base)
 
 
 # Unsigned indices below: numba checks every signed index for a negative (wrap-around) value,
@@ -241,7 +266,7 @@ def place(counts, perm, o, e):
 
 @numba.njit(cache=True, nogil=True)
 def gather_events(xy, off, pol, order, n, t0, out_x, out_y, out_t, out_p, base):
-    """Events ``order[:n]`` (unsigned or int64 indices) written as in :func:`sort_by_offset`."""
+    """Events ``order[:n]`` (unsigned or int64 indices) written as in :func:`sort_interval`."""
     out_x, out_y = out_x[base : base + n], out_y[base : base + n]
     out_t, out_p = out_t[base : base + n], out_p[base : base + n]
     for k in range(n):
@@ -274,14 +299,15 @@ def run_frames(
             times (see :func:`frame_events`).
         noise_start: ``(T + 1,)`` int64; interval ``f``'s shot noise is ``noise_*[noise_start[f]:
             noise_start[f + 1]]`` (``x | y << 16`` uint32, offset uint32 µs, polarity int8).
-        The rest: as in :func:`frame_events` and :func:`sort_by_offset` (``counts`` of at least
-        ``max(dt_us) + 2``; ``perm`` as long as ``s_xy``).
+        The rest: as in :func:`frame_events` and :func:`sort_interval` (``perm`` as long as
+        ``s_xy``).
 
     Returns:
         ``(status, f, phase, j, m, n, base)``: a status of :data:`DONE` ... :data:`BAD_VALUES`
         and the resume point (``base``: events written so far).
     """
     n_frames = x.shape[0]
+    lo, hi = np.zeros(1, np.int64), np.zeros(1, np.int64)  # one segment: the whole frame's
     while f < n_frames:
         t0 = t_us[f]
         dt_us = t_us[f + 1] - t0
@@ -301,14 +327,10 @@ def run_frames(
             phase = 3
         if base + n > out_x.size:
             return NEED_OUT, f, phase, j, m, n, base
-        if dt_us < (1 << 16) or dt_us <= min(16 * n, 1 << 22):
-            if counts.size < dt_us + 2:
-                counts = np.empty(dt_us + 2, np.int64)
-            sort_by_offset(s_xy, s_off, s_pol, n, dt_us, t0, counts, perm, out_x, out_y, out_t,
-                           out_p, base)  # fmt: skip
-        else:  # a long interval with few events: a stable comparison sort
-            order = np.argsort(s_off[:n], kind="mergesort")
-            gather_events(s_xy, s_off, s_pol, order, n, t0, out_x, out_y, out_t, out_p, base)
+        hi[0] = n
+        sort_interval(
+            s_xy, s_off, s_pol, lo, hi, dt_us, t0, counts, perm, out_x, out_y, out_t, out_p, base
+        )
         base += n
         f, phase = f + 1, 0
     return DONE, f, phase, j, m, n, base
@@ -371,41 +393,17 @@ def sort_frames(
     f0, f1, t_us, starts, s_xy, s_off, s_pol, counts, perm, out_x, out_y, out_t, out_p, out_at,
 ):  # fmt: skip
     """Frames ``f0..f1``: the events of every block, in block order, stably sorted by time
-    offset into ``out_*[out_at[f]:out_at[f + 1]]`` (written as in :func:`sort_by_offset`).
+    offset into ``out_*[out_at[f]:out_at[f + 1]]`` (:func:`sort_interval`).
 
     Args:
         starts: ``(B, T + 1)`` int64: block ``b``'s events of frame ``f`` are
             ``s_*[starts[b, f]:starts[b, f + 1]]``.
-        counts, perm: scratch of this thread: int64 of at least ``dt_us + 2`` (replaced by a
-            larger one when short), uint32 of at least the largest frame's event count.
+        counts, perm: scratch of this thread (see :func:`sort_interval`), ``perm`` of at least
+            the largest frame's event count.
         out_at: ``(T + 1,)`` int64 output positions of the frames.
     """
-    n_blocks = starts.shape[0]
     for f in range(f0, f1):
-        t0 = t_us[f]
-        dt_us = t_us[f + 1] - t0
-        n = out_at[f + 1] - out_at[f]
-        if dt_us < (1 << 16) or dt_us <= min(16 * n, 1 << 22):
-            if counts.size < dt_us + 2:
-                counts = np.empty(dt_us + 2, np.int64)
-            for b in range(dt_us + 2):
-                counts[b] = 0
-            for b in range(n_blocks):
-                for e in range(starts[b, f], starts[b, f + 1]):
-                    count_offset(counts, s_off[np.uint64(e)])
-            for b in range(1, dt_us + 2):
-                counts[b] += counts[b - 1]
-            for b in range(n_blocks):
-                for e in range(starts[b, f], starts[b, f + 1]):
-                    place(counts, perm, s_off[np.uint64(e)], e)
-            gather_events(s_xy, s_off, s_pol, perm, n, t0, out_x, out_y, out_t, out_p, out_at[f])
-        else:  # a long interval with few events: a stable comparison sort
-            idx = np.empty(n, np.int64)
-            k = 0
-            for b in range(n_blocks):
-                for e in range(starts[b, f], starts[b, f + 1]):
-                    idx[k] = e
-                    k += 1
-            order = idx[np.argsort(s_off[idx], kind="mergesort")]
-            gather_events(s_xy, s_off, s_pol, order, n, t0, out_x, out_y, out_t, out_p,
-                          out_at[f])  # fmt: skip
+        sort_interval(
+            s_xy, s_off, s_pol, starts[:, f], starts[:, f + 1], t_us[f + 1] - t_us[f], t_us[f],
+            counts, perm, out_x, out_y, out_t, out_p, out_at[f],
+        )  # fmt: skip

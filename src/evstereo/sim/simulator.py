@@ -224,10 +224,7 @@ class EventSimulator:
             raise EventsError("call reset(first_frame, t_us) before step(frame, t_us)")
         # the numba kernel checks the values itself, during its pass
         frame = self._check_frame(frame, "frame", values=self.backend == "numpy")
-        if int(t_us) <= self._t_us:
-            raise EventsError(f"frame times must increase: got t_us={int(t_us)} after {self._t_us}")
-        if int(t_us) - self._t_us > MAX_INTERVAL_US:
-            raise EventsError(_long_interval(self._t_us, int(t_us)))
+        self._check_next_time(int(t_us), "t_us")
         return self._step(frame.reshape(-1), int(t_us))
 
     # --- batch -------------------------------------------------------------------------
@@ -272,13 +269,16 @@ class EventSimulator:
         if not self._started:
             raise EventsError("call reset(first_frame, t_us) before advance(frames, times_us)")
         frames, times = self._checked_batch(frames, times_us)
-        if int(times[0]) <= self._t_us:
-            raise EventsError(
-                f"frame times must increase: got times_us[0]={int(times[0])} after {self._t_us}"
-            )
-        if int(times[0]) - self._t_us > MAX_INTERVAL_US:
-            raise EventsError(_long_interval(self._t_us, int(times[0])))
+        self._check_next_time(int(times[0]), "times_us[0]")
         return self._advance(frames, np.concatenate([[self._t_us], times]).astype(np.int64))
+
+    def _check_next_time(self, t_us: int, name: str) -> None:
+        """The stream's next frame time ``t_us`` (called ``name`` in the message) must follow
+        its present time, at most :data:`MAX_INTERVAL_US` later."""
+        if t_us <= self._t_us:
+            raise EventsError(f"frame times must increase: got {name}={t_us} after {self._t_us}")
+        if t_us - self._t_us > MAX_INTERVAL_US:
+            raise EventsError(_long_interval(self._t_us, t_us))
 
     def _checked_batch(self, frames: np.ndarray, times_us: np.ndarray) -> tuple[np.ndarray, ...]:
         frames = np.asarray(frames)
@@ -573,12 +573,17 @@ class EventSimulator:
                 frame, pending = resume[0], resume[4]
                 cap = capacity(total + pending, frame, out[0].size)
                 out = tuple(threaded.grown(a, total, cap) for a in out)
-            else:  # BAD_VALUES: the state moved already, the stream must be reset
-                self._started = False
-                self._check_values(x[resume[0]], "frame")  # raises ShapeError, naming the values
-                raise AssertionError("unreachable: the kernel found values outside [0, 1]")
+            else:
+                self._spoilt_by(x[resume[0]])
         self._t_us = int(times[-1])
         return out, total
+
+    def _spoilt_by(self, frame: np.ndarray) -> None:
+        """A kernel found values outside [0, 1] in ``frame``: the state moved already, so the
+        stream must be reset; raises the ShapeError that names the values."""
+        self._started = False
+        self._check_values(frame, "frame")
+        raise AssertionError("unreachable: the kernel found values outside [0, 1]")
 
     def _interval_params(self, times: np.ndarray) -> tuple[np.ndarray, ...]:
         """Per interval of ``times``: the filter gains ``(gain255, gain20)`` and the leak times

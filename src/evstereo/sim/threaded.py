@@ -43,7 +43,8 @@ much as this many pixel-frames of work)."""
 
 RUN_PIXEL_FRAMES = 1 << 21
 """Pixel-frames per run of :meth:`EventSimulator.simulate` on several threads (each run costs
-two hand-offs between threads, some 0.1 ms each on a virtual machine)."""
+two hand-offs between threads, slow on a virtual machine, where a sleeping vCPU must be
+woken)."""
 
 _ALIGN = 16  # pixels per edge step: 64 bytes of float32 state
 
@@ -128,7 +129,7 @@ def block_edges(n_px: int, n_blocks: int) -> np.ndarray:
 class BlockScratch:
     """Buffers of one stream on several threads: per pixel block its chunk buffers and a
     stretch of ``cap`` unsorted events in shared arrays (block ``b`` at ``b * cap``), per
-    frame of a run the sort's counts and permutation, and the logs of a run of frames.
+    thread the sort's counts and permutation, and the logs of a run of frames.
 
     Args:
         n_px: pixels ``P``.
@@ -216,10 +217,8 @@ def run(sim, x: np.ndarray, times: np.ndarray, out: tuple, total: int, capacity)
     while pending:
         parallel(lambda k, todo=pending: emit(todo[k]), len(pending), sim.threads)
         bad = [b for b in pending if status[b] == kernels.BAD_VALUES]
-        if bad:  # the state moved already, the stream must be reset
-            sim._started = False
-            sim._check_values(x[resume[bad[0]][0]], "frame")  # raises, naming the values
-            raise AssertionError("unreachable: the kernel found values outside [0, 1]")
+        if bad:
+            sim._spoilt_by(x[resume[bad[0]][0]])
         pending = [b for b in pending if status[b] == kernels.NEED_SCRATCH]
         if pending:
             s.grow([r[4] for r in resume])
