@@ -7,9 +7,8 @@ window ``[t0, t1]``, each event's time is normalised to ``t* = (B - 1)(t - t0) /
 mean 0 and (population) standard deviation 1.
 
 Precision: times are normalised and weights accumulated in float64; the grid is returned as
-float32. The numpy path uses ``np.bincount`` on flat pixel indices and exploits the time order of
-the events (each time bin is a contiguous slice of the stream), so it never loops over events in
-Python. The torch path (:mod:`evstereo.events.voxel_torch`) gives the same grid on any device.
+float32. The CPU path is one compiled (numba) pass over the events
+(:mod:`evstereo.events.voxel_numba`). The torch path (:mod:`evstereo.events.voxel_torch`) gives the same grid on any device.
 
 Glossary: ``E`` events, ``B`` time bins, ``N`` batch, ``H``, ``W`` sensor rows and columns.
 """
@@ -22,9 +21,6 @@ import numpy as np
 
 from evstereo.errors import ConfigError, EmptyWindowError, EventsError
 from evstereo.events.container import Events
-
-_CHUNK = 1 << 19
-"""Events per chunk of the numpy voxel grid (temporaries of 4 MiB)."""
 
 _ZERO_TOL = 1e-9
 """Cells with ``|value| <= _ZERO_TOL`` (exact ON/OFF cancellations up to float64 rounding) are
@@ -58,25 +54,12 @@ def _finish(grid: np.ndarray, normalize: bool) -> np.ndarray:
     normalisation of the non-zero cells to mean 0, population std 1 (zeros stay zero).
 
     When the non-zero cells all have one value (std 0) they are only shifted by the mean.
-    The input buffer is overwritten (it is internal).
+    Compiled (:func:`evstereo.events.voxel_numba.finish_voxel`): one pass for the sums, one
+    for the output.
     """
-    keep = np.abs(grid) > _ZERO_TOL
-    grid *= keep
-    if not normalize:
-        return grid.astype(np.float32)
-    flat = grid.reshape(-1)
-    count = np.count_nonzero(keep)
-    if count == 0:
-        return grid.astype(np.float32)
-    mean = float(flat.sum()) / count
-    # einsum, not np.dot: BLAS threads stall on a busy machine
-    var = max(float(np.einsum("i,i->", flat, flat)) / count - mean * mean, 0.0)
-    std = var**0.5
-    scale = 1.0 / std if std > 1e-12 * max(abs(mean), 1.0) else 1.0
-    grid -= mean
-    grid *= scale
-    grid *= keep
-    return grid.astype(np.float32)
+    from evstereo.events.voxel_numba import finish_voxel
+
+    return finish_voxel(np.ascontiguousarray(grid, np.float64), _ZERO_TOL, bool(normalize))
 
 
 def _accumulate_time_bilinear(
@@ -98,39 +81,12 @@ def _accumulate_time_bilinear(
         t: ``(E,)`` int64 microseconds, non-decreasing, in ``[t0, t0 + span_us]``.
         span_us: ``t1 - t0``; 0 puts every event in bin 0.
 
-    The events of one time bin are a contiguous slice of the stream; each slice is processed in
-    chunks of :data:`_CHUNK` events so that the temporaries stay in the CPU cache.
+    One compiled pass over the events (:func:`evstereo.events.voxel_numba.accumulate_voxel`).
     """
-    num_pixels = height * width
-    grid = np.zeros((num_bins, num_pixels), dtype=np.float64)
-    n = len(t)
-    if num_bins == 1 or span_us == 0:
-        for start in range(0, n, _CHUNK):
-            stop = min(start + _CHUNK, n)
-            pix = np.multiply(y[start:stop], width, dtype=np.intp)  # (E_c,) flat pixel index
-            pix += x[start:stop]
-            grid[0] += np.bincount(pix, weights=weight[start:stop], minlength=num_pixels)
-        return grid
-    gaps = num_bins - 1
-    # Slice k holds the events with k <= t* < k + 1 (the last one also t* = B - 1); its first
-    # event is the first with (t - t0) (B - 1) >= k span, found exactly in integers.
-    firsts = [t0 - (-k * span_us // gaps) for k in range(1, gaps)]
-    edges = [0, *np.searchsorted(t, firsts, side="left").tolist(), n]
-    per_bin = gaps / span_us
-    for k in range(gaps):
-        for start in range(edges[k], edges[k + 1], _CHUNK):
-            stop = min(start + _CHUNK, edges[k + 1])
-            pix = np.multiply(y[start:stop], width, dtype=np.intp)  # (E_c,) flat pixel index
-            pix += x[start:stop]
-            w = weight[start:stop]
-            delta = np.subtract(t[start:stop], t0)  # (E_c,) int64, exact
-            delta = delta * per_bin  # t*, float64
-            delta -= k  # δ in [0, 1]
-            delta *= w  # p δ, the share of bin k + 1
-            upper = np.bincount(pix, weights=delta, minlength=num_pixels)
-            grid[k] += np.bincount(pix, weights=w, minlength=num_pixels)
-            grid[k] -= upper
-            grid[k + 1] += upper
+    from evstereo.events.voxel_numba import accumulate_voxel
+
+    grid = np.zeros((num_bins, height * width), dtype=np.float64)
+    accumulate_voxel(x, y, weight, t, int(t0), int(span_us), int(width), grid)
     return grid
 
 
