@@ -1,8 +1,9 @@
-"""Voxel-grid speed: evstereo (numpy, torch CPU) against tonic's ToVoxelGrid, same run, same events.
+"""Voxel-grid speed: evstereo (numba, torch CPU) against tonic's ToVoxelGrid, same run, same events.
 
-Random events on a 260x346 sensor (the DAVIS346 size), 5 bins, uniform times over 50 ms. Each
-figure is the best of several repeats (the machine may be shared: best-of is the least noisy
-summary). The un-normalised evstereo grid does the same work as tonic's; the normalised one adds
+Random events on a 260x346 sensor (the DAVIS346 size), 5 bins, uniform times over 50 ms. The
+implementations run in interleaved rounds (each once per round, so a shared machine's load falls
+on all of them alike); each row gives the median and the best round, and the ratio of medians
+to tonic's. The un-normalised evstereo grid does the same work as tonic's; the normalised one adds
 E2VID's normalisation of the non-zero cells. Ratios are tonic's time over ours.
 
     uv run python benchmarks/bench_voxel.py                       # print
@@ -44,14 +45,18 @@ def random_stream(n: int, seed: int = 0) -> Events:
     )
 
 
-def best_seconds(fn: Callable[[], object], repeats: int) -> float:
-    fn()  # warm-up (allocations, imports)
-    best = float("inf")
+def interleaved_seconds(cases: list[tuple[str, Callable[[], object]]], repeats: int) -> dict:
+    """``{name: [seconds, ...]}``: every case once per round, ``repeats`` rounds after one
+    warm-up round (the cases see the same load from other jobs)."""
+    for _, fn in cases:
+        fn()  # warm-up (allocations, imports, compilation)
+    times: dict[str, list[float]] = {name: [] for name, _ in cases}
     for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
+        for name, fn in cases:
+            start = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - start)
+    return times
 
 
 def time_size(n: int, repeats: int) -> list[str]:
@@ -77,19 +82,19 @@ def time_size(n: int, repeats: int) -> list[str]:
 
     cases: list[tuple[str, Callable[[], object]]] = [
         ("tonic ToVoxelGrid", lambda: tonic_grid(structured)),
-        ("evstereo numpy", lambda: to_voxel_grid(ev, BINS, normalize=False)),
-        ("evstereo numpy, normalised", lambda: to_voxel_grid(ev, BINS, normalize=True)),
+        ("evstereo (numba)", lambda: to_voxel_grid(ev, BINS, normalize=False)),
+        ("evstereo (numba), normalised", lambda: to_voxel_grid(ev, BINS, normalize=True)),
         (f"evstereo torch CPU {threads} thr", torch_cpu(threads)),
         ("evstereo torch CPU 1 thr", torch_cpu(1)),
     ]
+    times = interleaved_seconds(cases, repeats)
+    tonic_median = float(np.median(times[cases[0][0]]))
     lines = []
-    tonic_s = None
-    for name, fn in cases:
-        seconds = best_seconds(fn, repeats)
-        tonic_s = seconds if tonic_s is None else tonic_s
+    for name, _ in cases:
+        median = float(np.median(times[name]))
         lines.append(
-            f"{n:>10.0e}  {name:<28} {seconds * 1e3:>9.1f} {n / seconds / 1e6:>8.1f} "
-            f"{tonic_s / seconds:>10.2f}"
+            f"{n:>10.0e}  {name:<28} {median * 1e3:>9.1f} {min(times[name]) * 1e3:>8.1f} "
+            f"{n / median / 1e6:>8.1f} {tonic_median / median:>10.2f}"
         )
     # Same convention check: tonic's B bins == the first B of our B + 1 bins.
     diff = np.abs(
@@ -103,10 +108,11 @@ def run(sizes: list[int], repeats: int) -> str:
     import torch
 
     lines = [
-        f"sensor {HEIGHT}x{WIDTH}, {BINS} bins, best of {repeats} repeats (half as many at "
-        f">1e6 events); torch {torch.__version__}; load average before: "
+        f"sensor {HEIGHT}x{WIDTH}, {BINS} bins, median and best of {repeats} interleaved rounds "
+        f"(half as many at >1e6 events); torch {torch.__version__}; load average before: "
         + " ".join(f"{v:.2f}" for v in os.getloadavg()),
-        f"{'events':>10}  {'implementation':<28} {'best ms':>9} {'Mev/s':>8} {'tonic/ours':>10}",
+        f"{'events':>10}  {'implementation':<28} {'median ms':>9} {'best ms':>8} {'Mev/s':>8} "
+        f"{'tonic/ours':>10}",
     ]
     for n in sizes:
         lines += time_size(n, repeats if n <= 1_000_000 else max(2, repeats // 2))
