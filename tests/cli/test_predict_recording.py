@@ -1,0 +1,52 @@
+"""`evstereo predict-recording`: a folder recording end to end, and one-line errors (exit 2)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from evstereo.cli import main
+from evstereo.viz import read_disparity_png
+from tests.test_recording import FRAME_T, H, W, tiny_run, write_recording
+
+pytestmark = pytest.mark.usefixtures("one_thread")
+
+
+def test_folder_recording_writes_one_map_per_frame(tmp_path, rng, capsys):
+    run = tmp_path / "run"
+    tiny_run(run)
+    left, events = write_recording(tmp_path, rng)
+    out = tmp_path / "out"
+    argv = ["predict-recording", "--left", str(left), "--events", str(events)]
+    assert main([*argv, "--out", str(out), "--model", str(run), "--preview", "strip"]) == 0
+    said = capsys.readouterr().out
+    assert "4 disparity maps" in said and "frames/s after the first" in said
+    maps = sorted(out.glob("*.png"))
+    assert [p.name for p in maps] == [*(f"{i:06d}.png" for i in range(4)), "preview.png"]
+    assert read_disparity_png(maps[0]).shape == (H, W)
+    assert (out / "timestamps.txt").read_text().split() == [str(t) for t in FRAME_T]
+    assert main([*argv, "--out", str(out), "--model", str(run)]) == 2
+    assert "exists: pass --overwrite" in capsys.readouterr().err
+    npy = ["--format", "npy", "--overwrite", "--preview", "none"]
+    assert main([*argv, "--out", str(out), "--model", str(run), *npy]) == 0
+    assert len(list(out.glob("*.npy"))) == 4 and not list(out.glob("*.png"))
+    assert np.load(out / "000000.npy").dtype == np.float32
+
+
+def test_bad_inputs_print_one_line(tmp_path, rng, capsys):
+    run = tmp_path / "run"
+    tiny_run(run)
+    left, events = write_recording(tmp_path, rng)
+    out = ["--out", str(tmp_path / "out"), "--model", str(run)]
+    (left / "timestamps.txt").write_text("1\n2\n")
+    cases = [
+        (["--left", str(left), "--events", str(events)], "holds 2 timestamps for 4 left frames"),
+        (["--left", str(left)], "give --left DIR and --events FILE"),
+        (["--dsec", str(tmp_path), "--left", str(left)], "--dsec reads the sequence's own"),
+        (["--dsec", str(tmp_path)], "is not a DSEC sequence folder"),
+    ]
+    for args, message in cases:
+        assert main(["predict-recording", *args, *out]) == 2, args
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1, err
+    assert not (tmp_path / "out").exists()
