@@ -288,10 +288,13 @@ class EventSimulator:
             )
         times = _check_times(times_us, len(frames))
         self._check_values(frames, "frames", values=self.backend == "numpy")  # numba: per frame
+        if self.backend == "numba":  # converted run by run into a reused buffer (_advance_numba)
+            return frames, times
         return frames.astype(np.float32, copy=False), times
 
     def _advance(self, frames: np.ndarray, times: np.ndarray) -> Events:
-        """The events of ``frames`` (``(N, H, W)`` float32, checked) ending the intervals of
+        """The events of ``frames`` (``(N, H, W)`` float, checked; float32 on the numpy backend,
+        any float on the numba one, converted run by run) ending the intervals of
         ``times`` (``(N + 1,)`` int64 µs, ``times[0]`` the stream's time)."""
         if len(frames) == 0:
             return self._empty
@@ -514,25 +517,35 @@ class EventSimulator:
         regrowth's copy would cost more; untouched capacity costs only address space, and large
         arrays get huge pages), regrown when full, and shrunk in place at the end
         (``ndarray.resize``: no copy)."""
-        flat = frames.reshape(len(frames), -1)
+        n_frames, n_px = len(frames), self.height * self.width
         out, total = _event_arrays(0), 0
-        run = _run_length(flat.shape[1], self._blocks is not None)
-        for start in range(0, len(flat), run):
-            stop = min(start + run, len(flat))
+        run = _run_length(n_px, self._blocks is not None)
+        for start in range(0, n_frames, run):
+            stop = min(start + run, n_frames)
 
             def capacity(needed: int, frame: int, size: int, start: int = start) -> int:
                 done = start + frame + 1  # intervals once this frame's is in
                 margin = 4 if done < 16 else 2  # few intervals: a rougher extrapolation
-                return max(2 * size, margin * needed * len(flat) // done, 1 << 16)
+                return max(2 * size, margin * needed * n_frames // done, 1 << 16)
 
             out, total = self._run_numba(
-                flat[start:stop], times[start : stop + 1], out, total, capacity
+                self._float32_run(frames[start:stop]), times[start : stop + 1], out, total, capacity
             )
         if total == 0:
             return self._empty
         for a in out:
             a.resize(total, refcheck=False)  # owned, unshared arrays
         return _trusted(*out, self.height, self.width)
+
+    def _float32_run(self, frames: np.ndarray) -> np.ndarray:
+        """``(T, H, W)`` float frames as ``(T, P)`` contiguous float32: a view when they are
+        already, else copied into a reused scratch buffer (a float64 sequence converted whole
+        would cost a fresh allocation as large as the input, and its page faults)."""
+        if frames.dtype == np.float32 and frames.flags.c_contiguous:
+            return frames.reshape(len(frames), -1)
+        buffer = self._scratch.frames(len(frames))
+        np.copyto(buffer.reshape(frames.shape), frames, casting="same_kind")
+        return buffer
 
     def _run_numba(
         self,
@@ -659,12 +672,19 @@ class _Scratch:
     def __init__(self, n_px: int) -> None:
         self.n_px = n_px
         self._logs = np.empty((0, n_px), np.float32)
+        self._frames = np.empty((0, n_px), np.float32)
         self.d0s, self.d1s = (np.empty(kernels.CHUNK, np.float32) for _ in range(2))
         self.crossing = np.zeros(kernels.CHUNK, np.uint8)
         cap = max(4096, n_px // 4)
         self.xy, self.off = np.empty(cap, np.uint32), np.empty(cap, np.uint32)
         self.pol, self.perm = np.empty(cap, np.int8), np.empty(cap, np.uint32)
         self.counts = np.empty((1 << 16) + 2, np.int64)
+
+    def frames(self, n_frames: int) -> np.ndarray:
+        """A ``(n_frames, P)`` float32 buffer for a run of frames converted to float32."""
+        if len(self._frames) < n_frames:
+            self._frames = np.empty((n_frames, self.n_px), np.float32)
+        return self._frames[:n_frames]
 
     def logs(self, n_frames: int) -> np.ndarray:
         """A ``(n_frames, P)`` float32 buffer for the frames' logs."""
