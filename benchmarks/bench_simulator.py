@@ -1,8 +1,10 @@
 """Throughput of evstereo's event simulator (numba and numpy backends) against a plain numpy
-ESIM measured in the same run, and against v2e's figures quoted in FACTS.md (v2e itself is not
-installable here: `uv pip install v2e` finds no such package in the registry).
+ESIM measured in the same run, and against v2e: measured in the same run where its source can be
+imported (``--v2e PATH``), otherwise its figures quoted from an earlier measurement on this kind
+of machine (v2e is not on PyPI: ``uv pip install v2e`` finds no such package).
 
-Run: ``uv run python benchmarks/bench_simulator.py [--frames 200] [--repeats 8] [--write-doc]``
+Run: ``uv run python benchmarks/bench_simulator.py [--frames 200] [--repeats 8] [--v2e PATH]
+[--write-doc]``
 
 The input is a smooth random multi-scale texture translating by ``--speed`` px per frame
 (default 2.5 right, 1 down; 1 kHz frames) with standard deviation ``--contrast`` (0.12),
@@ -15,6 +17,19 @@ process's first seconds are slower), then timed as the best and the median of ``
 runs of wall-clock time (``--timer cpu`` for this process's CPU time, which sums the threads);
 the load average is printed before and after. The numba kernels' first-call compile time is
 measured in a subprocess with an empty cache.
+
+A second table, other footage at 260x346: that texture, two pans over a procedural texture of
+the scene generator (not this script's own), and a real photograph (scikit-image's ``coffee``)
+panning, each given as float32 and as float64 frames, with both presets; each row is timed in
+rounds interleaved with v2e's emulator on the same frames (v2e on the torch thread count that
+ran it faster in a probe, and evstereo's numba backend likewise on one thread or all: a loaded
+machine can make two threads slower than one), and the ratio is of the medians. The texture pan
+is at about the event rate of the first table (~22k events a frame); the dense pan, at four
+times that, shows how the ratio falls with the event rate.
+
+v2e's emulator needs, besides this project's packages, ``screeninfo``, ``dv-processing``,
+``engineering-notation`` and ``easygui``; ``--v2e`` names a checkout of its source (the folder
+holding ``v2ecore``).
 """
 
 from __future__ import annotations
@@ -34,7 +49,9 @@ import numpy as np
 
 from evstereo.sim import EventSimulator, lin_log, threaded
 
-V2E_QUOTED = {"clean": (308.0, 5.4), "v2e_default": (130.0, None)}  # frames/s, Mev/s at 260x346
+V2E_QUOTED = {"clean": (308.0, 5.4), "v2e_default": (130.0, None)}
+"""v2e's frames/s and Mev/s at 260x346 on its own input, measured earlier on this kind of 2-core
+machine (clean settings; its command-line defaults): the first table's reference."""
 DOC = Path(__file__).resolve().parents[1] / "docs" / "simulator.md"
 
 
@@ -238,7 +255,7 @@ def run(
         "frames/s, Mev/s and the ratios: the best run; median: frames/s of the median run.",
         "peer: the plain numpy ESIM above, measured in this run (clean model: same thresholds,",
         "no noise or filter). Per preset, every row of evstereo gave the same events, byte for",
-        "byte (checked). v2e: QUOTED, not run (not installable here): FACTS.md, 260x346 on",
+        "byte (checked). v2e in this table: QUOTED, not run, measured earlier at 260x346 on",
         "this kind of 2-core machine, its own input: clean 308 frames/s and 5.4 Mev/s (~17.5k",
         "events/frame); command-line defaults 130 frames/s. 10x v2e = 3080 frames/s and 54 Mev/s.",
         f"goal 10x v2e (clean, 260x346, numba on {threads} threads, {timer_name} time, against "
@@ -247,6 +264,162 @@ def run(
         + ("reached" if min(goal[:2]) >= 10 else "NOT reached")
         + f" in the best run; the median run: {goal[2]:.1f}x frames/s",
     ]
+    return lines
+
+
+V2E_SETTINGS = {
+    "clean": dict(sigma_thres=0.02, cutoff_hz=0.0, leak_rate_hz=0.0, shot_noise_rate_hz=0.0,
+                  refractory_period_s=0.0),
+    "v2e_default": dict(sigma_thres=0.03, cutoff_hz=300.0, leak_rate_hz=0.01,
+                        shot_noise_rate_hz=0.001, refractory_period_s=0.0005),
+}  # fmt: skip
+"""v2e's emulator arguments of each preset (thresholds 0.2 ON and OFF in both)."""
+
+
+def load_v2e(path: str | None):
+    """v2e's ``EventEmulator`` class, or the reason it cannot be imported."""
+    if path:
+        sys.path.insert(0, str(Path(path).resolve()))
+    try:
+        import logging
+
+        logging.getLogger("v2ecore").setLevel(logging.ERROR)
+        from v2ecore.emulator import EventEmulator
+    except Exception as exc:  # any import failure means: v2e cannot run here
+        return None, f"{type(exc).__name__}: {exc}"
+    return EventEmulator, ""
+
+
+def v2e_run(emulator_class, preset: str, frames: np.ndarray, torch_threads: int) -> int:
+    """Events v2e's emulator makes of ``frames`` (``(T, H, W)`` in [0, 1], 1 kHz), on CPU."""
+    import torch
+
+    torch.set_num_threads(torch_threads)
+    emulator = emulator_class(
+        pos_thres=0.2, neg_thres=0.2, device="cpu", seed=0, **V2E_SETTINGS[preset]
+    )
+    count = 0
+    for i, frame in enumerate(frames):
+        events = emulator.generate_events(frame.astype(np.float32) * 255.0, i * 1e-3)
+        count += 0 if events is None else len(events)
+    return count
+
+
+def _seconds(fn) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start
+
+
+def pan(image: np.ndarray, frames: int, speed_px: float, height: int, width: int) -> np.ndarray:
+    """``(T, H, W)`` float32 views of ``image`` panning ``speed_px`` per frame to the right and
+    ``0.3 speed_px`` down (bilinear, always inside the image)."""
+    out = np.empty((frames, height, width), np.float32)
+    for i in range(frames):
+        m = np.float32([[1, 0, -(4 + speed_px * i)], [0, 1, -(4 + 0.3 * speed_px * i)]])
+        out[i] = cv2.warpAffine(image, m, (width, height), flags=cv2.INTER_LINEAR)
+    return out
+
+
+def other_footage(frames: int, height: int = 260, width: int = 346) -> dict[str, np.ndarray]:
+    """The second table's sequences, float32 in [0, 1]."""
+    from evstereo.sim.textures import load_photo, luminance, procedural_texture
+
+    texture = luminance(procedural_texture(np.random.default_rng(3), 1024, kind="blobs"))
+    softer = np.clip(texture.mean() + 0.5 * (texture - texture.mean()), 0.0, 1.0)
+    photo = luminance(load_photo("coffee"))  # (400, 600), linear radiance
+    photo = cv2.resize(np.ascontiguousarray(photo), (700, 467), interpolation=cv2.INTER_LINEAR)
+    return {
+        "own texture": moving_texture(height, width, frames),
+        # half the texture's contrast at 2 px/frame: ~22k events a frame
+        "texture pan": pan(np.ascontiguousarray(softer, np.float32), frames, 2.0, height, width),
+        "dense pan": pan(np.ascontiguousarray(texture), frames, 2.5, height, width),  # ~80k
+        "photo pan": pan(np.clip(photo, 0.0, 1.0), frames, 1.0, height, width),
+    }
+
+
+def footage_table(
+    n_frames: int,
+    v2e_frames: int,
+    repeats: int,
+    threads: int,
+    v2e_path: str | None,
+    warm_s: float,
+) -> list[str]:
+    """Rows of the second table (module docstring), interleaved with v2e where it runs."""
+    import torch
+
+    emulator_class, why = load_v2e(v2e_path)
+    sequences = other_footage(n_frames)
+    times = np.arange(n_frames, dtype=np.int64) * 1000
+    probe = sequences["own texture"][:40]
+    counts = sorted({1, threads})
+
+    def faster(run_with) -> int:
+        """The thread count of ``counts`` that ran ``run_with(n)`` faster (best of 2)."""
+        spent = {}
+        for n in counts:
+            run_with(n)
+            spent[n] = min(_seconds(lambda n=n: run_with(n)) for _ in range(2))
+        return min(spent, key=spent.get)
+
+    ours_threads = faster(
+        lambda n: EventSimulator.from_preset("clean", 260, 346, seed=0, threads=n).simulate(
+            probe, times[: len(probe)]
+        )
+    )
+    v2e_threads = 1
+    if emulator_class is not None:  # the same probe for v2e's torch threads
+        counts = sorted({1, torch.get_num_threads()})
+        v2e_threads = faster(lambda n: v2e_run(emulator_class, "clean", probe[:20], n))
+    threads = ours_threads
+    lines = [
+        "",
+        f"other footage at 260x346, evstereo numba on {threads} thread(s) ({n_frames} frames a "
+        + (
+            f"run) against v2e measured in the same run (CPU, torch on {v2e_threads} "
+            f"thread(s), {v2e_frames} frames a run), interleaved, medians of {repeats}:"
+            if emulator_class is not None
+            else f"run); v2e NOT run ({why}): against its quoted figures"
+        ),
+        f"{'footage':>12} {'input':>8} {'preset':>12} {'frames/s':>9} {'Mev/s':>7} "
+        f"{'ev/frame':>9} {'v2e f/s':>8} {'v2e ev/frame':>12} {'x v2e f/s':>10}",
+    ]
+    worst = float("inf")
+    for name, base in sequences.items():
+        for dtype in (np.float32, np.float64):
+            frames = base.astype(dtype)
+            for preset in ("clean", "v2e_default"):
+                sim = EventSimulator.from_preset(preset, *frames.shape[1:], seed=0, threads=threads)
+                warm_up(lambda sim=sim, f=frames: sim.simulate(f, times), warm_s)
+                ours, theirs, count, v2e_count = [], [], 0, 0
+                for _ in range(repeats):
+                    start = time.perf_counter()
+                    count = len(sim.simulate(frames, times))
+                    ours.append(time.perf_counter() - start)
+                    if emulator_class is not None:
+                        start = time.perf_counter()
+                        v2e_count = v2e_run(
+                            emulator_class, preset, frames[:v2e_frames], v2e_threads
+                        )
+                        theirs.append(time.perf_counter() - start)
+                fps = (n_frames - 1) / float(np.median(ours))
+                if emulator_class is not None:
+                    v2e_fps = v2e_frames / float(np.median(theirs))
+                    v2e_cells = f"{v2e_fps:8.0f} {v2e_count / v2e_frames:12.0f}"
+                else:
+                    v2e_fps = V2E_QUOTED[preset][0]
+                    v2e_cells = f"{v2e_fps:8.0f} {'(quoted)':>12}"
+                worst = min(worst, fps / v2e_fps)
+                lines.append(
+                    f"{name:>12} {np.dtype(dtype).name:>8} {preset:>12} {fps:9.0f} "
+                    f"{count / (n_frames - 1) * fps / 1e6:7.2f} {count / (n_frames - 1):9.0f} "
+                    f"{v2e_cells} {fps / v2e_fps:10.1f}"
+                )
+    lines.append(
+        f"goal 10x v2e on every row of this table: lowest {worst:.1f}x -> "
+        + ("reached" if worst >= 10 else "NOT reached")
+    )
     return lines
 
 
@@ -271,9 +444,22 @@ def main() -> None:
     parser.add_argument(
         "--write-doc", action="store_true", help="replace the results block of docs/simulator.md"
     )
+    parser.add_argument("--v2e", default=None, help="a checkout of v2e's source (holds v2ecore)")
+    parser.add_argument("--v2e-frames", type=int, default=60, help="frames of each v2e run")
+    parser.add_argument(
+        "--footage-repeats", type=int, default=3, help="interleaved rounds of the second table"
+    )
     args = parser.parse_args()
     lines = run(
         args.frames, args.repeats, args.timer, args.speed, args.contrast, args.threads, args.warm_up
+    )
+    lines += footage_table(
+        args.frames,
+        args.v2e_frames,
+        args.footage_repeats,
+        args.threads or threaded.available_cores(),
+        args.v2e,
+        min(args.warm_up, 1.0),
     )
     text = "\n".join(lines)
     print(text)
@@ -283,7 +469,10 @@ def main() -> None:
             "<!-- bench:start -->\n```\n$ uv run python benchmarks/bench_simulator.py "
             f"--frames {args.frames} --repeats {args.repeats} --timer {args.timer} "
             + (f"--threads {args.threads} " if args.threads else "")
-            + f"--speed {args.speed} --contrast {args.contrast} --write-doc\n"
+            + f"--speed {args.speed} --contrast {args.contrast} "
+            + ("--v2e V2E_CHECKOUT " if args.v2e else "")
+            + f"--v2e-frames {args.v2e_frames} --footage-repeats {args.footage_repeats} "
+            "--write-doc\n"
             f"{text}\n```\n"
             "<!-- bench:end -->"
         )
