@@ -21,9 +21,9 @@ measured in a subprocess with an empty cache.
 A second table, other footage at 260x346: that texture, two pans over a procedural texture of
 the scene generator (not this script's own), and a real photograph (scikit-image's ``coffee``)
 panning, each given as float32 and as float64 frames, with both presets; each row is timed in
-rounds interleaved with v2e's emulator on the same frames (v2e on the torch thread count that
-ran it faster in a probe, and evstereo's numba backend likewise on one thread or all: a loaded
-machine can make two threads slower than one), and the ratio is of the medians. The texture pan
+rounds interleaved with v2e's emulator on the same frames, both on one thread (torch's and
+numba's), as this process's CPU time (on a shared machine the wall time of either swings with
+the other jobs' load, and two threads can be slower than one), and the ratio is of the medians. The texture pan
 is at about the event rate of the first table (~22k events a frame); the dense pan, at four
 times that, shows how the ratio falls with the event rate.
 
@@ -305,12 +305,6 @@ def v2e_run(emulator_class, preset: str, frames: np.ndarray, torch_threads: int)
     return count
 
 
-def _seconds(fn) -> float:
-    start = time.perf_counter()
-    fn()
-    return time.perf_counter() - start
-
-
 def pan(image: np.ndarray, frames: int, speed_px: float, height: int, width: int) -> np.ndarray:
     """``(T, H, W)`` float32 views of ``image`` panning ``speed_px`` per frame to the right and
     ``0.3 speed_px`` down (bilinear, always inside the image)."""
@@ -342,43 +336,21 @@ def footage_table(
     n_frames: int,
     v2e_frames: int,
     repeats: int,
-    threads: int,
     v2e_path: str | None,
     warm_s: float,
 ) -> list[str]:
     """Rows of the second table (module docstring), interleaved with v2e where it runs."""
-    import torch
-
     emulator_class, why = load_v2e(v2e_path)
     sequences = other_footage(n_frames)
     times = np.arange(n_frames, dtype=np.int64) * 1000
-    probe = sequences["own texture"][:40]
-    counts = sorted({1, threads})
-
-    def faster(run_with) -> int:
-        """The thread count of ``counts`` that ran ``run_with(n)`` faster (best of 2)."""
-        spent = {}
-        for n in counts:
-            run_with(n)
-            spent[n] = min(_seconds(lambda n=n: run_with(n)) for _ in range(2))
-        return min(spent, key=spent.get)
-
-    ours_threads = faster(
-        lambda n: EventSimulator.from_preset("clean", 260, 346, seed=0, threads=n).simulate(
-            probe, times[: len(probe)]
-        )
-    )
-    v2e_threads = 1
-    if emulator_class is not None:  # the same probe for v2e's torch threads
-        counts = sorted({1, torch.get_num_threads()})
-        v2e_threads = faster(lambda n: v2e_run(emulator_class, "clean", probe[:20], n))
-    threads = ours_threads
+    threads = v2e_threads = 1  # one thread each, CPU time: the fairest figure on a shared machine
     lines = [
         "",
-        f"other footage at 260x346, evstereo numba on {threads} thread(s) ({n_frames} frames a "
+        f"other footage at 260x346, evstereo numba on {threads} thread ({n_frames} frames a "
         + (
-            f"run) against v2e measured in the same run (CPU, torch on {v2e_threads} "
-            f"thread(s), {v2e_frames} frames a run), interleaved, medians of {repeats}:"
+            f"run) against v2e measured in the same run (on CPU, torch on {v2e_threads} "
+            f"thread, {v2e_frames} frames a run), interleaved, CPU time of this process, "
+            f"medians of {repeats}:"
             if emulator_class is not None
             else f"run); v2e NOT run ({why}): against its quoted figures"
         ),
@@ -445,9 +417,9 @@ def main() -> None:
         "--write-doc", action="store_true", help="replace the results block of docs/simulator.md"
     )
     parser.add_argument("--v2e", default=None, help="a checkout of v2e's source (holds v2ecore)")
-    parser.add_argument("--v2e-frames", type=int, default=60, help="frames of each v2e run")
+    parser.add_argument("--v2e-frames", type=int, default=40, help="frames of each v2e run")
     parser.add_argument(
-        "--footage-repeats", type=int, default=3, help="interleaved rounds of the second table"
+        "--footage-repeats", type=int, default=5, help="interleaved rounds of the second table"
     )
     args = parser.parse_args()
     lines = run(
@@ -457,7 +429,6 @@ def main() -> None:
         args.frames,
         args.v2e_frames,
         args.footage_repeats,
-        args.threads or threaded.available_cores(),
         args.v2e,
         min(args.warm_up, 1.0),
     )
