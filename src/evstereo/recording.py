@@ -228,9 +228,14 @@ class DsecRecording:
         return len(self._dataset)
 
     def samples(self, span_us: int) -> Iterator[RecordingSample]:
-        """Every frame whose window ``[t - span_us, t)`` lies inside the events, in order."""
-        dataset = self._dataset if self._dataset.window_us == span_us else self._open(span_us)
-        self._dataset = dataset
+        """Every frame whose window ``[t - span_us, t)`` lies inside the events, in order
+        (``len`` counts them from this call on)."""
+        if self._dataset.window_us != span_us:
+            self._dataset = self._open(span_us)
+        return self._iterate(self._dataset)
+
+    @staticmethod
+    def _iterate(dataset) -> Iterator[RecordingSample]:
         files = dataset.sequences[0].image_files
         for i in range(len(dataset)):
             sample = dataset[i]
@@ -367,6 +372,7 @@ def predict_recording(
         raise ConfigError(f"window_ms must be > 0, got {window_ms}")
     window_us = round(window * 1e3)
     span_us = window_us * (1 + pipeline.inputs.recon_history)
+    samples = recording.samples(span_us)
     count = len(recording)
     if count == 0:
         raise FormatError("the recording has no frame whose event window lies inside its events")
@@ -376,7 +382,6 @@ def predict_recording(
     times: list[int] = []
     max_disp = float(pipeline.max_disp_px)
     try:
-        samples = recording.samples(span_us)
         previewer: _Preview | None = None
         for sample in track(samples, "predicting", total=count):
             start = time.perf_counter()
