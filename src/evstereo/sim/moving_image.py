@@ -151,7 +151,9 @@ def warp_image(image: np.ndarray, dx: float, dy: float, zoom: float = 1.0) -> np
 def moving_frames(image: np.ndarray, path: Trajectory) -> np.ndarray:
     """The frames of ``image`` along ``path``: ``(T, H, W[, C])`` float32 (the last is
     ``image`` itself)."""
-    frames = [warp_image(image, dx, dy, z) for dx, dy, z in zip(path.dx, path.dy, path.zoom)]
+    frames = [
+        warp_image(image, dx, dy, z) for dx, dy, z in zip(path.dx, path.dy, path.zoom, strict=True)
+    ]
     frames[-1] = image.astype(np.float32)
     return np.stack(frames)
 
@@ -192,7 +194,9 @@ def events_of_moving_image(
     return simulator.simulate(frames, path.t_us)
 
 
-def blurred_along(image: np.ndarray, path: Trajectory, t_start_us: int, t_end_us: int) -> np.ndarray:
+def blurred_along(
+    image: np.ndarray, path: Trajectory, t_start_us: int, t_end_us: int
+) -> np.ndarray:
     """The image a camera with exposure ``[t_start_us, t_end_us)`` records while ``image``
     moves along ``path``: the mean, in linear light, of the poses in the exposure.
 
@@ -213,7 +217,7 @@ def blurred_along(image: np.ndarray, path: Trajectory, t_start_us: int, t_end_us
     values = np.asarray(image, np.float32)
     linear = np.where(values <= 0.04045, values / 12.92, ((values + 0.055) / 1.055) ** 2.4)
     total = np.zeros_like(linear, dtype=np.float64)
-    for dx, dy, z in zip(path.dx[inside], path.dy[inside], path.zoom[inside]):
+    for dx, dy, z in zip(path.dx[inside], path.dy[inside], path.zoom[inside], strict=True):
         total += warp_image(linear.astype(np.float32), dx, dy, z)
     mean = np.clip(total / inside.sum(), 0.0, 1.0)
     encoded = np.where(mean <= 0.0031308, mean * 12.92, 1.055 * mean ** (1 / 2.4) - 0.055)
