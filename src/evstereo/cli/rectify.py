@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from evstereo.cli.app import app
 from evstereo.errors import ConfigError
+
+if TYPE_CHECKING:
+    from evstereo.rig.rectify import StereoRectification
 
 
 def parse_size(text: str | None) -> tuple[int, int] | None:
@@ -60,11 +63,20 @@ def rectify(
     subpixel: Annotated[
         bool, typer.Option(help="Also write the sub-pixel event positions (events_subpixel.npz).")
     ] = False,
+    swap: Annotated[
+        bool,
+        typer.Option(
+            "--swap",
+            help="The event camera sits left of the intensity camera: mirror both rectified "
+            "views so that it becomes the right view (a disparity predicted on them maps back "
+            "by mirroring its columns).",
+        ),
+    ] = False,
 ) -> None:
     """Rectify an intensity image and an event stream onto one stereo pair.
 
     Writes left_rectified.png, events_rectified.h5 (DSEC layout), epipolar_check.png and
-    rectification.json (K, R1, R2, P1, P2, Q, baseline) into OUT.
+    rectification.json (K, R1, R2, P1, P2, Q, baseline, mirrored) into OUT. Sizes are HxW.
     """
     import numpy as np
 
@@ -75,7 +87,7 @@ def rectify(
     from evstereo.rig.overlay import encode_png, epipolar_check_image
 
     rig = read_rig(calib)
-    rect = rectify_pair(rig, left_cam, right_cam, size=parse_size(size), alpha=alpha)
+    rect = rectify_pair(rig, left_cam, right_cam, size=parse_size(size), alpha=alpha, swap=swap)
     image = load_image(left, gray=False)
     left_rect = rectify_image(image, rect, "left")
     raw_events = read_events(events, height=rect.right.height, width=rect.right.width)
@@ -98,14 +110,22 @@ def rectify(
         "height": rect.height,
         "width": rect.width,
         "baseline": rect.baseline,
+        "mirrored": rect.mirrored,
         "focal_px": rect.focal_px,
         **{name: getattr(rect, name).tolist() for name in ("K", "R1", "R2", "P1", "P2", "Q")},
         "events_in": len(raw_events),
         "events_kept": len(moved),
     }
     write_text_atomic(out / "rectification.json", json.dumps(summary, indent=2) + "\n")
-    typer.echo(
-        f"rectified {rect.left.name} ({rect.left.width}x{rect.left.height}) and {rect.right.name} "
-        f"({rect.right.width}x{rect.right.height}) to {rect.width}x{rect.height}, f={rect.focal_px:.1f} px, "
-        f"baseline {rect.baseline:.4f}; kept {len(moved)}/{len(raw_events)} events; wrote {out}"
+    typer.echo(summary_line(rect, len(moved), len(raw_events), out))
+
+
+def summary_line(rect: StereoRectification, kept: int, total: int, out: Path) -> str:
+    """The line ``evstereo rectify`` prints; every size HxW, as ``--size`` takes it."""
+    mirrored = ", both views mirrored (--swap)" if rect.mirrored else ""
+    return (
+        f"rectified {rect.left.name} (HxW {rect.left.height}x{rect.left.width}) and "
+        f"{rect.right.name} (HxW {rect.right.height}x{rect.right.width}) to HxW "
+        f"{rect.height}x{rect.width}{mirrored}, f={rect.focal_px:.1f} px, baseline "
+        f"{rect.baseline:.4f}; kept {kept}/{total} events; wrote {out}"
     )

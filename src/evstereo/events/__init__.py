@@ -12,6 +12,7 @@ from evstereo.events.representations import (
     voxel_grid_from_arrays,
     voxel_windows,
 )
+from evstereo.events.splat import splat_count_image, splat_voxel_grid
 from evstereo.events.voxel_torch import to_voxel_grid_torch, to_voxel_grid_torch_batched
 from evstereo.events.warp import SubpixelEvents, warp_by_disparity, warp_by_disparity_subpixel
 
@@ -22,6 +23,8 @@ __all__ = [
     "Events",
     "SubpixelEvents",
     "VoxelGrid",
+    "splat_count_image",
+    "splat_voxel_grid",
     "to_count_image",
     "to_event_frame",
     "to_voxel_grid",

@@ -3,7 +3,8 @@
 The two cameras may have different resolutions, fields of view and distortion models. Both
 rectified views share one size ``(H, W)`` and one intrinsic matrix ``K``, so a point at depth
 ``Z`` (in the rectified left frame) is at ``x_r = x_l - d`` with ``d = f * B / Z >= 0`` and
-``y_r = y_l`` (the conventions of ``DESIGN.md``).
+``y_r = y_l`` (the conventions of ``docs/conventions.md``). A rig whose event camera sits on the
+left is rectified with the physical roles and both views mirrored (``rectify_pair(swap=True)``).
 
 Two kinds of map, named by their direction:
 
@@ -23,6 +24,7 @@ import numpy as np
 
 from evstereo.errors import CalibrationError, FormatError, ShapeError
 from evstereo.events import Events
+from evstereo.events.splat import splat_count_image, splat_voxel_grid
 from evstereo.rig.calibration import CameraModel, Rig, StereoPair
 
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)
@@ -41,6 +43,8 @@ class StereoRectification:
             ``P2[0, 3] = -f * baseline``.
         Q: ``(4, 4)`` disparity-to-depth matrix (``cv2.reprojectImageTo3D``), ``d = x_l - x_r``.
         baseline: distance between the optical centres (> 0), in the calibration's unit.
+        mirrored: both views are mirrored horizontally (``rectify_pair(swap=True)``: the event
+            camera sits physically left of the intensity camera); ``K[0, 0] = -f`` then.
     """
 
     left: CameraModel
@@ -54,16 +58,38 @@ class StereoRectification:
     P2: np.ndarray
     Q: np.ndarray
     baseline: float
+    mirrored: bool = False
 
     @property
     def focal_px(self) -> float:
-        """The rectified focal length, pixels."""
-        return float(self.K[0, 0])
+        """The rectified focal length, pixels (positive, also for a mirrored pair)."""
+        return abs(float(self.K[0, 0]))
 
-    @property
-    def size(self) -> tuple[int, int]:
-        """``(height, width)`` of the rectified views."""
-        return self.height, self.width
+    def unmirror(self, array: np.ndarray, axis: int = -1) -> np.ndarray:
+        """Map a disparity (or image) of a rectified view back to the unmirrored view.
+
+        For a mirrored pair (``swap=True``) the columns are reversed, ``out[..., x] =
+        array[..., W - 1 - x]``: a disparity ``d`` at column ``x`` of the unmirrored intensity
+        view says that the event camera (on the left) sees the point at ``x + d`` of its own
+        unmirrored rectified view. Otherwise ``array`` is returned as it is.
+
+        Args:
+            array: e.g. ``(H, W)`` or ``(N, H, W)`` disparities, or an ``(H, W, 3)`` image.
+            axis: the column axis, of length ``W`` (-1; 1 for ``(H, W, 3)`` images).
+
+        Returns:
+            The same shape and dtype (a view).
+
+        Raises:
+            ShapeError: ``axis`` does not have the rectified width.
+        """
+        array = np.asarray(array)
+        if array.ndim == 0 or array.shape[axis] != self.width:
+            raise ShapeError(
+                f"expected {self.width} columns (the rectified width) on axis {axis}, "
+                f"got shape {array.shape}"
+            )
+        return np.flip(array, axis=axis) if self.mirrored else array
 
     def view(self, side: str) -> tuple[CameraModel, np.ndarray, np.ndarray]:
         """``(camera, R, P)`` of ``side`` (``"left"`` or ``"right"``)."""
@@ -158,6 +184,18 @@ def _rectifying_rotations(pair: StereoPair) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(R1, dtype=np.float64), np.asarray(R2, dtype=np.float64)
 
 
+def mirror_matrix(width: int) -> np.ndarray:
+    """``(3, 3)`` homography of a horizontal mirror of a ``width``-column image,
+    ``x' = width - 1 - x`` (pixel-centre convention), ``y' = y``."""
+    return np.array([[-1.0, 0.0, width - 1.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _reversed(pair: StereoPair) -> StereoPair:
+    """The same two cameras with the roles of left and right exchanged."""
+    R = pair.R.T
+    return StereoPair(pair.right, pair.left, R, -R @ pair.T.reshape(3))
+
+
 def rectify_pair(
     rig: Rig | StereoPair,
     left: str | None = None,
@@ -165,16 +203,25 @@ def rectify_pair(
     *,
     size: tuple[int, int] | None = None,
     alpha: float = 0.0,
+    swap: bool = False,
 ) -> StereoRectification:
     """Rectify the pair ``(left, right)`` of ``rig`` onto two views of one size.
 
     Args:
         rig: the rig (or an already chosen :class:`StereoPair`).
         left, right: camera names; default to the rig's default pair (DSEC: cam1, cam3).
+            ``left`` is the intensity camera, ``right`` the event camera.
         size: ``(H, W)`` of the rectified views; default: the right (event) camera's size.
         alpha: 0 keeps only the region both cameras see fully (no invalid pixels, views
             cropped), 1 keeps every source pixel of both cameras (black borders); in between
             interpolates, as in ``cv2.stereoRectify``.
+        swap: the event camera (``right``) sits physically *left* of the intensity camera.
+            The pair is rectified with the physical roles and both views are then mirrored
+            horizontally (``x' = W - 1 - x``), so the intensity camera becomes the left view
+            and the event camera the right one, with ``x_r = x_l - d``, ``d >= 0``, as
+            everywhere else. The mirror is folded into ``K`` (``K[0, 0] < 0``), so images,
+            events and points go through the ordinary maps; a disparity predicted on the
+            mirrored pair maps back with :meth:`StereoRectification.unmirror`.
 
     Returns:
         The :class:`StereoRectification`. The rotations come from ``cv2.stereoRectify``
@@ -182,8 +229,9 @@ def rectify_pair(
         footprints, which ``cv2.stereoRectify`` cannot do for two different resolutions.
 
     Raises:
-        CalibrationError: the cameras are one above the other (vertical stereo), or the right
-            camera sits left of the left one (swap the cameras and mirror, see ``DESIGN.md``).
+        CalibrationError: the cameras are one above the other (vertical stereo), the right
+            camera sits left of the left one without ``swap`` (pass ``swap=True``), or
+            ``swap`` is given for a right camera that already sits on the right.
         ValueError: ``alpha`` outside [0, 1] or a non-positive size.
     """
     pair = rig if isinstance(rig, StereoPair) else rig.pair(left, right)
@@ -191,19 +239,43 @@ def rectify_pair(
         raise ValueError(f"alpha must be in [0, 1], got {alpha}")
     H, W = (pair.right.height, pair.right.width) if size is None else (int(size[0]), int(size[1]))
     if H <= 0 or W <= 0:
-        raise ValueError(f"rectified size must be positive, got {(H, W)}")
+        raise ValueError(f"rectified size must be positive, got HxW {H}x{W}")
     T = pair.T.reshape(3)
     if abs(T[0]) < abs(T[1]):
         raise CalibrationError(
             f"cameras '{pair.left.name}' and '{pair.right.name}' are offset mostly vertically "
             f"(T = {np.round(T, 4).tolist()}); evstereo rectifies horizontal pairs only"
         )
-    if T[0] > 0:
+    if T[0] > 0 and not swap:
         raise CalibrationError(
             f"camera '{pair.right.name}' is left of '{pair.left.name}' (T_x = {T[0]:.4f} > 0); "
-            "pass them the other way round and mirror the views (DESIGN.md: a config flag "
-            "swaps the cameras by mirroring)"
+            "keep the intensity camera as left and the event camera as right and mirror the "
+            "views: pass swap=True (on the command line `evstereo rectify --swap`)"
         )
+    if T[0] < 0 and swap:
+        raise CalibrationError(
+            f"swap was asked for, but camera '{pair.right.name}' is already right of "
+            f"'{pair.left.name}' (T_x = {T[0]:.4f} < 0); drop swap (--swap)"
+        )
+    if not swap:
+        return _rectify_horizontal(pair, H, W, alpha)
+    physical = _rectify_horizontal(_reversed(pair), H, W, alpha)
+    K = mirror_matrix(W) @ physical.K
+    P1 = np.hstack([K, np.zeros((3, 1))])
+    P2 = K @ np.hstack([np.eye(3), np.array([[physical.baseline], [0.0], [0.0]])])
+    f, cx, cy = physical.focal_px, K[0, 2], K[1, 2]
+    Q = np.array(
+        [[-1.0, 0, 0, cx], [0, 1.0, 0, -cy], [0, 0, 0, f], [0, 0, 1.0 / physical.baseline, 0]]
+    )
+    return StereoRectification(
+        pair.left, pair.right, H, W, K, physical.R2, physical.R1, P1, P2, Q,
+        physical.baseline, mirrored=True,
+    )  # fmt: skip
+
+
+def _rectify_horizontal(pair: StereoPair, H: int, W: int, alpha: float) -> StereoRectification:
+    """:func:`rectify_pair` of a pair whose right camera sits on the right (``T_x < 0``)."""
+    T = pair.T.reshape(3)
     R1, R2 = _rectifying_rotations(pair)
     in1, out1 = _rectified_rectangles(pair.left, R1)
     in2, out2 = _rectified_rectangles(pair.right, R2)
@@ -386,7 +458,7 @@ class RectifiedEvents:
     """Events moved to a rectified view, with their sub-pixel (or rounded) positions.
 
     Attributes:
-        x, y: ``(E,)`` float32 rectified positions; whole numbers when not sub-pixel.
+        x, y: ``(E,)`` float32 rectified positions, pixels; whole numbers when not sub-pixel.
         t: ``(E,)`` int64 microseconds; ``p``: ``(E,)`` int8 ±1.
         height, width: the rectified view's size.
         index: ``(E,)`` int64 index of each kept event in the input stream.
@@ -403,8 +475,33 @@ class RectifiedEvents:
     def __len__(self) -> int:
         return len(self.t)
 
+    def to_voxel_grid(
+        self,
+        num_bins: int,
+        normalize: bool = True,
+        t_start_us: int | None = None,
+        t_end_us: int | None = None,
+        *,
+        allow_empty: bool = False,
+    ) -> np.ndarray:
+        """``(B, H, W)`` float32 voxel grid with each event splatted bilinearly at its
+        position (:func:`evstereo.events.splat.splat_voxel_grid`): a magnifying rectification
+        leaves no empty lines. Arguments as in :func:`evstereo.events.to_voxel_grid`."""
+        return splat_voxel_grid(
+            self.x, self.y, self.t, self.p, num_bins, self.height, self.width,
+            normalize=normalize, t_start_us=t_start_us, t_end_us=t_end_us,
+            allow_empty=allow_empty,
+        )  # fmt: skip
+
+    def to_count_image(self) -> np.ndarray:
+        """``(2, H, W)`` float32 ON / OFF counts, each event splatted bilinearly
+        (:func:`evstereo.events.splat.splat_count_image`)."""
+        return splat_count_image(self.x, self.y, self.p, self.height, self.width)
+
     def to_events(self) -> Events:
-        """An :class:`~evstereo.events.Events` on the rectified view, positions rounded."""
+        """An :class:`~evstereo.events.Events` on the rectified view, positions rounded
+        (whole pixels: use :meth:`to_voxel_grid` or :meth:`to_count_image` to keep the
+        sub-pixel positions)."""
         return Events(
             x=np.rint(self.x).astype(np.uint16),
             y=np.rint(self.y).astype(np.uint16),
