@@ -229,5 +229,5 @@ def test_dsec_cam1_cam3_rectified_rows_agree(shared_data):
     assert rows < 0.1 and disp < 0.1
     assert np.all(d > 0)
     assert rect.baseline == pytest.approx(0.5554, abs=1e-3)
-    # DSEC's own rectified event camera has f = 583.3 at 640x480; ours crops to the overlap
+    # DSEC's own rectified event camera has f = 583.3 at HxW 480x640; ours crops to the overlap
     assert 450 < rect.focal_px < 800

@@ -23,7 +23,7 @@ def every_pixel_once(height: int, width: int) -> Events:
 
 
 def test_dsec_magnifying_rectification_leaves_no_empty_pixels(shared_data):
-    # cam1 (RGB 1440x1080) with cam3 (events 640x480): the rectified 480x640 view magnifies the
+    # cam1 (RGB, HxW 1080x1440) with cam3 (events 480x640): the rectified 480x640 view magnifies the
     # event sensor, so some rectified pixels are reached by no raw pixel when positions round.
     rig = read_rig(shared_data / "calibration" / "dsec_cam_to_cam.yaml")
     rect = rectify_pair(rig, size=(480, 640))

@@ -505,8 +505,8 @@ class DSEC(Dataset):
             rect1 = geometry.rect1
             if rgb.shape[:2] != (rect1.height, rect1.width):
                 raise FormatError(
-                    f"{seq.image_files[i]} is {rgb.shape[1]}x{rgb.shape[0]}, camRect1 of the "
-                    f"calibration is {rect1.width}x{rect1.height}"
+                    f"{seq.image_files[i]} is HxW {rgb.shape[0]}x{rgb.shape[1]}, camRect1 of the "
+                    f"calibration is {rect1.height}x{rect1.width}"
                 )
             mapping = geometry.image_map
             scale = geometry.rectification.focal_px / rect1.K[0, 0]

@@ -184,7 +184,7 @@ class CameraModel:
     def __repr__(self) -> str:
         fx, fy, cx, cy = self.K[0, 0], self.K[1, 1], self.K[0, 2], self.K[1, 2]
         return (
-            f"CameraModel({self.name!r}, {self.width}x{self.height}, f=({fx:.1f}, {fy:.1f}), "
+            f"CameraModel({self.name!r}, HxW {self.height}x{self.width}, f=({fx:.1f}, {fy:.1f}), "
             f"c=({cx:.1f}, {cy:.1f}), {self.distortion_model} {np.round(self.distortion, 4).tolist()})"
         )
 
