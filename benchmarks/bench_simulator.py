@@ -1,5 +1,5 @@
 """Throughput of evstereo's event simulator (numba and numpy backends) against a plain numpy
-ESIM measured in the same run, and against v2e's figures quoted in FACTS.md (v2e itself is not
+ESIM measured in the same run, and against v2e's figures measured earlier (v2e itself is not
 installable here: `uv pip install v2e` finds no such package in the registry).
 
 Run: ``uv run python benchmarks/bench_simulator.py [--frames 200] [--repeats 8] [--write-doc]``
@@ -238,7 +238,7 @@ def run(
         "frames/s, Mev/s and the ratios: the best run; median: frames/s of the median run.",
         "peer: the plain numpy ESIM above, measured in this run (clean model: same thresholds,",
         "no noise or filter). Per preset, every row of evstereo gave the same events, byte for",
-        "byte (checked). v2e: QUOTED, not run (not installable here): FACTS.md, 260x346 on",
+        "byte (checked). v2e: QUOTED, not run (not installable here): measured earlier, 260x346 on",
         "this kind of 2-core machine, its own input: clean 308 frames/s and 5.4 Mev/s (~17.5k",
         "events/frame); command-line defaults 130 frames/s. 10x v2e = 3080 frames/s and 54 Mev/s.",
         f"goal 10x v2e (clean, 260x346, numba on {threads} threads, {timer_name} time, against "

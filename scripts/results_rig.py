@@ -1,7 +1,11 @@
 """Measure the rig module (rectification, clock offset, contrast threshold) and write
 docs/results/rig.json, docs/results/rig.md and the pictures of docs/real-rig.md.
 
-    uv run python scripts/results_rig.py [--shared ../shared/data] [--quick]
+    uv run python scripts/results_rig.py [--shared DATA_DIR] [--quick]
+
+DATA_DIR holds ``calibration/dsec_cam_to_cam.yaml`` (the DSEC calibration) and
+``real-events/evt2_sample.raw`` (a Prophesee 640x480 EVT2 recording); without them the DSEC rows
+and pictures are left out.
 
 Every number in the written files comes from this script.
 """

@@ -678,7 +678,7 @@ ROWS: tuple[Row, ...] = (
 
 NET_NAMES = {"aanet": "AANet", "deeppruner": "DeepPruner"}
 
-# The paper's Table 1 (synthetic; EPE / >1 / >3 / >5), a reference only (../shared/FACTS.md).
+# The paper's Table 1 (synthetic; EPE / >1 / >3 / >5), a reference only (Gu, Zhou, Chu et al.).
 PAPER = (
     ("upper bound (DeepPruner, both views intensity)", "0.712 / 0.123 / 0.027 / 0.015"),
     ("baselines (reconstruction + pre-trained stereo)", "EPE 4.8-10.3"),
@@ -740,7 +740,7 @@ def train_command(stem: str, runs: Path) -> str:
 def make_recording_pipeline(pipe: Any, batch_stats: bool = False) -> Any:
     """A copy of ``pipe`` that keeps prediction and ground-truth statistics while it evaluates.
 
-    The statistics (valid ground-truth pixels only) are the disparity range check of FACTS:
+    The statistics (valid ground-truth pixels only) are the disparity range check of docs/recipe.md:
     mean and standard deviation of predicted and true disparity. With ``batch_stats`` every
     BatchNorm layer normalises with the statistics of the current call (as in training; its
     running statistics untouched): a diagnostic for shared-feature nets, whose training-mode

@@ -1,6 +1,6 @@
 """evstereo: intensity-event stereo matching trained without ground-truth disparity.
 
-Conventions (see ``DESIGN.md`` in the docs): left = intensity camera, right = event camera;
+Conventions (``docs/conventions.md``): left = intensity camera, right = event camera;
 disparity is non-negative pixels with ``x_r = x_l - d``; events are a structure of arrays
 (:class:`evstereo.events.Events`); images are float32 in [0, 1].
 """

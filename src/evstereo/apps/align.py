@@ -1,6 +1,6 @@
 """Aligning the event camera's events to the intensity camera by disparity.
 
-Rig conventions (``DESIGN.md``): left = intensity camera, right = event camera, rectified, so a
+Rig conventions (``docs/conventions.md``): left = intensity camera, right = event camera, rectified, so a
 scene point at column ``x_r`` of the right view is at ``x_l = x_r + D^r(y, x_r)`` of the left
 view, with ``D^r`` the disparity on the right grid. Moving the events therefore needs the
 **right-view** disparity: each event is looked up at its own pixel. :func:`align_events` is that

@@ -1,6 +1,6 @@
 """The :class:`Events` container: events as a structure of arrays.
 
-Layout (``DESIGN.md``): ``x``, ``y`` uint16 pixel coordinates, ``t`` int64 microseconds,
+Layout (``docs/conventions.md``): ``x``, ``y`` uint16 pixel coordinates, ``t`` int64 microseconds,
 ``p`` int8 in {-1, +1}, sorted by ``t``, together with the sensor's ``height`` and ``width``.
 """
 

@@ -1,6 +1,6 @@
 """Dense representations of an event window: voxel grid, count image, event frame.
 
-The voxel grid follows the E2VID convention (``DESIGN.md``, ``FACTS.md``): with ``B`` bins and the
+The voxel grid follows the E2VID convention (``docs/conventions.md``): with ``B`` bins and the
 window ``[t0, t1]``, each event's time is normalised to ``t* = (B - 1)(t - t0) / (t1 - t0)`` in
 ``[0, B - 1]``; the event adds ``p (1 - δ)`` to bin ``⌊t*⌋`` and ``p δ`` to bin ``⌊t*⌋ + 1``, with
 ``δ = t* - ⌊t*⌋`` and ``p`` in {-1, +1}. Optionally the non-zero cells are then normalised to

@@ -1,6 +1,6 @@
 """Warping events from the right (event) view into the left (intensity) view by disparity.
 
-Sign convention (``DESIGN.md``): a point at column ``x_r`` of the right view is at
+Sign convention (``docs/conventions.md``): a point at column ``x_r`` of the right view is at
 ``x_l = x_r + D^r(y, x_r)`` in the left view, with ``D^r`` the disparity on the right grid. Rows
 do not change (rectified rig). Each event keeps its row, time and polarity; only its column moves.
 

@@ -1,6 +1,6 @@
 """Differentiable warps of images by disparity (``grid_sample``) and the left-right check.
 
-Sign convention (``DESIGN.md``): a point at column ``x_l`` of the left view is at
+Sign convention (``docs/conventions.md``): a point at column ``x_l`` of the left view is at
 ``x_r = x_l - d`` in the right view. ``D^l`` lives on the left grid, ``D^r`` on the right grid
 (``x_l = x_r + D^r``). So the left view is rebuilt from the right by sampling the right image at
 ``x - D^l(x)``, and the right view from the left by sampling the left image at ``x + D^r(x)``.

@@ -1,6 +1,6 @@
 """Settings of the event simulator: the :class:`SimulatorConfig` dataclass and named presets.
 
-The presets follow the figures that v2e documents (``/work/shared/FACTS.md``, "Simulators"):
+The presets follow the figures that v2e documents (its defaults and its ``clean``/``noisy`` presets):
 
 ============  ==========  =====  =========  ========  ========  ==========
 preset        C on / off  sigma  low-pass   leak      shot      refractory

@@ -2,7 +2,7 @@
 
 The left camera (intensity) sits at the origin, looking along +Z; the right camera (events) is
 ``baseline_m`` to its right (+X). A point at depth ``Z`` metres appears ``d = f·B / Z`` pixels
-further left in the right view: ``x_r = x_l - d`` (``DESIGN.md``).
+further left in the right view: ``x_r = x_l - d`` (``docs/conventions.md``).
 
 Presets choose the focal length from the sensor width (a horizontal field of view of about
 70°) and the baseline so that the nearest objects of the scene families (about 0.65 m) give

@@ -1,11 +1,11 @@
 """Matching costs: correlation volumes, correlation at per-pixel samples, soft-argmin.
 
-Convention (``DESIGN.md``): left pixel ``x`` matches right pixel ``x - d``. Scores are
+Convention (``docs/conventions.md``): left pixel ``x`` matches right pixel ``x - d``. Scores are
 similarities (higher = better match); :func:`soft_argmin` turns them into a disparity.
 
 ``"normalized"`` correlation is ``temperature * cos(f_l, f_r)`` of L2-normalised features;
-``"mean"`` is the mean over channels of ``f_l * f_r`` (AANet's). The quick CPU experiment in
-``FACTS.md`` saw supervised pre-training collapse to a constant disparity with ``"mean"``.
+``"mean"`` is the mean over channels of ``f_l * f_r`` (AANet's). In a quick CPU-scale trial
+supervised pre-training collapsed to a constant disparity with ``"mean"`` (docs/networks.md).
 """
 
 from __future__ import annotations
