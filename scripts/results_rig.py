@@ -17,6 +17,7 @@ import json
 import platform
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -44,6 +45,7 @@ from evstereo.rig.sync import _interval_correlation, frame_difference_energy
 from evstereo.rig.toy import ToyScene, simulate_events
 
 ROOT = Path(__file__).resolve().parents[1]
+BEGIN, END = "<!-- results_rig:empty-pixels:begin -->", "<!-- results_rig:empty-pixels:end -->"
 
 
 def rectification_errors(rig: Rig, rect, n: int, seed: int, depth: tuple[float, float]) -> dict:
@@ -117,7 +119,183 @@ def measure_rectification(shared: Path | None, n: int) -> list[dict]:
                     **rectification_errors(rig, rect, n, 0, (3.0, 50.0)),
                 }
             )
+        for alpha in (0.0, 1.0):  # the event camera on the left: mirrored views
+            rect = rectify_pair(rig, "cam2", "cam0", size=(480, 640), alpha=alpha, swap=True)
+            rows.append(
+                {
+                    "rig": "DSEC cam2 (RGB) + cam0 (event, on the left), swap=True",
+                    "alpha": alpha,
+                    **rectification_errors(rig, rect, n, 0, (3.0, 50.0)),
+                }
+            )
     return rows
+
+
+# --- empty pixels after rectification ------------------------------------------------------
+
+
+def panned_texture_events(height: int, width: int, seed: int, window_us: int = 50_000) -> Events:
+    """Events of a procedural texture (contrast equalised) panning across an ``height`` x
+    ``width`` sensor by (1, 0.5) px per 2.5 ms frame, from the project's simulator
+    (``v2e_default`` preset): a dense, real-looking stream."""
+    from evstereo.sim import EventSimulator
+    from evstereo.sim.textures import luminance, procedural_texture
+
+    rng = np.random.default_rng(seed)
+    texture = luminance(procedural_texture(rng, 1024, "noise"))
+    rank = np.argsort(np.argsort(texture.ravel())).reshape(texture.shape) / texture.size
+    texture = (0.05 + 0.9 * rank).astype(np.float32)
+    times = np.arange(0, window_us + 1, 2_500)
+    frames = np.stack(
+        [
+            cv2.warpAffine(
+                texture,
+                np.float32([[1, 0, -1.0 * k], [0, 1, -0.5 * k]]),
+                (width, height),
+                flags=cv2.INTER_LINEAR,
+                borderMode=cv2.BORDER_REFLECT,
+            )  # fmt: skip
+            for k in range(len(times))
+        ]
+    ).astype(np.float32)
+    return EventSimulator.from_preset("v2e_default", height, width, seed=seed).simulate(
+        frames, times
+    )
+
+
+@dataclass(frozen=True)
+class EmptyPixelSetup:
+    """The DSEC rectification (cam1 + cam3, 480x640, alpha 0) and its maps.
+
+    Attributes:
+        seen: ``(480, 640)`` raw pixels whose rounded rectified position is inside the view.
+        source: ``(480, 640, 2)`` the raw pixel nearest each rectified pixel's source.
+        unreached: fraction of rectified pixels that no raw pixel rounds to.
+    """
+
+    rect: object
+    seen: np.ndarray
+    source: np.ndarray
+    unreached: float
+
+
+def empty_pixel_setup(rig: Rig) -> EmptyPixelSetup:
+    from evstereo.rig import event_forward_map, image_backward_map
+
+    rect = rectify_pair(rig, size=(480, 640))
+    rounded = np.rint(event_forward_map(rect, "right").xy)
+    seen = (
+        (rounded[..., 0] >= 0)
+        & (rounded[..., 0] < rect.width)
+        & (rounded[..., 1] >= 0)
+        & (rounded[..., 1] < rect.height)
+    )
+    reached = np.zeros(rect.size, bool)
+    xy = rounded[seen].astype(np.intp)
+    reached[xy[:, 1], xy[:, 0]] = True
+    raw_h, raw_w = rect.right.size
+    source = np.rint(image_backward_map(rect, "right")).astype(np.intp)
+    source[..., 0] = np.clip(source[..., 0], 0, raw_w - 1)
+    source[..., 1] = np.clip(source[..., 1], 0, raw_h - 1)
+    return EmptyPixelSetup(rect, seen, source, float(1.0 - reached.mean()))
+
+
+def empty_fractions(events: Events, setup: EmptyPixelSetup) -> dict:
+    """Pixels without any event: raw (over the raw pixels the rectified view sees), rectified
+    with positions rounded and with positions splatted bilinearly; and holes: rectified pixels
+    left empty although the raw pixel they come from has events."""
+    from evstereo.events import to_count_image
+
+    raw = to_count_image(events).sum(0)
+    sub = rectify_events(events, setup.rect, subpixel=True)
+    rounded = to_count_image(rectify_events(events, setup.rect).to_events()).sum(0)
+    splat = sub.to_count_image().sum(0)
+    source_has = raw[setup.source[..., 1], setup.source[..., 0]] > 0
+    return {
+        "events": len(events),
+        "events_kept": len(sub),
+        "raw_empty": float((raw[setup.seen] == 0).mean()),
+        "rounded_empty": float((rounded == 0).mean()),
+        "splat_empty": float((splat == 0).mean()),
+        "rounded_holes": float((source_has & (rounded == 0)).mean()),
+        "splat_holes": float((source_has & (splat == 0)).mean()),
+    }
+
+
+def measure_empty_pixels(shared: Path | None, quick: bool) -> dict | None:
+    calib = None if shared is None else shared / "calibration" / "dsec_cam_to_cam.yaml"
+    if calib is None or not calib.is_file():
+        return None
+    from evstereo.events.io import read as read_events
+
+    rig = read_rig(calib)
+    setup = empty_pixel_setup(rig)
+    rows = []
+    simulated = panned_texture_events(480, 640, seed=5, window_us=20_000 if quick else 50_000)
+    for window_ms in (5, 20) if quick else (5, 20, 50):
+        window = simulated.window(0, window_ms * 1000)
+        rows.append(
+            {
+                "events_source": "simulated textured pan (v2e_default)",
+                "window_ms": window_ms,
+                **empty_fractions(window, setup),
+            }
+        )
+    real = shared / "real-events" / "evt2_sample.raw"
+    if real.is_file():
+        stream = read_events(real)
+        if stream.sensor_size == (480, 640):
+            t0 = int(stream.t[0])
+            for window_ms in (10, 50):
+                rows.append(
+                    {
+                        "events_source": "real Prophesee Gen3 EVT2 recording",
+                        "window_ms": window_ms,
+                        **empty_fractions(stream.window(t0, t0 + window_ms * 1000), setup),
+                    }
+                )
+    return {
+        "rig": "DSEC cam1 (RGB) + cam3 (event), rectified to 480x640, alpha 0",
+        "raw_focal_px": float(rig.camera("cam3").K[0, 0]),
+        "rectified_focal_px": setup.rect.focal_px,
+        "raw_pixels_seen": float(setup.seen.mean()),
+        "rectified_unreached": setup.unreached,
+        "rows": rows,
+    }
+
+
+def empty_pixel_picture(shared: Path | None, out_dir: Path) -> list[str]:
+    """Count images of one simulated window: raw, rectified rounded, rectified splatted
+    (pixels without events black), a 200x200 crop of each and the whole views beside."""
+    calib = None if shared is None else shared / "calibration" / "dsec_cam_to_cam.yaml"
+    if calib is None or not calib.is_file():
+        return []
+    from evstereo.events import to_count_image
+
+    rect = empty_pixel_setup(read_rig(calib)).rect
+    events = panned_texture_events(480, 640, seed=5, window_us=50_000)
+    sub = rectify_events(events, rect, subpixel=True)
+    images = [
+        to_count_image(events).sum(0),
+        to_count_image(rectify_events(events, rect).to_events()).sum(0),
+        sub.to_count_image().sum(0),
+    ]
+
+    def shade(counts: np.ndarray) -> np.ndarray:
+        scale = np.percentile(counts[counts > 0], 99)
+        gray = 0.25 + 0.75 * np.clip(counts / scale, 0, 1)
+        rgb = np.repeat(np.where(counts > 0, gray, 0.0)[..., None], 3, 2)
+        return (rgb * 255 + 0.5).astype(np.uint8)
+
+    crop = (slice(20, 220), slice(20, 220))  # the top-left corner, where the map bends most
+    crops = [
+        cv2.resize(shade(c)[crop], (400, 400), interpolation=cv2.INTER_NEAREST) for c in images
+    ]
+    gap = np.full((400, 8, 3), 255, np.uint8)
+    row = np.concatenate([crops[0], gap, crops[1], gap, crops[2]], 1)
+    write_bytes_atomic(out_dir / "rectified_empty_pixels.png", encode_png(row))
+    (out_dir / "rectified_empty_pixels.png").chmod(0o644)
+    return ["rectified_empty_pixels.png"]
 
 
 def toy_recording(seed: int, c_on: float, c_off: float, duration_us: int, shape=(16, 20)):
@@ -322,6 +500,36 @@ def make_pictures(shared: Path | None, out_dir: Path) -> list[str]:
     return written
 
 
+def empty_pixel_markdown(empty: dict | None) -> list[str]:
+    if empty is None:
+        return ["", "Empty pixels after rectification: not measured (no DSEC calibration given)."]
+    lines = [
+        "",
+        f"Empty pixels after rectification, {empty['rig']}: the rectified focal length "
+        f"{empty['rectified_focal_px']:.1f} px against the raw event camera's "
+        f"{empty['raw_focal_px']:.1f} px magnifies the event sensor, and "
+        f"{100 * empty['rectified_unreached']:.1f} % of the rectified pixels are reached by no "
+        "raw pixel when positions are rounded. Columns: the share of pixels without any event "
+        f"in the raw count image (over the {100 * empty['raw_pixels_seen']:.1f} % of raw pixels "
+        "the rectified view sees), in the rectified count image with positions rounded "
+        "(`rectify_events(...).to_events()`) and splatted bilinearly "
+        "(`rectify_events(..., subpixel=True).to_count_image()`); holes: rectified pixels left "
+        "empty although the raw pixel they come from (nearest source pixel) has events.",
+        "",
+        "| source | window (ms) | events | raw empty | rounded empty | splatted empty "
+        "| rounded holes | splatted holes |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in empty["rows"]:
+        lines.append(
+            f"| {r['events_source']} | {r['window_ms']} | {r['events']} | "
+            f"{100 * r['raw_empty']:.1f} % | {100 * r['rounded_empty']:.1f} % | "
+            f"{100 * r['splat_empty']:.1f} % | {100 * r['rounded_holes']:.2f} % | "
+            f"{100 * r['splat_holes']:.3f} % |"
+        )
+    return lines
+
+
 def markdown(result: dict) -> str:
     lines = [
         "## Rig: rectification, clock offset, contrast threshold",
@@ -330,7 +538,7 @@ def markdown(result: dict) -> str:
         "seen by both cameras, projected with distortion (`cv2.projectPoints`) and rectified with "
         "`rectify_points`; disparity error against f·B/Z.",
         "",
-        "| rig | alpha | size | f (px) | points | row max (px) | row mean (px) | disparity max (px) |",
+        "| rig | alpha | size (HxW) | f (px) | points | row max (px) | row mean (px) | disparity max (px) |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in result["rectification"]:
@@ -338,6 +546,7 @@ def markdown(result: dict) -> str:
             f"| {r['rig']} | {r['alpha']:.0f} | {r['size'][0]}x{r['size'][1]} | {r['focal_px']:.1f} | {r['points']} | "
             f"{r['row_max_px']:.2e} | {r['row_mean_px']:.2e} | {r['disparity_max_px']:.2e} |"
         )
+    lines += empty_pixel_markdown(result.get("empty_pixels"))
     a, tr = result["offset"]["activity"], result["offset"]["triggers"]
     lines += [
         "",
@@ -372,6 +581,18 @@ def markdown(result: dict) -> str:
     return "\n".join(lines)
 
 
+def update_walkthrough(doc: Path, result: dict) -> None:
+    """Write the empty-pixel table between the markers of docs/real-rig.md."""
+    text = doc.read_text()
+    if BEGIN not in text or END not in text:
+        raise SystemExit(f"{doc} lacks the markers {BEGIN} ... {END}")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    table = "\n".join(empty_pixel_markdown(result.get("empty_pixels"))).strip()
+    block = f"{BEGIN}\nWritten by `{result['command']}` ({result['date']}).\n\n{table}\n{END}"
+    write_text_atomic(doc, head + block + tail)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--shared", type=Path, default=ROOT.parent / "shared" / "data")
@@ -387,11 +608,14 @@ def main(argv: list[str] | None = None) -> int:
         "rectification": measure_rectification(shared, 2000 if args.quick else 20000),
         "offset": measure_offsets(seeds),
         "threshold": measure_thresholds(seeds),
-        "images": make_pictures(shared, ROOT / "docs" / "images" / "rig"),
+        "empty_pixels": measure_empty_pixels(shared, args.quick),
+        "images": make_pictures(shared, ROOT / "docs" / "images" / "rig")
+        + empty_pixel_picture(shared, ROOT / "docs" / "images" / "rig"),
     }
     result["seconds"] = time.time() - start
     write_text_atomic(ROOT / "docs" / "results" / "rig.json", json.dumps(result, indent=2) + "\n")
     write_text_atomic(ROOT / "docs" / "results" / "rig.md", markdown(result))
+    update_walkthrough(ROOT / "docs" / "real-rig.md", result)
     print(markdown(result))
     return 0
 

@@ -65,6 +65,11 @@ class StereoRectification:
         """The rectified focal length, pixels (positive, also for a mirrored pair)."""
         return abs(float(self.K[0, 0]))
 
+    @property
+    def size(self) -> tuple[int, int]:
+        """``(height, width)`` of the rectified views."""
+        return self.height, self.width
+
     def unmirror(self, array: np.ndarray, axis: int = -1) -> np.ndarray:
         """Map a disparity (or image) of a rectified view back to the unmirrored view.
 
