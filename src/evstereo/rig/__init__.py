@@ -9,6 +9,13 @@
 """
 
 from evstereo.rig.calibration import CameraModel, Rig, StereoPair
+from evstereo.rig.event_maps import (
+    ForwardMap,
+    RectifiedEvents,
+    event_forward_map,
+    read_dsec_rectify_map,
+    rectify_events,
+)
 from evstereo.rig.frames import (
     Frames,
     LazyImages,
@@ -21,13 +28,8 @@ from evstereo.rig.frames import (
 )
 from evstereo.rig.readers import read_dsec, read_kalibr, read_opencv, read_rig
 from evstereo.rig.rectify import (
-    ForwardMap,
-    RectifiedEvents,
     StereoRectification,
-    event_forward_map,
     image_backward_map,
-    read_dsec_rectify_map,
-    rectify_events,
     rectify_image,
     rectify_pair,
     rectify_points,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from evstereo.errors import ShapeError
-from evstereo.rig.rectify import RectifiedEvents
+from evstereo.rig.event_maps import RectifiedEvents
 
 
 def _to_rgb_u8(image: np.ndarray) -> np.ndarray:
