@@ -123,3 +123,18 @@ def test_cli_swap_and_sizes_in_hxw(tmp_path, rng, capsys):
     assert summary["mirrored"] is True and (summary["height"], summary["width"]) == (48, 64)
     assert summary["K"][0][0] < 0 and summary["focal_px"] > 0
     assert cv2.imread(str(tmp_path / "out" / "left_rectified.png")).shape == (48, 64, 3)
+
+
+def test_mirrored_q_reprojects_to_the_intensity_cameras_rectified_frame(dsec):
+    from evstereo.rig import rectify_points
+    from evstereo.rig.checks import project_points
+
+    rect = rectify_pair(dsec, "cam2", "cam0", size=SIZE, swap=True)
+    pair = dsec.pair("cam2", "cam0")
+    X = np.array([[0.3, -0.2, 8.0], [-1.0, 0.5, 15.0], [0.0, 0.0, 4.0]])  # cam2's frame, m
+    left = rectify_points(project_points(pair.left, X), rect, "left")
+    right = rectify_points(project_points(pair.right, X @ pair.R.T + pair.T), rect, "right")
+    d = left[:, 0] - right[:, 0]
+    assert np.all(d > 0)
+    homog = np.column_stack([left, d, np.ones(len(d))]) @ rect.Q.T
+    np.testing.assert_allclose(homog[:, :3] / homog[:, 3:], X @ rect.R1.T, rtol=1e-6, atol=1e-6)
