@@ -51,10 +51,13 @@ def rectify(
     ] = None,
     left_cam: Annotated[
         str | None,
-        typer.Option("--left-cam", help="Left camera's name in the calibration (DSEC: cam1)."),
+        typer.Option(
+            "--left-cam", help="The intensity camera's name in the calibration (DSEC: cam1)."
+        ),
     ] = None,
     right_cam: Annotated[
-        str | None, typer.Option("--right-cam", help="Right camera's name (DSEC: cam3).")
+        str | None,
+        typer.Option("--right-cam", help="The event camera's name (DSEC: cam3; cam0 with --swap)."),
     ] = None,
     alpha: Annotated[
         float,
