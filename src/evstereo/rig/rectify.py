@@ -3,26 +3,27 @@
 The two cameras may have different resolutions, fields of view and distortion models. Both
 rectified views share one size ``(H, W)`` and one intrinsic matrix ``K``, so a point at depth
 ``Z`` (in the rectified left frame) is at ``x_r = x_l - d`` with ``d = f * B / Z >= 0`` and
-``y_r = y_l`` (the conventions of ``DESIGN.md``).
+``y_r = y_l`` (the conventions of ``docs/conventions.md``). A rig whose event camera sits on the
+left is rectified with the physical roles and both views mirrored (``rectify_pair(swap=True)``).
 
 Two kinds of map, named by their direction:
 
 - :func:`image_backward_map`: for each *rectified* pixel, the *raw* position to sample it from
   (what ``cv2.remap`` needs; used for images by :func:`rectify_image`).
-- :func:`event_forward_map`: for each *raw* sensor pixel, its *rectified* position (a lookup
-  table like DSEC's ``rectify_map.h5``; used for events by :func:`rectify_events`).
+- :func:`~evstereo.rig.event_maps.event_forward_map`: for each *raw* sensor pixel, its
+  *rectified* position (a lookup table like DSEC's ``rectify_map.h5``; used for events by
+  :func:`~evstereo.rig.event_maps.rectify_events`). The event side lives in
+  :mod:`evstereo.rig.event_maps`; its names stay importable from this module.
 """
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
-from evstereo.errors import CalibrationError, FormatError, ShapeError
-from evstereo.events import Events
+from evstereo.errors import CalibrationError, ShapeError
 from evstereo.rig.calibration import CameraModel, Rig, StereoPair
 
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-10)
@@ -41,6 +42,8 @@ class StereoRectification:
             ``P2[0, 3] = -f * baseline``.
         Q: ``(4, 4)`` disparity-to-depth matrix (``cv2.reprojectImageTo3D``), ``d = x_l - x_r``.
         baseline: distance between the optical centres (> 0), in the calibration's unit.
+        mirrored: both views are mirrored horizontally (``rectify_pair(swap=True)``: the event
+            camera sits physically left of the intensity camera); ``K[0, 0] = -f`` then.
     """
 
     left: CameraModel
@@ -54,16 +57,43 @@ class StereoRectification:
     P2: np.ndarray
     Q: np.ndarray
     baseline: float
+    mirrored: bool = False
 
     @property
     def focal_px(self) -> float:
-        """The rectified focal length, pixels."""
-        return float(self.K[0, 0])
+        """The rectified focal length, pixels (positive, also for a mirrored pair)."""
+        return abs(float(self.K[0, 0]))
 
     @property
     def size(self) -> tuple[int, int]:
         """``(height, width)`` of the rectified views."""
         return self.height, self.width
+
+    def unmirror(self, array: np.ndarray, axis: int = -1) -> np.ndarray:
+        """Map a disparity (or image) of a rectified view back to the unmirrored view.
+
+        For a mirrored pair (``swap=True``) the columns are reversed, ``out[..., x] =
+        array[..., W - 1 - x]``: a disparity ``d`` at column ``x`` of the unmirrored intensity
+        view says that the event camera (on the left) sees the point at ``x + d`` of its own
+        unmirrored rectified view. Otherwise ``array`` is returned as it is.
+
+        Args:
+            array: e.g. ``(H, W)`` or ``(N, H, W)`` disparities, or an ``(H, W, 3)`` image.
+            axis: the column axis, of length ``W`` (-1; 1 for ``(H, W, 3)`` images).
+
+        Returns:
+            The same shape and dtype (a view).
+
+        Raises:
+            ShapeError: ``axis`` does not have the rectified width.
+        """
+        array = np.asarray(array)
+        if array.ndim == 0 or array.shape[axis] != self.width:
+            raise ShapeError(
+                f"expected {self.width} columns (the rectified width) on axis {axis}, "
+                f"got shape {array.shape}"
+            )
+        return np.flip(array, axis=axis) if self.mirrored else array
 
     def view(self, side: str) -> tuple[CameraModel, np.ndarray, np.ndarray]:
         """``(camera, R, P)`` of ``side`` (``"left"`` or ``"right"``)."""
@@ -158,6 +188,18 @@ def _rectifying_rotations(pair: StereoPair) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(R1, dtype=np.float64), np.asarray(R2, dtype=np.float64)
 
 
+def mirror_matrix(width: int) -> np.ndarray:
+    """``(3, 3)`` homography of a horizontal mirror of a ``width``-column image,
+    ``x' = width - 1 - x`` (pixel-centre convention), ``y' = y``."""
+    return np.array([[-1.0, 0.0, width - 1.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _reversed(pair: StereoPair) -> StereoPair:
+    """The same two cameras with the roles of left and right exchanged."""
+    R = pair.R.T
+    return StereoPair(pair.right, pair.left, R, -R @ pair.T.reshape(3))
+
+
 def rectify_pair(
     rig: Rig | StereoPair,
     left: str | None = None,
@@ -165,16 +207,25 @@ def rectify_pair(
     *,
     size: tuple[int, int] | None = None,
     alpha: float = 0.0,
+    swap: bool = False,
 ) -> StereoRectification:
     """Rectify the pair ``(left, right)`` of ``rig`` onto two views of one size.
 
     Args:
         rig: the rig (or an already chosen :class:`StereoPair`).
         left, right: camera names; default to the rig's default pair (DSEC: cam1, cam3).
+            ``left`` is the intensity camera, ``right`` the event camera.
         size: ``(H, W)`` of the rectified views; default: the right (event) camera's size.
         alpha: 0 keeps only the region both cameras see fully (no invalid pixels, views
             cropped), 1 keeps every source pixel of both cameras (black borders); in between
             interpolates, as in ``cv2.stereoRectify``.
+        swap: the event camera (``right``) sits physically *left* of the intensity camera.
+            The pair is rectified with the physical roles and both views are then mirrored
+            horizontally (``x' = W - 1 - x``), so the intensity camera becomes the left view
+            and the event camera the right one, with ``x_r = x_l - d``, ``d >= 0``, as
+            everywhere else. The mirror is folded into ``K`` (``K[0, 0] < 0``), so images,
+            events and points go through the ordinary maps; a disparity predicted on the
+            mirrored pair maps back with :meth:`StereoRectification.unmirror`.
 
     Returns:
         The :class:`StereoRectification`. The rotations come from ``cv2.stereoRectify``
@@ -182,8 +233,9 @@ def rectify_pair(
         footprints, which ``cv2.stereoRectify`` cannot do for two different resolutions.
 
     Raises:
-        CalibrationError: the cameras are one above the other (vertical stereo), or the right
-            camera sits left of the left one (swap the cameras and mirror, see ``DESIGN.md``).
+        CalibrationError: the cameras are one above the other (vertical stereo), the right
+            camera sits left of the left one without ``swap`` (pass ``swap=True``), or
+            ``swap`` is given for a right camera that already sits on the right.
         ValueError: ``alpha`` outside [0, 1] or a non-positive size.
     """
     pair = rig if isinstance(rig, StereoPair) else rig.pair(left, right)
@@ -191,19 +243,43 @@ def rectify_pair(
         raise ValueError(f"alpha must be in [0, 1], got {alpha}")
     H, W = (pair.right.height, pair.right.width) if size is None else (int(size[0]), int(size[1]))
     if H <= 0 or W <= 0:
-        raise ValueError(f"rectified size must be positive, got {(H, W)}")
+        raise ValueError(f"rectified size must be positive, got HxW {H}x{W}")
     T = pair.T.reshape(3)
     if abs(T[0]) < abs(T[1]):
         raise CalibrationError(
             f"cameras '{pair.left.name}' and '{pair.right.name}' are offset mostly vertically "
             f"(T = {np.round(T, 4).tolist()}); evstereo rectifies horizontal pairs only"
         )
-    if T[0] > 0:
+    if T[0] > 0 and not swap:
         raise CalibrationError(
             f"camera '{pair.right.name}' is left of '{pair.left.name}' (T_x = {T[0]:.4f} > 0); "
-            "pass them the other way round and mirror the views (DESIGN.md: a config flag "
-            "swaps the cameras by mirroring)"
+            "keep the intensity camera as left and the event camera as right and mirror the "
+            "views: pass swap=True (on the command line `evstereo rectify --swap`)"
         )
+    if T[0] < 0 and swap:
+        raise CalibrationError(
+            f"swap was asked for, but camera '{pair.right.name}' is already right of "
+            f"'{pair.left.name}' (T_x = {T[0]:.4f} < 0); drop swap (--swap)"
+        )
+    if not swap:
+        return _rectify_horizontal(pair, H, W, alpha)
+    physical = _rectify_horizontal(_reversed(pair), H, W, alpha)
+    K = mirror_matrix(W) @ physical.K
+    P1 = np.hstack([K, np.zeros((3, 1))])
+    P2 = K @ np.hstack([np.eye(3), np.array([[physical.baseline], [0.0], [0.0]])])
+    f, cx, cy = physical.focal_px, K[0, 2], K[1, 2]
+    Q = np.array(
+        [[-1.0, 0, 0, cx], [0, 1.0, 0, -cy], [0, 0, 0, f], [0, 0, 1.0 / physical.baseline, 0]]
+    )
+    return StereoRectification(
+        pair.left, pair.right, H, W, K, physical.R2, physical.R1, P1, P2, Q,
+        physical.baseline, mirrored=True,
+    )  # fmt: skip
+
+
+def _rectify_horizontal(pair: StereoPair, H: int, W: int, alpha: float) -> StereoRectification:
+    """:func:`rectify_pair` of a pair whose right camera sits on the right (``T_x < 0``)."""
+    T = pair.T.reshape(3)
     R1, R2 = _rectifying_rotations(pair)
     in1, out1 = _rectified_rectangles(pair.left, R1)
     in2, out2 = _rectified_rectangles(pair.right, R2)
@@ -315,152 +391,19 @@ def rectify_image(
     )
 
 
-# --- events: forward maps --------------------------------------------------------------------
+_EVENT_NAMES = (
+    "ForwardMap",
+    "RectifiedEvents",
+    "event_forward_map",
+    "read_dsec_rectify_map",
+    "rectify_events",
+)
 
 
-@dataclass(frozen=True, eq=False)
-class ForwardMap:
-    """Forward map of an event sensor: for each *raw* pixel, its *rectified* position.
+def __getattr__(name: str) -> object:
+    # The event maps moved to evstereo.rig.event_maps, which imports this module.
+    if name in _EVENT_NAMES:
+        from evstereo.rig import event_maps
 
-    Attributes:
-        xy: ``(h, w, 2)`` float32 rectified ``(x, y)`` per raw pixel ``(row, column)``
-            (``h, w`` the raw sensor size), the layout of DSEC's ``rectify_map.h5``.
-        height, width: size of the rectified view the positions refer to.
-    """
-
-    xy: np.ndarray
-    height: int
-    width: int
-
-    def __post_init__(self) -> None:
-        xy = np.asarray(self.xy, dtype=np.float32)
-        if xy.ndim != 3 or xy.shape[2] != 2:
-            raise ShapeError(f"a forward map must have shape (h, w, 2), got {xy.shape}")
-        object.__setattr__(self, "xy", xy)
-
-    @property
-    def raw_size(self) -> tuple[int, int]:
-        """``(h, w)`` of the raw sensor."""
-        return self.xy.shape[0], self.xy.shape[1]
-
-
-def event_forward_map(rectification: StereoRectification, side: str = "right") -> ForwardMap:
-    """The :class:`ForwardMap` of one view: every raw pixel undistorted and rectified with
-    ``cv2.undistortPoints(..., R, P)``."""
-    camera, _, _ = rectification.view(side)
-    ys, xs = np.mgrid[0 : camera.height, 0 : camera.width]
-    raw = np.stack([xs.ravel(), ys.ravel()], 1).astype(np.float64)
-    rect = rectify_points(raw, rectification, side)
-    return ForwardMap(
-        rect.reshape(camera.height, camera.width, 2), rectification.height, rectification.width
-    )
-
-
-def read_dsec_rectify_map(
-    path: str | os.PathLike[str], height: int = 480, width: int = 640
-) -> ForwardMap:
-    """DSEC's ``rectify_map.h5`` (key ``rectify_map``, ``(480, 640, 2)``) as a :class:`ForwardMap`
-    onto a rectified view of ``height`` x ``width`` (DSEC: the same 480x640).
-
-    Raises:
-        FormatError: the file is missing or has no ``rectify_map`` dataset of shape (h, w, 2).
-    """
-    import h5py
-
-    try:
-        with h5py.File(path, "r") as handle:
-            if "rectify_map" not in handle:
-                raise FormatError(f"{path} has no 'rectify_map' dataset (it has {list(handle)})")
-            xy = handle["rectify_map"][()]
-    except OSError as exc:
-        if isinstance(exc, FormatError):
-            raise
-        raise FormatError(f"cannot read {path} as HDF5: {exc}") from exc
-    if xy.ndim != 3 or xy.shape[2] != 2:
-        raise FormatError(f"{path}: rectify_map must have shape (h, w, 2), got {xy.shape}")
-    return ForwardMap(xy, height, width)
-
-
-@dataclass(frozen=True, eq=False)
-class RectifiedEvents:
-    """Events moved to a rectified view, with their sub-pixel (or rounded) positions.
-
-    Attributes:
-        x, y: ``(E,)`` float32 rectified positions; whole numbers when not sub-pixel.
-        t: ``(E,)`` int64 microseconds; ``p``: ``(E,)`` int8 ±1.
-        height, width: the rectified view's size.
-        index: ``(E,)`` int64 index of each kept event in the input stream.
-    """
-
-    x: np.ndarray
-    y: np.ndarray
-    t: np.ndarray
-    p: np.ndarray
-    height: int
-    width: int
-    index: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.t)
-
-    def to_events(self) -> Events:
-        """An :class:`~evstereo.events.Events` on the rectified view, positions rounded."""
-        return Events(
-            x=np.rint(self.x).astype(np.uint16),
-            y=np.rint(self.y).astype(np.uint16),
-            t=self.t,
-            p=self.p,
-            height=self.height,
-            width=self.width,
-        )
-
-
-def rectify_events(
-    events: Events,
-    rectification: StereoRectification | ForwardMap,
-    *,
-    subpixel: bool = False,
-    side: str = "right",
-) -> RectifiedEvents:
-    """Undistort and rectify every event's position through a per-pixel forward map.
-
-    Args:
-        events: raw events of the ``side`` camera (sensor size = the camera's).
-        rectification: a :class:`StereoRectification` (its :func:`event_forward_map` of
-            ``side`` is computed) or a :class:`ForwardMap` (e.g. DSEC's rectify_map.h5).
-        subpixel: keep float positions; otherwise positions are rounded to whole pixels.
-
-    Returns:
-        :class:`RectifiedEvents` without the events whose rounded position leaves the
-        rectified frame; order and times unchanged.
-
-    Raises:
-        ShapeError: the events' sensor size is not the map's raw size.
-    """
-    mapping = (
-        rectification
-        if isinstance(rectification, ForwardMap)
-        else event_forward_map(rectification, side)
-    )
-    if events.sensor_size != mapping.raw_size:
-        raise ShapeError(
-            f"events come from a {events.height}x{events.width} sensor but the forward map is "
-            f"for {mapping.raw_size[0]}x{mapping.raw_size[1]}"
-        )
-    xy = mapping.xy[events.y, events.x]  # (E, 2)
-    x, y = xy[:, 0], xy[:, 1]
-    xr, yr = np.rint(x), np.rint(y)
-    keep = np.isfinite(x) & np.isfinite(y)
-    keep &= (xr >= 0) & (xr < mapping.width) & (yr >= 0) & (yr < mapping.height)
-    index = np.flatnonzero(keep)
-    if not subpixel:
-        x, y = xr, yr
-    return RectifiedEvents(
-        x=x[index].astype(np.float32),
-        y=y[index].astype(np.float32),
-        t=events.t[index],
-        p=events.p[index],
-        height=mapping.height,
-        width=mapping.width,
-        index=index.astype(np.int64),
-    )
+        return getattr(event_maps, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
