@@ -28,6 +28,11 @@ class UnknownFormatError(FormatError):
     """A file whose format can be neither guessed from its content nor from its extension."""
 
 
+class OutputPathError(EvStereoError, OSError):
+    """An output path that cannot be written: a folder, a path under a regular file, a folder
+    without write permission."""
+
+
 class MissingDependencyError(EvStereoError, ImportError):
     """An optional dependency that a feature needs is not installed."""
 
@@ -44,6 +49,11 @@ class ConfigError(EvStereoError, ValueError):
     """A configuration file or override with unknown keys, wrong types or bad values."""
 
 
+class DeviceError(ConfigError):
+    """A compute device that is not there (``cuda`` without a GPU, ``cuda:3`` on one GPU) or
+    whose name torch does not know."""
+
+
 class CalibrationError(EvStereoError, ValueError):
     """A calibration file with missing or inconsistent fields."""
 
@@ -58,3 +68,21 @@ class TrainingError(EvStereoError, RuntimeError):
 
 class WeightsError(EvStereoError, OSError):
     """Trained weights that are missing, unreadable, or do not match their model card."""
+
+
+class EvStereoWarning(UserWarning):
+    """Base class of the warnings evstereo gives: the input was read, but not all of it."""
+
+
+class TruncatedFileWarning(EvStereoWarning):
+    """A file that ends inside a record: what is whole was read, the rest left undecoded.
+
+    Attributes:
+        path: the file.
+        undecoded_bytes: how many bytes at its end were not decoded.
+    """
+
+    def __init__(self, message: str, *, path: str = "", undecoded_bytes: int = 0) -> None:
+        super().__init__(message)
+        self.path = path
+        self.undecoded_bytes = undecoded_bytes

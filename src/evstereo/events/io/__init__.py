@@ -18,16 +18,19 @@ Examples:
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from evstereo.errors import UnknownFormatError
+from evstereo.errors import ConfigError, UnknownFormatError
+from evstereo.fileio import check_output_path
 
 from ..container import Events
 from . import aedat4, dsec, event_utils, mvsec, numpy_arrays, prophesee, text
 from ._common import PathLike, Probe
+from ._guards import damage_as_format_error
 from .dsec import DsecEventsFile, read_dsec, write_dsec, write_dsec_events
 from .event_utils import read_event_utils, write_event_utils, write_event_utils_events
 from .mvsec import read_mvsec
@@ -147,14 +150,15 @@ def detect_format(path: PathLike) -> str:
         UnknownFormatError: neither content nor extension tells (the message lists the known
             formats), or the extension is shared by several formats.
     """
-    probe = Probe(path)
-    try:
-        for fmt in FORMATS.values():
-            if fmt.sniff(probe):
-                return fmt.name
-        is_hdf5 = probe.is_hdf5
-    finally:
-        probe.close()
+    with damage_as_format_error(path, "cannot read it to tell its format"):
+        probe = Probe(path)
+        try:
+            for fmt in FORMATS.values():
+                if fmt.sniff(probe):
+                    return fmt.name
+            is_hdf5 = probe.is_hdf5
+        finally:
+            probe.close()
     candidates = _by_extension(probe.path, writable=False)
     if is_hdf5 and candidates and candidates[0].name == "dsec":
         return "dsec"  # a .h5 in none of the known layouts: the DSEC reader names what is missing
@@ -200,9 +204,56 @@ def read(
         UnknownFormatError, FormatError, EventsError, MissingDependencyError.
     """
     fmt = get_format(format) if format is not None else get_format(detect_format(path))
-    return fmt.reader(
-        path, t_start_us=t_start_us, t_end_us=t_end_us, height=height, width=width, **format_options
-    )
+    options = reader_options(fmt, format_options)
+    with damage_as_format_error(path, f"cannot read it as {fmt.name}"):
+        return fmt.reader(
+            path, t_start_us=t_start_us, t_end_us=t_end_us, height=height, width=width, **options
+        )
+
+
+_COMMON_PARAMETERS = ("path", "t_start_us", "t_end_us", "height", "width")
+
+
+def reader_options(fmt: EventFormat, options: dict[str, Any]) -> dict[str, Any]:
+    """``options`` checked against the keyword options of ``fmt``'s reader; text values (from
+    the command line) are converted to the type of the option's default.
+
+    Raises:
+        ConfigError: an option the reader does not take, or a value of the wrong type.
+    """
+    parameters = {
+        name: p
+        for name, p in inspect.signature(fmt.reader).parameters.items()
+        if name not in _COMMON_PARAMETERS and p.kind is inspect.Parameter.KEYWORD_ONLY
+    }
+    checked: dict[str, Any] = {}
+    for key, value in options.items():
+        if key not in parameters:
+            known = ", ".join(parameters) or "none"
+            raise ConfigError(f"the {fmt.name} reader has no option {key!r}; its options: {known}")
+        default = parameters[key].default
+        checked[key] = _converted(value, default, key) if isinstance(value, str) else value
+    return checked
+
+
+def _converted(text: str, default: Any, key: str) -> Any:
+    if isinstance(default, bool):
+        if text.lower() in ("1", "true", "yes", "on"):
+            return True
+        if text.lower() in ("0", "false", "no", "off"):
+            return False
+        raise ConfigError(f"option {key} takes true or false, got {text!r}")
+    if isinstance(default, int):
+        try:
+            return int(text)
+        except ValueError:
+            raise ConfigError(f"option {key} takes a whole number, got {text!r}") from None
+    if isinstance(default, float):
+        try:
+            return float(text)
+        except ValueError:
+            raise ConfigError(f"option {key} takes a number, got {text!r}") from None
+    return text
 
 
 def output_format(path: PathLike, format: str | None = None, default: str | None = None) -> str:
@@ -265,6 +316,7 @@ def convert(
     format's name and the events written. The output format is ``format``, else the one
     ``target``'s extension names, else ``dsec``."""
     name = output_format(target, format, default="dsec")
+    check_output_path(target)
     events = read(
         source,
         format=in_format,

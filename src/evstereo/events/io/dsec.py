@@ -20,6 +20,13 @@ from evstereo.fileio import atomic_path
 
 from ..container import Events
 from ._common import PathLike, Probe, check_window, import_h5py, open_hdf5, require_keys
+from ._guards import (
+    INT64_MAX,
+    INT64_MIN,
+    MAX_ABS_TIME_US,
+    damage_as_format_error,
+    times_us,
+)
 
 DSEC_KEYS = ("events/x", "events/y", "events/t", "events/p", "t_offset", "ms_to_idx")
 DSEC_HEIGHT, DSEC_WIDTH = 480, 640
@@ -68,15 +75,16 @@ class DsecEventsFile:
             lengths = {len(d) for d in (self._x, self._y, self._t, self._p)}
             if len(lengths) != 1:
                 raise FormatError(f"{where}: events/x, y, t, p have different lengths {lengths}")
-            self.t_offset = int(np.asarray(self._file["t_offset"][()]).reshape(-1)[0])
-            self._ms_to_idx = np.asarray(self._file["ms_to_idx"][()], dtype=np.int64)
-            stored_h = group.attrs.get("height", self._file.attrs.get("height"))
-            stored_w = group.attrs.get("width", self._file.attrs.get("width"))
+            with damage_as_format_error(where, "cannot read the DSEC layout"):
+                self.t_offset = _t_offset(self._file["t_offset"], where)
+                self._ms_to_idx = _ms_to_idx_table(self._file["ms_to_idx"], where)
+                stored_h = group.attrs.get("height", self._file.attrs.get("height"))
+                stored_w = group.attrs.get("width", self._file.attrs.get("width"))
+            self.height = _size(height, stored_h, DSEC_HEIGHT, "height", where)
+            self.width = _size(width, stored_w, DSEC_WIDTH, "width", where)
         except BaseException:
             self.close()
             raise
-        self.height = int(height if height is not None else (stored_h or DSEC_HEIGHT))
-        self.width = int(width if width is not None else (stored_w or DSEC_WIDTH))
         self._where = where
 
     # --- context manager -------------------------------------------------------------
@@ -119,7 +127,7 @@ class DsecEventsFile:
         lo, hi = 0, n
         if len(table):
             ms0 = min(max(rel_start // 1000, 0), len(table) - 1)
-            lo = int(table[ms0])
+            lo = max(int(table[ms0]), 0)
             # ms_to_idx promises t[lo] >= 1000*ms0 and, being the first such index,
             # t[lo - 1] < 1000*ms0 <= rel_start; check the one value, fall back if broken.
             if lo > n or (lo > 0 and int(self._t[lo - 1]) >= rel_start):
@@ -127,7 +135,7 @@ class DsecEventsFile:
             ms1 = -(-rel_end // 1000)
             if ms1 < len(table):
                 hi = min(int(table[ms1]), n)
-                if hi < n and int(self._t[hi]) < rel_end:
+                if hi < lo or (hi < n and int(self._t[hi]) < rel_end):
                     hi = n
         hi = max(hi, lo)
         chunk = np.asarray(self._t[lo:hi], dtype=np.int64)
@@ -147,19 +155,63 @@ class DsecEventsFile:
         else:
             lo = self.t_offset if t_start_us is None else int(t_start_us)
             hi = self.t_end_us + 1 if t_end_us is None else int(t_end_us)
-            i, j = self.index_range(lo, hi)
-        t = self._t[i:j].astype(np.int64) + self.t_offset
+            with damage_as_format_error(self._where, "cannot read the DSEC events"):
+                i, j = self.index_range(lo, hi)
+        with damage_as_format_error(self._where, "cannot read the DSEC events"):
+            t = times_us(self._t[i:j], self._where, name="events/t")
+            x, y, p = self._x[i:j], self._y[i:j], self._p[i:j]
+        if (
+            t.size
+            and not INT64_MIN
+            <= int(t.min()) + self.t_offset
+            <= int(t.max()) + self.t_offset
+            <= INT64_MAX
+        ):
+            raise FormatError(f"{self._where}: events/t + t_offset overflows int64 microseconds")
         try:
-            return Events(
-                x=self._x[i:j],
-                y=self._y[i:j],
-                t=t,
-                p=self._p[i:j],
-                height=self.height,
-                width=self.width,
-            )
+            return Events(x=x, y=y, t=t + self.t_offset, p=p, height=self.height, width=self.width)
         except EventsError as exc:
             raise FormatError(f"{self._where} holds invalid events: {exc}") from exc
+
+
+def _t_offset(dataset: Any, where: str) -> int:
+    """The scalar ``t_offset`` (integer microseconds)."""
+    value = np.asarray(dataset[()])
+    if value.size != 1 or value.dtype.kind not in "iuf":
+        shown = f"{value.size} values" if value.size != 1 else f"dtype {value.dtype}"
+        raise FormatError(f"{where}: t_offset must be one integer (microseconds), got {shown}")
+    number = value.reshape(-1)[0]
+    if not np.isfinite(number) or number != np.round(number) or abs(number) > MAX_ABS_TIME_US:
+        raise FormatError(
+            f"{where}: t_offset must be a whole number of microseconds within "
+            f"+-{MAX_ABS_TIME_US:.3g}, got {number!r}"
+        )
+    return int(number)
+
+
+def _ms_to_idx_table(dataset: Any, where: str) -> np.ndarray:
+    """The ``ms_to_idx`` table as int64 ``(M,)``."""
+    table = np.asarray(dataset[()])
+    if table.ndim != 1 or (table.size and table.dtype.kind not in "iu"):
+        raise FormatError(
+            f"{where}: ms_to_idx must be a 1-D integer table, got shape {table.shape} of "
+            f"dtype {table.dtype}"
+        )
+    return table.astype(np.int64)
+
+
+def _size(given: int | None, stored: Any, default: int, name: str, where: str) -> int:
+    """The caller's size, else the stored attribute (one whole number), else the default."""
+    if given is not None:
+        return int(given)
+    if stored is None:
+        return default
+    value = np.asarray(stored)
+    if value.size != 1 or value.dtype.kind not in "iu" or not 0 < int(value.reshape(-1)[0]):
+        raise FormatError(
+            f"{where}: its {name} attribute must be one positive integer, got {stored!r}"
+        )
+    return int(value.reshape(-1)[0])
 
 
 def read_dsec(

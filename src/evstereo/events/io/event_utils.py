@@ -28,6 +28,7 @@ from ._common import (
     sensor_size,
     window,
 )
+from ._guards import damage_as_format_error, times_us
 
 KEYS = ("events/xs", "events/ys", "events/ts", "events/ps")
 UNIT_ATTRS = ("time_unit", "t_unit", "unit")
@@ -50,12 +51,21 @@ def _attr(objects: tuple[Any, ...], names: tuple[str, ...]) -> Any:
 def _to_us(ts: np.ndarray, unit: str, where: str) -> np.ndarray:
     if unit not in US_PER_UNIT:
         raise FormatError(f"{where}: time unit must be one of {list(US_PER_UNIT)}, got {unit!r}")
-    if unit == "us" and ts.dtype.kind in "iu":
-        return ts.astype(np.int64)
-    scaled = ts.astype(np.float64) * US_PER_UNIT[unit]
-    if scaled.size and not np.all(np.isfinite(scaled)):
-        raise FormatError(f"{where}: events/ts holds NaN or infinite values")
-    return np.rint(scaled).astype(np.int64)
+    if ts.ndim != 1:
+        raise FormatError(f"{where}: events/ts must be 1-D, got shape {ts.shape}")
+    return times_us(ts, where, unit_us=US_PER_UNIT[unit], name="events/ts")
+
+
+def _stored_size(stored: Any, where: str) -> tuple[int, int] | None:
+    if stored is None:
+        return None
+    values = np.asarray(stored).reshape(-1)
+    if values.size < 2 or values.dtype.kind not in "iuf" or not np.all(np.isfinite(values[:2])):
+        raise FormatError(
+            f"{where}: sensor_resolution (or height/width) must be two whole numbers "
+            f"(height, width), got {stored!r}"
+        )
+    return int(values[0]), int(values[1])
 
 
 def read_event_utils(
@@ -68,7 +78,7 @@ def read_event_utils(
 ) -> Events:
     """Read an event_utils / E2VID HDF5 file; times become int64 microseconds."""
     check_window(t_start_us, t_end_us)
-    with open_hdf5(path) as f:
+    with open_hdf5(path) as f, damage_as_format_error(path, "cannot read the event_utils layout"):
         require_keys(f, KEYS, "event_utils (E2VID) events", str(path))
         group = f["events"]
         ts_set = group["ts"]
@@ -83,12 +93,8 @@ def read_event_utils(
         stored = _attr((group, f), ("sensor_resolution",))
         if stored is None and "height" in f.attrs and "width" in f.attrs:
             stored = (f.attrs["height"], f.attrs["width"])
-        size = (
-            tuple(int(v) for v in np.asarray(stored).reshape(-1)[:2])
-            if stored is not None
-            else None
-        )
-    h, w = sensor_size(height, width, size, x, y)  # type: ignore[arg-type]
+        size = _stored_size(stored, str(path))
+    h, w = sensor_size(height, width, size, x, y)
     try:
         events = Events(x=x, y=y, t=t[i:j], p=p, height=h, width=w)
     except EventsError as exc:

@@ -12,6 +12,7 @@ from evstereo.errors import EventsError, FormatError
 
 from ..container import Events
 from ._common import PathLike, Probe, check_window, open_hdf5, require_keys, sensor_size, window
+from ._guards import damage_as_format_error, times_us
 
 MVSEC_HEIGHT, MVSEC_WIDTH = 260, 346
 CAMERAS = ("left", "right")
@@ -41,12 +42,12 @@ def read_mvsec(
         raise FormatError(f"camera must be one of {list(CAMERAS)}, got {camera!r}")
     check_window(t_start_us, t_end_us)
     key = f"davis/{camera}/events"
-    with open_hdf5(path) as f:
+    with open_hdf5(path) as f, damage_as_format_error(path, f"cannot read the MVSEC {key}"):
         require_keys(f, (key,), f"MVSEC ({camera} camera)", str(path))
         data = f[key]
         if data.ndim != 2 or data.shape[1] != 4:
             raise FormatError(f"{path}: {key} must have shape (E, 4), got {data.shape}")
-        t = np.rint(data[:, 2].astype(np.float64) * 1e6).astype(np.int64)
+        t = times_us(data[:, 2], path, unit_us=1e6, name=f"{key}[:, 2]")
         i, j = 0, len(t)
         if t_start_us is not None:
             i = int(np.searchsorted(t, t_start_us, side="left"))

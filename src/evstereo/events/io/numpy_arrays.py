@@ -13,11 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from evstereo.errors import EventsError, FormatError
+from evstereo.errors import EventsError, EvStereoError, FormatError
 from evstereo.fileio import atomic_path
 
 from ..container import Events
 from ._common import NPY_MAGIC, ZIP_MAGIC, PathLike, Probe, check_window, sensor_size, window
+from ._guards import DAMAGE_ERRORS, times_us
 
 FIELDS = ("x", "y", "t", "p")
 
@@ -44,9 +45,10 @@ def _events(
     width: int | None,
     path: PathLike,
 ) -> Events:
-    h, w = sensor_size(height, width, stored, fields["x"], fields["y"])
     try:
-        return Events(x=fields["x"], y=fields["y"], t=fields["t"], p=fields["p"], height=h, width=w)
+        t = times_us(fields["t"], path)
+        h, w = sensor_size(height, width, stored, fields["x"], fields["y"])
+        return Events(x=fields["x"], y=fields["y"], t=t, p=fields["p"], height=h, width=w)
     except EventsError as exc:
         raise EventsError(f"{path}: {exc}") from exc
 
@@ -62,6 +64,21 @@ def _structured_fields(array: np.ndarray, path: PathLike) -> dict[str, np.ndarra
     return {f: array[f] for f in FIELDS}
 
 
+def _scalar_size(archive: np.lib.npyio.NpzFile, name: str, path: PathLike) -> int:
+    value = archive[name]
+    if value.size != 1 or value.dtype.kind not in "iu":
+        raise FormatError(
+            f"{path}: '{name}' must be one integer, got shape {value.shape} of dtype {value.dtype}"
+        )
+    return int(value.reshape(-1)[0])
+
+
+def _search(t: np.ndarray, bound: int, path: PathLike) -> int:
+    if t.dtype.kind not in "iuf":
+        raise FormatError(f"{path}: the times (t) must be numbers, got dtype {t.dtype}")
+    return int(np.searchsorted(t, bound, side="left"))
+
+
 def read_npy(
     path: PathLike,
     *,
@@ -72,17 +89,25 @@ def read_npy(
 ) -> Events:
     """Read a structured ``.npy`` array of events (memory-mapped, so a window reads little)."""
     check_window(t_start_us, t_end_us)
+    if Path(path).is_file() and Path(path).stat().st_size == 0:
+        raise FormatError(f"{path} is empty: a .npy file holds at least its header")
     try:
         array = np.load(path, mmap_mode="r", allow_pickle=False)
-    except ValueError as exc:
-        raise FormatError(f"{path} is not a readable .npy file: {exc}") from exc
-    fields = _structured_fields(array, path)
-    if t_start_us is not None or t_end_us is not None:
-        t = np.asarray(fields["t"])
-        i = 0 if t_start_us is None else int(np.searchsorted(t, t_start_us, side="left"))
-        j = len(t) if t_end_us is None else int(np.searchsorted(t, t_end_us, side="left"))
-        fields = {f: v[i : max(i, j)] for f, v in fields.items()}
-    fields = {f: np.array(v) for f, v in fields.items()}
+        fields = _structured_fields(array, path)
+        if t_start_us is not None or t_end_us is not None:
+            t = np.asarray(fields["t"])
+            i = 0 if t_start_us is None else _search(t, t_start_us, path)
+            j = len(t) if t_end_us is None else _search(t, t_end_us, path)
+            fields = {f: v[i : max(i, j)] for f, v in fields.items()}
+        fields = {f: np.array(v) for f, v in fields.items()}
+    except EvStereoError:
+        raise
+    except FileNotFoundError as exc:
+        raise FormatError(f"no such file: {path}") from exc
+    except DAMAGE_ERRORS as exc:
+        raise FormatError(
+            f"{path} is not a readable .npy file (truncated or damaged?): {exc}"
+        ) from exc
     return window(_events(fields, None, height, width, path), t_start_us, t_end_us)
 
 
@@ -107,11 +132,21 @@ def read_npz(
                     f"{path}: expected an array 'events' or arrays {list(FIELDS)}, found "
                     f"{sorted(archive.files)}"
                 )
+            fields = {f: np.asarray(v) for f, v in fields.items()}
             stored = None
             if "height" in archive and "width" in archive:
-                stored = (int(archive["height"]), int(archive["width"]))
-    except (ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise FormatError(f"{path} is not a readable .npz archive: {exc}") from exc
+                stored = (
+                    _scalar_size(archive, "height", path),
+                    _scalar_size(archive, "width", path),
+                )
+    except EvStereoError:
+        raise
+    except FileNotFoundError as exc:
+        raise FormatError(f"no such file: {path}") from exc
+    except DAMAGE_ERRORS as exc:
+        raise FormatError(
+            f"{path} is not a readable .npz archive (truncated or damaged?): {exc}"
+        ) from exc
     return window(_events(fields, stored, height, width, path), t_start_us, t_end_us)
 
 

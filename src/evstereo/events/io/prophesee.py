@@ -11,6 +11,12 @@ Decoders (``decoder=`` option), tried in this order by ``"auto"``: ``faery`` (LG
 read a TIME_LOW word smaller than the one before it without a TIME_HIGH between (see
 docs/formats.md): evlib follows the encoding's definition (the low 12 bits are replaced),
 expelliarmus counts a wrap of the 12-bit counter, faery keeps the larger value.
+
+After the header the data are words of 4 bytes (EVT2) or 2 bytes (EVT3). A file whose data end
+inside a word (a recording cut short) is read up to its last whole word, with one
+:class:`~evstereo.errors.TruncatedFileWarning` giving the bytes left undecoded; a file cut at a
+word boundary cannot be told from a whole one. Words a decoder refuses (damaged data, events
+outside the header's sensor size) raise :class:`~evstereo.errors.FormatError`.
 """
 
 from __future__ import annotations
@@ -25,26 +31,35 @@ from evstereo.errors import EventsError, FormatError, MissingDependencyError
 
 from ..container import Events
 from ._common import PathLike, Probe, check_window, import_optional, sensor_size, window
+from ._guards import damage_as_format_error, times_us, warn_truncated
 
 Arrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # t (us), x, y, p (0/1 or ±1)
 GENERATION_SIZES = {"3": (480, 640), "31": (480, 640), "4": (720, 1280), "41": (720, 1280)}
 SENSOR_SIZES = {"imx636": (720, 1280), "imx646": (720, 1280)}
+WORD_BYTES = {"evt2": 4, "evt3": 2}
 
 
-def read_header(path: PathLike) -> dict[str, str]:
-    """The ``% key value`` header lines of a ``.raw`` file (empty when it has none)."""
+def _header_lines(path: PathLike) -> tuple[dict[str, str], int]:
+    """``({key: value}, bytes of the header)`` of a ``.raw`` file."""
     header: dict[str, str] = {}
+    length = 0
     with open(path, "rb") as fh:
         while True:
             line = fh.readline(4096)
             if not line.startswith(b"%"):
                 break
+            length += len(line)
             text = line[1:].decode("latin-1").strip()
             if text == "end":
                 break
             key, _, value = text.partition(" ")
             header[key.lower()] = value.strip()
-    return header
+    return header, length
+
+
+def read_header(path: PathLike) -> dict[str, str]:
+    """The ``% key value`` header lines of a ``.raw`` file (empty when it has none)."""
+    return _header_lines(path)[0]
 
 
 def encoding(header: dict[str, str]) -> str | None:
@@ -60,13 +75,28 @@ def encoding(header: dict[str, str]) -> str | None:
     return None
 
 
-def header_sensor_size(header: dict[str, str]) -> tuple[int, int] | None:
-    """``(height, width)`` named by the header, or None."""
+def _whole_number(value: str, field: str, where: object) -> int:
+    if not value.strip().isdigit():
+        raise FormatError(
+            f"{where}: the header's {field}={value!r} is not a whole number: the header is damaged"
+        )
+    return int(value)
+
+
+def header_sensor_size(header: dict[str, str], where: object = "header") -> tuple[int, int] | None:
+    """``(height, width)`` named by the header, or None.
+
+    Raises:
+        FormatError: ``% format`` gives a height or width that is not a whole number.
+    """
     fields = dict(
         part.split("=", 1) for part in header.get("format", "").split(";")[1:] if "=" in part
     )
     if "height" in fields and "width" in fields:
-        return int(fields["height"]), int(fields["width"])
+        return (
+            _whole_number(fields["height"], "height", where),
+            _whole_number(fields["width"], "width", where),
+        )
     geometry = re.fullmatch(r"(\d+)x(\d+)", header.get("geometry", ""))
     if geometry:
         return int(geometry.group(2)), int(geometry.group(1))
@@ -130,12 +160,31 @@ DECODERS: dict[str, tuple[str, Callable[[Path, str], Arrays]]] = {
 """Decoder name -> (PyPI package, function (path, encoding) -> (t us, x, y, p)), ``auto`` order."""
 
 
+def _run(name: str, path: Path, enc: str) -> Arrays:
+    what = f"the {name} decoder cannot read it as {enc.upper()}"
+    try:
+        with damage_as_format_error(path, what):
+            return DECODERS[name][1](path, enc)
+    except FormatError as exc:
+        if "overflow" in str(exc):
+            raise FormatError(
+                f"{exc} (an event lies outside the sensor: the data are damaged or the "
+                "header's sensor size is wrong)"
+            ) from exc.__cause__
+        raise
+
+
 def decode(path: Path, enc: str, decoder: str) -> Arrays:
-    """Raw arrays from one decoder (or the first installed one for ``"auto"``)."""
+    """Raw arrays from one decoder (or the first installed one for ``"auto"``).
+
+    Raises:
+        FormatError: the decoder cannot read the file (its message follows the file's name).
+        MissingDependencyError: the decoder (for ``"auto"``: every decoder) is not installed.
+    """
     if decoder == "auto":
-        for _name, (_, fn) in DECODERS.items():
+        for name in DECODERS:
             try:
-                return fn(path, enc)
+                return _run(name, path, enc)
             except MissingDependencyError:
                 continue
         raise MissingDependencyError(
@@ -145,7 +194,7 @@ def decode(path: Path, enc: str, decoder: str) -> Arrays:
         raise FormatError(
             f"Prophesee decoder must be 'auto' or one of {list(DECODERS)}, got {decoder!r}"
         )
-    return DECODERS[decoder][1](path, enc)
+    return _run(decoder, path, enc)
 
 
 def _reader(enc: str) -> Callable[..., Events]:
@@ -160,19 +209,25 @@ def _reader(enc: str) -> Callable[..., Events]:
     ) -> Events:
         check_window(t_start_us, t_end_us)
         path = Path(path)
-        header = read_header(path)
+        if not path.is_file():
+            raise FormatError(f"no such file: {path}")
+        header, header_bytes = _header_lines(path)
         found = encoding(header)
         if found is not None and found != enc:
             raise FormatError(f"{path} is {found.upper()} by its header, not {enc.upper()}")
-        size = header_sensor_size(header)
+        size = header_sensor_size(header, path)
         if size is None and height is None:
             raise FormatError(
                 f"{path}: its header names no sensor size (no '% format', '% geometry' or "
                 "known sensor generation); pass height= and width="
             )
         t, x, y, p = decode(path, enc, decoder)
+        partial = (path.stat().st_size - header_bytes) % WORD_BYTES[enc]
+        if partial:
+            warn_truncated(path, partial, f"its data end inside a {WORD_BYTES[enc]}-byte word")
         h, w = sensor_size(height, width, size, x, y)
         try:
+            t = times_us(t, path)
             events = Events(
                 x=x, y=y, t=t, p=(np.asarray(p) > 0).astype(np.uint8), height=h, width=w
             )

@@ -11,11 +11,12 @@ from pathlib import Path
 
 import numpy as np
 
-from evstereo.errors import EventsError, FormatError
+from evstereo.errors import ConfigError, EventsError, FormatError
 from evstereo.fileio import atomic_path
 
 from ..container import Events
 from ._common import PathLike, Probe, check_window, sensor_size, window
+from ._guards import times_us
 
 CHUNK_BYTES = 1 << 22
 
@@ -80,6 +81,8 @@ def read_text(
         EventsError: times are not sorted, coordinates or polarities are invalid.
     """
     check_window(t_start_us, t_end_us)
+    if int(chunk_bytes) < 1:
+        raise ConfigError(f"chunk_bytes must be at least 1, got {chunk_bytes}")
     parts: list[np.ndarray] = []
     stored = None
     line_no = 1
@@ -109,14 +112,22 @@ def read_text(
                 if t_end_us is not None and rows.size and rows[-1, 0] * 1e6 >= t_end_us:
                     break
     rows = np.concatenate(parts) if parts else np.zeros((0, 4))
-    t = np.rint(rows[:, 0] * 1e6).astype(np.int64)
+    t = times_us(rows[:, 0], path, unit_us=1e6)
     p = rows[:, 3]
     if p.size and not np.all(np.isin(p, (0.0, 1.0, -1.0))):
         raise EventsError(f"{path}: polarity must be 0/1 (or -1/+1), got {np.unique(p)[:6]}")
-    h, w = sensor_size(height, width, stored, rows[:, 1], rows[:, 2])
-    events = Events(
-        x=rows[:, 1], y=rows[:, 2], t=t, p=np.where(p > 0, 1, -1).astype(np.int8), height=h, width=w
-    )
+    try:
+        h, w = sensor_size(height, width, stored, rows[:, 1], rows[:, 2])
+        events = Events(
+            x=rows[:, 1],
+            y=rows[:, 2],
+            t=t,
+            p=np.where(p > 0, 1, -1).astype(np.int8),
+            height=h,
+            width=w,
+        )
+    except EventsError as exc:
+        raise EventsError(f"{path}: {exc}") from exc
     return window(events, t_start_us, t_end_us)
 
 
