@@ -7,6 +7,7 @@ below. :func:`main` is callable from tests and returns the exit code.
 from __future__ import annotations
 
 import sys
+import warnings
 from collections.abc import Sequence
 
 import typer
@@ -27,24 +28,50 @@ from evstereo.cli import simulate_video as _simulate_video  # noqa: E402, F401
 from evstereo.cli import sync as _sync  # noqa: E402, F401
 from evstereo.cli import train as _train  # noqa: E402, F401
 from evstereo.cli.app import app, set_invocation
-from evstereo.errors import EvStereoError
+from evstereo.errors import EvStereoError, EvStereoWarning
 
 USER_ERROR_EXIT_CODE = 2
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
+    """evstereo's own warnings as one ``warning: ...`` line; others as Python shows them."""
+    if issubclass(category, EvStereoWarning):
+        typer.echo(f"warning: {_one_line(message)}", err=True)
+    else:
+        _default_show_warning(message, category, filename, lineno, file, line)
+
+
+_default_show_warning = warnings.showwarning
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI with ``argv`` (default ``sys.argv[1:]``) and return the exit code.
 
-    A user error (an :class:`~evstereo.errors.EvStereoError` or a usage mistake) prints one
-    line on stderr, without a traceback, and returns 2.
+    A user error (an :class:`~evstereo.errors.EvStereoError`, a usage mistake, a file that
+    cannot be read or written) prints one ``error: ...`` line on stderr, without a traceback,
+    and returns 2; evstereo's warnings (a truncated file) print one ``warning: ...`` line each.
     """
     args = list(sys.argv[1:] if argv is None else argv)
     set_invocation(args)
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", EvStereoWarning)
+        warnings.showwarning = _show_warning
+        return _run(args)
+
+
+def _run(args: list[str]) -> int:
     try:
         result = app(args=args, prog_name="evstereo", standalone_mode=False)
     except typer.Exit as exc:  # --help, --version and commands that stop early
         return int(exc.exit_code)
-    except typer.Abort:
+    except typer.Abort as exc:
+        if isinstance(exc.__context__, EOFError):  # click turns an EOFError into Abort
+            typer.echo(f"error: a file ended early: {_one_line(exc.__context__)}", err=True)
+            return USER_ERROR_EXIT_CODE
         typer.echo("aborted", err=True)
         return 1
     except typer.TyperException as exc:  # usage mistakes: unknown command, bad option, ...
@@ -56,7 +83,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             typer.echo(f"error: {exc.format_message()} (see '{where} --help')", err=True)
         return int(getattr(exc, "exit_code", USER_ERROR_EXIT_CODE))
     except EvStereoError as exc:
-        typer.echo(f"error: {exc}", err=True)
+        typer.echo(f"error: {_one_line(exc)}", err=True)
+        return USER_ERROR_EXIT_CODE
+    except OSError as exc:  # a file or folder that is missing, unreadable or unwritable
+        typer.echo(f"error: {_one_line(exc)}", err=True)
         return USER_ERROR_EXIT_CODE
     return int(result) if isinstance(result, int) and not isinstance(result, bool) else 0
 

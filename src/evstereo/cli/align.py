@@ -118,7 +118,7 @@ def align(
     from evstereo.apps.refine import refine_right_disparity
     from evstereo.events.io import read as read_events
     from evstereo.events.io import write as write_events
-    from evstereo.fileio import write_text_atomic
+    from evstereo.fileio import check_output_paths, write_text_atomic
     from evstereo.viz import render_events, save_png
 
     if disparity_view not in ("right", "left"):
@@ -132,6 +132,8 @@ def align(
             f"--lr-check needs --model (both views' disparities) and a value > 0, got "
             f"{lr_check} with {'--model' if model else '--disparity'}"
         )
+    before, after = out.parent / "aligned_before.png", out.parent / "aligned_after.png"
+    check_output_paths(out, before, after, out.with_suffix(".json"))
     image = load_frame(left)
     if t_end_us is None:
         raw = read_events(events)

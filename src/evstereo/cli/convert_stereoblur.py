@@ -41,7 +41,9 @@ def convert_stereoblur(
     import time
 
     from evstereo.data.stereoblur import convert_stereoblur as convert
+    from evstereo.fileio import check_output_folder
 
+    check_output_folder(out)
     start = time.perf_counter()
     index_path = convert(
         src,

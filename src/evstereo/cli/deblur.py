@@ -69,9 +69,11 @@ def deblur(
     """
     from evstereo.apps.edi import deblur as edi_deblur
     from evstereo.apps.edi import frame_times
+    from evstereo.fileio import check_output_folder
 
     if frames < 1:
         raise ConfigError(f"--frames must be >= 1, got {frames}")
+    check_output_folder(out)
     blurred = load_frame(image)
     window, span = read_events_covering(events, t_start_us, t_end_us)
     check_frame_size(blurred, window.sensor_size, f"the image {image}")
@@ -123,9 +125,11 @@ def interpolate(
     import numpy as np
 
     from evstereo.apps.interpolate import interpolate as ev_interpolate
+    from evstereo.fileio import check_output_folder
 
     if num < 1:
         raise ConfigError(f"--num must be >= 1, got {num}")
+    check_output_folder(out)
     f0, f1 = load_frame(frame0), load_frame(frame1)
     window, span = read_events_covering(events, t0_us, t1_us)
     check_frame_size(f0, window.sensor_size, f"frame0 {frame0}")

@@ -34,7 +34,9 @@ def demo(
 ) -> None:
     """Reconstruct, predict disparity, align the events, deblur, and write report.html."""
     from evstereo.demo import run_demo, user_inputs
+    from evstereo.fileio import check_output_folder
 
+    check_output_folder(out)
     if (left is None) != (events is None):
         raise ConfigError("give both --left and --events (your own pair), or neither")
     inputs = None

@@ -58,9 +58,12 @@ def eval_stereo(
     """Predict every frame of DATA and write EPE, bad-1/3/5 (valid ground truth only)."""
     import json
 
+    from evstereo.devices import resolve_device
     from evstereo.eval.stereo_eval import evaluate_stereo
-    from evstereo.fileio import write_text_atomic
+    from evstereo.fileio import check_output_path, write_text_atomic
 
+    check_output_path(json_out)
+    resolve_device(device)
     result = evaluate_stereo(
         model,
         data,

@@ -48,15 +48,18 @@ def predict(
     """Predict the left-view disparity; writes OUT and a colour preview <out>_color.png."""
     import numpy as np
 
+    from evstereo.devices import resolve_device
     from evstereo.errors import ConfigError, FormatError, ShapeError
     from evstereo.events import read
-    from evstereo.fileio import atomic_path
+    from evstereo.fileio import atomic_path, check_output_paths
     from evstereo.pipeline import StereoPipeline
     from evstereo.viz import colorize_disparity, read_png, save_png, write_disparity_png
 
     suffix = out.suffix.lower()
     if suffix not in (".npy", ".png"):
         raise ConfigError(f"--out must end in .npy or .png, got {out}")
+    check_output_paths(out, preview_path(out))
+    resolve_device(device)
     if not left.is_file():
         raise FormatError(f"no left image at {left}")
     if not events.is_file():

@@ -109,9 +109,10 @@ def eval_recon(
     """
     import json
 
-    from evstereo.fileio import write_text_atomic
+    from evstereo.fileio import check_output_paths, write_text_atomic
     from evstereo.recon.evaluate import evaluate
 
+    check_output_paths(json_out)
     summary = evaluate(
         model,
         [str(d) for d in data],
@@ -151,8 +152,10 @@ def reconstruct(
     precision: PrecisionOption = "float32",
 ) -> None:
     """Reconstruct intensity frames from events: frame_000000.png, ... and contact_sheet.png."""
+    from evstereo.fileio import check_output_folder
     from evstereo.recon.video import reconstruct_file
 
+    check_output_folder(out)
     result = reconstruct_file(
         events_path,
         out,

@@ -70,10 +70,16 @@ def rectify(
 
     from evstereo.events.io import read as read_events
     from evstereo.events.io import write as write_events
-    from evstereo.fileio import atomic_path, write_bytes_atomic, write_text_atomic
+    from evstereo.fileio import (
+        atomic_path,
+        check_output_folder,
+        write_bytes_atomic,
+        write_text_atomic,
+    )
     from evstereo.rig import load_image, read_rig, rectify_events, rectify_image, rectify_pair
     from evstereo.rig.overlay import encode_png, epipolar_check_image
 
+    check_output_folder(out)
     rig = read_rig(calib)
     rect = rectify_pair(rig, left_cam, right_cam, size=parse_size(size), alpha=alpha)
     image = load_image(left, gray=False)

@@ -37,8 +37,10 @@ def simulate(
     import time
 
     from evstereo.config import load_config
+    from evstereo.fileio import check_output_folder
     from evstereo.sim.dataset import SimConfig, generate_dataset
 
+    check_output_folder(out)
     cfg = load_config(SimConfig, config, overrides or ())
     start = time.perf_counter()
     index_path = generate_dataset(cfg, out, sequences=sequences, seed=seed, workers=workers)

@@ -42,9 +42,11 @@ def simulate_video(
     """Simulate an event camera watching the frames of SOURCE and write the events."""
     import time
 
-    from evstereo.events.io import write
+    from evstereo.events.io import output_format, write
+    from evstereo.fileio import check_output_path
     from evstereo.sim.video import events_from_video
 
+    output_format(check_output_path(out))
     start = time.perf_counter()
     events = events_from_video(
         source,

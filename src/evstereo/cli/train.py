@@ -44,9 +44,12 @@ def train(
     """
 
     from evstereo.errors import ConfigError
+    from evstereo.fileio import check_output_folder
     from evstereo.train import load_train_config
     from evstereo.train import train as run_training
 
+    if out is not None:
+        check_output_folder(out)
     if config is None and not resume:
         raise ConfigError("give --config (or --resume with --out to continue a run)")
     if config is None and overrides:
