@@ -33,10 +33,10 @@ def check_output_path(path: str | os.PathLike[str]) -> Path:
         >>> folder = pathlib.Path(tempfile.mkdtemp())
         >>> check_output_path(folder / "new" / "out.npy").name
         'out.npy'
-        >>> check_output_path(folder)
+        >>> check_output_path(folder)  # doctest: +ELLIPSIS
         Traceback (most recent call last):
         ...
-        evstereo.errors.OutputPathError: cannot write ... it is a folder; give a file name ...
+        evstereo.errors.OutputPathError: cannot write ...: it is a folder; give the path of a file...
     """
     target = Path(path)
     if target.is_dir():
@@ -46,7 +46,15 @@ def check_output_path(path: str | os.PathLike[str]) -> Path:
         )
     if target.name in ("", ".", ".."):
         raise OutputPathError(f"cannot write {target}: it names no file")
-    ancestor = target.parent
+    _check_ancestor(target.parent, target)
+    if target.exists() and not target.is_file():
+        raise OutputPathError(f"cannot write {target}: it exists and is not a regular file")
+    return target
+
+
+def _check_ancestor(folder: Path, target: Path) -> None:
+    """The nearest existing one of ``folder`` and its parents must be a writable folder."""
+    ancestor = folder
     while not ancestor.exists():
         if ancestor.is_symlink():  # a dangling link: mkdir would fail on it
             raise OutputPathError(f"cannot write {target}: {ancestor} is a broken link")
@@ -57,9 +65,6 @@ def check_output_path(path: str | os.PathLike[str]) -> Path:
         )
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise OutputPathError(f"cannot write {target}: no permission to write in {ancestor}")
-    if target.exists() and not target.is_file():
-        raise OutputPathError(f"cannot write {target}: it exists and is not a regular file")
-    return target
 
 
 def check_output_paths(*paths: str | os.PathLike[str] | None) -> list[Path]:
@@ -79,6 +84,20 @@ def check_output_paths(*paths: str | os.PathLike[str] | None) -> list[Path]:
             raise OutputPathError(f"the output {target} is named twice; give distinct paths")
         checked.append(target)
     return checked
+
+
+def check_output_folder(path: str | os.PathLike[str]) -> Path:
+    """Raise :class:`OutputPathError` unless ``path`` is a folder files can be written in, or
+    can be created as one (it is not a file, and no file lies on the way to it).
+
+    Returns:
+        ``path`` as a :class:`~pathlib.Path` (not created).
+    """
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise OutputPathError(f"cannot write into {folder}: it is a file, not a folder")
+    _check_ancestor(folder, folder)
+    return folder
 
 
 def _make_parents(target: Path) -> None:

@@ -301,7 +301,7 @@ def _run(cfg, run_dir: Path, state, command: str, stop_at_step, progress) -> Tra
     val_sequences = load_sequences(cfg.val_dir, limit=cfg.val_max_sequences) if cfg.val_dir else []
     run_dir.mkdir(parents=True, exist_ok=True)
     save_config(cfg, run_dir / "config.yaml")
-    logger = MetricsLogger(run_dir, tensorboard_dir=run_dir / "tb")
+    logger = MetricsLogger(run_dir, tensorboard_dir=run_dir / "tb", resume_step=resumed_from)
 
     def checkpoint(metrics: dict[str, Any]) -> None:
         save_checkpoint(

@@ -21,7 +21,8 @@ metrics            the last evaluation's figures (may be empty)
 =================  =============================================================================
 
 It is written through :func:`evstereo.fileio.atomic_path`, so a crash while saving leaves the
-previous checkpoint whole.
+previous checkpoint whole; the temporary ``.checkpoint.pt.*.part`` files that a killed run
+leaves behind are removed at the next save.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ import numpy as np
 import torch
 
 from evstereo.errors import TrainingError
-from evstereo.fileio import atomic_path
+from evstereo.fileio import atomic_path, remove_stale_parts
 
 CHECKPOINT_FORMAT = "evstereo-train-checkpoint"
 CHECKPOINT_VERSION = 1
@@ -108,7 +109,9 @@ def git_revision() -> str | None:
 
 
 def save_checkpoint(path: str | Path, state: dict[str, Any]) -> Path:
-    """Write ``state`` (with ``format`` and ``version`` added) atomically to ``path``."""
+    """Write ``state`` (with ``format`` and ``version`` added) atomically to ``path``; first
+    remove the temporaries of earlier saves that were killed (only rank 0 saves)."""
+    remove_stale_parts(path)
     payload = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION, **state}
     with atomic_path(path) as tmp:
         torch.save(payload, tmp)

@@ -4,7 +4,9 @@ progress bar with the loss and steps per second.
 Only rank 0 logs. ``metrics.jsonl`` holds one JSON object per line, ``{"step", "kind", ...}``
 with ``kind`` ``"train"`` or ``"val"``; it is appended and flushed line by line (a log, not a
 finished file), and rewritten atomically on resume without the lines after the checkpoint's
-step, so a resumed run's log reads as one run's.
+step, so a resumed run's log reads as one run's. For the same reason a resumed run's
+TensorBoard writer purges the events after the checkpoint's step (``purge_step``): the steps a
+killed run logged past its last checkpoint are not shown twice.
 """
 
 from __future__ import annotations
@@ -62,10 +64,17 @@ class MetricsLogger:
         run_dir: the run folder.
         tensorboard_dir: TensorBoard event folder, or ``None`` for none.
         enabled: false on ranks other than 0 (every call is then a no-op).
+        resume_step: the checkpoint's step when the run resumes (None for a fresh start):
+            TensorBoard drops what the folder holds for the steps after it.
     """
 
     def __init__(
-        self, run_dir: str | Path, *, tensorboard_dir: str | Path | None, enabled: bool = True
+        self,
+        run_dir: str | Path,
+        *,
+        tensorboard_dir: str | Path | None,
+        enabled: bool = True,
+        resume_step: int | None = None,
     ) -> None:
         self.enabled = enabled
         self.path = Path(run_dir) / METRICS_NAME
@@ -81,7 +90,8 @@ class MetricsLogger:
             except ImportError:  # tensorboard not installed: metrics.jsonl only
                 SummaryWriter = None  # noqa: N806
             if SummaryWriter is not None:
-                self._writer = SummaryWriter(log_dir=str(tensorboard_dir))
+                purge = None if resume_step is None else int(resume_step) + 1
+                self._writer = SummaryWriter(log_dir=str(tensorboard_dir), purge_step=purge)
 
     @property
     def tensorboard(self) -> bool:

@@ -270,7 +270,10 @@ def _run(
         if checkpoint is not None:
             truncate_metrics(run_dir / "metrics.jsonl", start)
     tb_dir = (config.log_dir or run_dir / "tensorboard") if config.tensorboard else None
-    logger = MetricsLogger(run_dir, tensorboard_dir=tb_dir, enabled=ctx.is_main)
+    resume_step = start if checkpoint is not None else None
+    logger = MetricsLogger(
+        run_dir, tensorboard_dir=tb_dir, enabled=ctx.is_main, resume_step=resume_step
+    )
 
     def write_checkpoint(step: int) -> None:
         if ctx.distributed:

@@ -8,6 +8,7 @@ file and what is wrong, never a decoder's own exception or a silently wrong time
 from __future__ import annotations
 
 import contextlib
+import tokenize
 import warnings
 import zipfile
 import zlib
@@ -35,6 +36,8 @@ DAMAGE_ERRORS: tuple[type[BaseException], ...] = (
     OverflowError,
     MemoryError,
     UnicodeDecodeError,
+    SyntaxError,  # numpy parses the .npy header dict with ast
+    tokenize.TokenError,
     zipfile.BadZipFile,
     zlib.error,
 )

@@ -31,9 +31,9 @@ def sniff_npz(probe: Probe) -> bool:
     if not probe.head.startswith(ZIP_MAGIC):
         return False
     try:
-        with zipfile.ZipFile(probe.path) as zf:
+        with open(probe.path, "rb") as fh, zipfile.ZipFile(fh) as zf:
             names = set(zf.namelist())
-    except zipfile.BadZipFile:
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError):
         return False
     return "events.npy" in names or all(f"{f}.npy" in names for f in FIELDS)
 
@@ -122,7 +122,7 @@ def read_npz(
     """Read events from an ``.npz`` archive (``events`` structured, or ``x, y, t, p``)."""
     check_window(t_start_us, t_end_us)
     try:
-        with np.load(path, allow_pickle=False) as archive:
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as archive:
             if "events" in archive:
                 fields = _structured_fields(archive["events"], path)
             elif all(f in archive for f in FIELDS):
