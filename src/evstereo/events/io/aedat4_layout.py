@@ -21,6 +21,7 @@ from ._common import AEDAT4_MAGIC, PathLike
 PREAMBLE = len(AEDAT4_MAGIC) + 2  # the magic and "\r\n"
 PACKET_HEADER = 8  # int32 stream id, int32 payload size
 TABLE_POSITION_FIELD = 1  # dataTablePosition is the IOHeader's second field
+INFO_NODE_FIELD = 2  # infoNode, the XML description, its third
 
 
 @dataclass(frozen=True)
@@ -30,53 +31,69 @@ class Aedat4Layout:
     Attributes:
         size: the file's length.
         packets_start: the first packet's header.
-        table_position: the data table's start, or -1 (none), or None (header unreadable).
+        table_position: the data table's start, or -1 (none).
         table_field: where the int64 ``dataTablePosition`` is stored, or None (not stored).
         whole_end: the end of the last whole packet before the table (or the file's end).
     """
 
     size: int
     packets_start: int
-    table_position: int | None
+    table_position: int
     table_field: int | None
     whole_end: int
 
     @property
     def truncated(self) -> bool:
         """The file ends inside a packet, or before the data table its header announces."""
-        if self.table_position is None:
-            return False
         if self.table_position >= 0:
             return self.table_position > self.size
         return self.whole_end < self.size
 
 
-def _table_position(header: bytes, header_start: int) -> tuple[int | None, int | None]:
-    """``(dataTablePosition, its byte offset in the file)`` from the FlatBuffers IOHeader;
-    ``(-1, None)`` when the field is left at its default, ``(None, None)`` when the table's
-    offsets point outside the header (damaged)."""
-    try:
-        (root,) = struct.unpack_from("<I", header, 0)
-        (to_vtable,) = struct.unpack_from("<i", header, root)
-        vtable = root - to_vtable
-        (vtable_size,) = struct.unpack_from("<H", header, vtable)
-        slot = 4 + 2 * TABLE_POSITION_FIELD
-        if slot + 2 > vtable_size:
-            return -1, None
-        (field,) = struct.unpack_from("<H", header, vtable + slot)
+class _IOHeader:
+    """The fields of the FlatBuffers IOHeader that the checks need, read with bounds checks."""
+
+    def __init__(self, header: bytes) -> None:
+        self.header = header
+        (self.root,) = struct.unpack_from("<I", header, 0)
+        (to_vtable,) = struct.unpack_from("<i", header, self.root)
+        self.vtable = self.root - to_vtable
+        (self.vtable_size,) = struct.unpack_from("<H", header, self.vtable)
+
+    def field_offset(self, index: int) -> int:
+        """Offset of field ``index`` from the table's start; 0 when it is not stored."""
+        slot = 4 + 2 * index
+        if slot + 2 > self.vtable_size:
+            return 0
+        return struct.unpack_from("<H", self.header, self.vtable + slot)[0]
+
+    def table_position(self) -> tuple[int, int | None]:
+        """``(dataTablePosition, where it is stored in the header or None)``."""
+        field = self.field_offset(TABLE_POSITION_FIELD)
         if field == 0:
             return -1, None
-        (position,) = struct.unpack_from("<q", header, root + field)
-    except struct.error:
-        return None, None
-    return position, header_start + root + field
+        return struct.unpack_from("<q", self.header, self.root + field)[0], self.root + field
+
+    def info_node(self) -> bytes:
+        """The XML description's bytes (empty when not stored)."""
+        field = self.field_offset(INFO_NODE_FIELD)
+        if field == 0:
+            return b""
+        at = self.root + field
+        start = at + struct.unpack_from("<I", self.header, at)[0]
+        (length,) = struct.unpack_from("<I", self.header, start)
+        text = self.header[start + 4 : start + 4 + length]
+        if len(text) != length:
+            raise struct.error("the string runs past the header")
+        return text
 
 
 def read_layout(path: PathLike) -> Aedat4Layout:
     """Walk the packet headers of the AEDAT4 file at ``path`` (reads 8 bytes a packet).
 
     Raises:
-        FormatError: the file does not start with the AEDAT4 magic, or ends inside its header.
+        FormatError: the file does not start with the AEDAT4 magic, ends inside its header, or
+            its IOHeader is damaged (offsets outside it, a description that is not UTF-8).
     """
     path = Path(path)
     size = path.stat().st_size
@@ -97,8 +114,16 @@ def read_layout(path: PathLike) -> Aedat4Layout:
                 f"{header_size} bytes, the file has {size - PREAMBLE - 4} after the preamble"
             )
         header = fh.read(header_size)
-        position, field = _table_position(header, PREAMBLE + 4)
-        end = position if position is not None and 0 <= position <= size else size
+        try:
+            io_header = _IOHeader(header)
+            position, field = io_header.table_position()
+            io_header.info_node().decode("utf-8")
+        except (struct.error, UnicodeDecodeError) as exc:
+            # decoders crash the interpreter on some of these (aedat aborts on bad UTF-8)
+            raise FormatError(f"{path}: its AEDAT4 IOHeader is damaged ({exc})") from None
+        if field is not None:
+            field += PREAMBLE + 4
+        end = position if 0 <= position <= size else size
         pos = packets_start
         while pos + PACKET_HEADER <= end:
             fh.seek(pos)
