@@ -253,3 +253,17 @@ def test_reader_option_of_the_wrong_type(tmp_path):
     assert len(read(tmp_path / "ev.txt", chunk_bytes="7")) == 1
     with pytest.raises(ConfigError, match="chunk_bytes must be at least 1"):
         read(tmp_path / "ev.txt", chunk_bytes=0)
+
+
+def test_aedat4_description_not_utf8_is_refused_before_the_decoder(tmp_path, shared_data):
+    """The aedat package aborts the interpreter (a Rust panic in a destructor) on such a
+    header, so the reader must refuse it itself."""
+    raw = bytearray(real(shared_data, "sample.aedat4"))
+    at = raw.index(b"<dv version") + 200
+    raw[at : at + 2] = b"\xec\x91"  # a UTF-8 lead byte without its continuation
+    path = tmp_path / "bad_utf8.aedat4"
+    path.write_bytes(bytes(raw))
+    with pytest.raises(FormatError, match=r"bad_utf8\.aedat4: its AEDAT4 IOHeader is damaged"):
+        read_layout(path)
+    with pytest.raises(FormatError, match="IOHeader is damaged"):
+        read(path)
