@@ -218,3 +218,24 @@ def test_an_unreadable_input_is_one_line(tmp_path, capsys):
     (tmp_path / "dir.txt").mkdir()
     assert main(["info", "--format", "text", str(tmp_path / "dir.txt")]) == 2
     one_error_line(capsys, "dir.txt")
+
+
+@pytest.mark.parametrize(
+    ("error", "needle"),
+    [
+        (EOFError("No data left in file"), "error: a file ended early: No data left in file"),
+        (PermissionError(13, "Permission denied", "ev.h5"), "Permission denied"),
+    ],
+)
+def test_an_eof_or_os_error_deep_inside_is_one_line_and_exit_2(
+    monkeypatch, events_file, capsys, error, needle
+):
+    """click turns an EOFError into 'aborted' (exit 1); an OSError would be a traceback."""
+    import evstereo.events.io as io
+
+    def failing(*args, **kwargs):
+        raise error
+
+    monkeypatch.setattr(io, "read", failing)
+    assert main(["info", str(events_file)]) == 2
+    one_error_line(capsys, needle)

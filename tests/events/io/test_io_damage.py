@@ -267,3 +267,17 @@ def test_aedat4_description_not_utf8_is_refused_before_the_decoder(tmp_path, sha
         read_layout(path)
     with pytest.raises(FormatError, match="IOHeader is damaged"):
         read(path)
+
+
+def test_dsec_file_with_nan_times_refuses_its_span(tmp_path):
+    from evstereo.events.io import DsecEventsFile
+
+    path = tmp_path / "ev.h5"
+    dsec_file(path, np.int64(0))
+    with h5py.File(path, "r+") as f:
+        del f["events/t"]
+        f["events/t"] = np.array([1.0, np.nan])
+    with DsecEventsFile(path) as events_file:
+        assert events_file.t_start_us == 1
+        with pytest.raises(FormatError, match=r"ev\.h5: time events/t\[0\] = nan is not finite"):
+            _ = events_file.t_end_us

@@ -108,12 +108,16 @@ class DsecEventsFile:
     @property
     def t_start_us(self) -> int:
         """Absolute time of the first event (``t_offset`` when the file holds none)."""
-        return self.t_offset + (int(self._t[0]) if len(self) else 0)
+        return self.t_offset + (self._time_at(0) if len(self) else 0)
 
     @property
     def t_end_us(self) -> int:
         """Absolute time of the last event (``t_offset`` when the file holds none)."""
-        return self.t_offset + (int(self._t[-1]) if len(self) else 0)
+        return self.t_offset + (self._time_at(len(self) - 1) if len(self) else 0)
+
+    def _time_at(self, index: int) -> int:
+        with damage_as_format_error(self._where, "cannot read events/t"):
+            return int(times_us(self._t[index : index + 1], self._where, name="events/t")[0])
 
     # --- reading -------------------------------------------------------------------
 
