@@ -61,6 +61,14 @@ def require_keys(group: Any, keys: tuple[str, ...], layout: str, where: str) -> 
             f"{where} is not in the {layout} layout: missing {missing} "
             f"(expected {list(keys)}; found top-level keys {found})"
         )
+    h5py = import_h5py()
+    for key in keys:
+        item = group.get(key, getclass=True)
+        if item is not h5py.Dataset:
+            raise FormatError(
+                f"{where}: {key} of the {layout} layout must be a dataset, got "
+                f"{getattr(item, '__name__', item)} (a damaged file?)"
+            )
 
 
 class Probe:

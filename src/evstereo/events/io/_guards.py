@@ -28,6 +28,7 @@ their int64 sums could overflow."""
 DAMAGE_ERRORS: tuple[type[BaseException], ...] = (
     OSError,
     RuntimeError,
+    AttributeError,  # h5py: a damaged object that is not the kind its name says
     ValueError,
     TypeError,
     KeyError,

@@ -219,7 +219,9 @@ def read_aedat4(
     if layout.truncated:
         with _whole_prefix(path, layout) as prefix:
             t, x, y, p = decode(prefix, decoder, shown=path)
-        warn_truncated(path, layout.size - layout.whole_end, "it ends inside a packet")
+        undecoded = layout.size - layout.whole_end
+        where = "inside a packet" if undecoded else "before the data table its header announces"
+        warn_truncated(path, undecoded, f"it ends {where}")
     else:
         t, x, y, p = decode(path, decoder)
     h, w = sensor_size(height, width, header_sensor_size(path), x, y)
