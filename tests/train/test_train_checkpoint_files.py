@@ -68,3 +68,39 @@ def test_without_the_resume_step_the_steps_would_be_doubled(tmp_path):
     _log(run, tb, range(6, 9))
     steps = _scalar_steps(tb)
     assert len(steps) == 13 and steps.count(6) == 2
+
+
+@pytest.mark.usefixtures("one_thread")
+def test_a_killed_and_resumed_training_run_logs_each_step_once(tiny_data, tmp_path, monkeypatch):
+    """Through the training loop: killed in step 4 (steps 1-3 logged, checkpoint at 2), then
+    resumed; TensorBoard shows steps 1-4 once each, and the kill's temporary is gone."""
+    pytest.importorskip("tensorboard")
+    from evstereo.train import stereo_steps, train
+    from tests.train.train_helpers import tiny_config
+
+    cfg = tiny_config(tiny_data, tmp_path / "run", tensorboard=True)
+    real_step, calls = stereo_steps.supervised_step, {"n": 0}
+
+    def dying(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 4:
+            raise KeyboardInterrupt  # stands for the process dying mid-run
+        return real_step(*args, **kwargs)
+
+    with monkeypatch.context() as m:
+        m.setattr(stereo_steps, "supervised_step", dying)
+        with pytest.raises(KeyboardInterrupt):
+            train(cfg)
+    run_dir = cfg.run_dir()
+    (run_dir / ".checkpoint.pt.killed.part").write_bytes(b"")  # as a kill during a save leaves
+    result = train(cfg)
+    assert result.resumed_from == 2
+    assert not (run_dir / ".checkpoint.pt.killed.part").exists()
+    accumulator = pytest.importorskip(
+        "tensorboard.backend.event_processing.event_accumulator"
+    ).EventAccumulator(str(run_dir / "tensorboard"))
+    accumulator.Reload()
+    tags = [tag for tag in accumulator.Tags()["scalars"] if tag.startswith("train/")]
+    assert tags
+    for tag in tags:
+        assert [event.step for event in accumulator.Scalars(tag)] == [1, 2, 3, 4], tag

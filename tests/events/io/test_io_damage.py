@@ -281,3 +281,22 @@ def test_dsec_file_with_nan_times_refuses_its_span(tmp_path):
         assert events_file.t_start_us == 1
         with pytest.raises(FormatError, match=r"ev\.h5: time events/t\[0\] = nan is not finite"):
             _ = events_file.t_end_us
+
+
+def test_event_utils_nan_time_is_refused(tmp_path):
+    path = tmp_path / "eu.h5"
+    with h5py.File(path, "w") as f:
+        f["events/xs"] = np.zeros(2, np.int16)
+        f["events/ys"] = np.zeros(2, np.int16)
+        f["events/ts"] = np.array([0.5, np.nan])
+        f["events/ps"] = np.ones(2, np.uint8)
+    with pytest.raises(FormatError, match=r"eu\.h5: time events/ts\[1\] = nan is not finite"):
+        read(path)
+
+
+def test_hdf5_key_that_is_a_group_not_a_dataset(tmp_path):
+    path = tmp_path / "mvsec_data.hdf5"
+    with h5py.File(path, "w") as f:
+        f.create_group("davis/left/events")
+    with pytest.raises(FormatError, match="davis/left/events of the MVSEC .* must be a dataset"):
+        read(path, format="mvsec")
