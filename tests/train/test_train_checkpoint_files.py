@@ -3,6 +3,8 @@ and a resumed run's TensorBoard log holds each step once."""
 
 from __future__ import annotations
 
+import time
+
 import pytest
 import torch
 
@@ -44,7 +46,14 @@ def _scalar_steps(folder) -> list[int]:
     return [event.step for event in accumulator.Scalars("train/loss")]
 
 
+def _next_second() -> None:
+    """TensorBoard reads event files in name order and the name starts with the second the
+    writer opened: a resumed run opens its file in a later second than the killed one."""
+    time.sleep(1.05 - time.time() % 1)
+
+
 def _log(run, tb, steps, resume_step=None) -> None:
+    _next_second()
     logger = MetricsLogger(run, tensorboard_dir=tb, resume_step=resume_step)
     assert logger.tensorboard
     for step in steps:
@@ -93,6 +102,7 @@ def test_a_killed_and_resumed_training_run_logs_each_step_once(tiny_data, tmp_pa
             train(cfg)
     run_dir = cfg.run_dir()
     (run_dir / ".checkpoint.pt.killed.part").write_bytes(b"")  # as a kill during a save leaves
+    _next_second()
     result = train(cfg)
     assert result.resumed_from == 2
     assert not (run_dir / ".checkpoint.pt.killed.part").exists()
