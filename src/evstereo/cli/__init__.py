@@ -19,6 +19,7 @@ from evstereo.cli import deblur as _deblur  # noqa: E402, F401
 from evstereo.cli import demo as _demo  # noqa: E402, F401
 from evstereo.cli import evaluate as _evaluate  # noqa: E402, F401
 from evstereo.cli import info as _info  # noqa: E402, F401
+from evstereo.cli import landscape as _landscape  # noqa: E402, F401
 from evstereo.cli import predict as _predict  # noqa: E402, F401
 from evstereo.cli import recon as _recon  # noqa: E402, F401
 from evstereo.cli import rectify as _rectify  # noqa: E402, F401

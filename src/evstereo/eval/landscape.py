@@ -29,27 +29,19 @@ Examples:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from evstereo.errors import ConfigError, ShapeError
+from evstereo.eval.landscape_costs import LOSSES, CostSettings, loss_values
 from evstereo.geometry import sample_at_offset
-from evstereo.losses import downsample_pair, gradient_magnitude, occlusion_mask, ssim
-
-LOSSES: tuple[str, ...] = ("l1", "l1_grad", "ssim", "ssim_grad", "ssim_grad_ms", "census", "zncc")
-"""Known losses: L1 of the images, L1 of their gradient magnitudes, SSIM of the images, SSIM of
-the gradient magnitudes at one scale (the paper's ``L_gd``) and at the recipe's scales, a census
-(Hamming) cost and a zero-mean normalised cross-correlation cost."""
+from evstereo.losses import occlusion_mask
 
 PAPER_LOSSES: tuple[str, ...] = ("l1", "l1_grad", "ssim", "ssim_grad")
 """The four losses of the paper's figure."""
-
-RECIPE_SCALES: tuple[int, ...] = (1, 2, 4)
-"""The ``L_gd`` scales of the training recipe (``loss.scales`` in ``configs/table1``)."""
 
 CLEAR_BASIN_MAX_OFFSET_PX = 0.5
 CLEAR_BASIN_MIN_DEPTH = 0.1
@@ -186,108 +178,6 @@ class LandscapeSummary:
         }
 
 
-# -- per-pixel errors ------------------------------------------------------------------------------
-def census_transform(image: torch.Tensor, window: int = 5) -> torch.Tensor:
-    """Census bits: for each of the ``K = window^2 - 1`` neighbours, 1 where it is darker than
-    the centre (replicate border).
-
-    Args:
-        image: ``(N, 1, H, W)``.
-
-    Returns:
-        ``(N, K, H, W)`` float 0/1.
-    """
-    r = window // 2
-    padded = F.pad(image, (r, r, r, r), mode="replicate")
-    H, W = image.shape[-2:]
-    bits = [
-        (padded[..., i : i + H, j : j + W] < image).to(image.dtype)
-        for i in range(window)
-        for j in range(window)
-        if (i, j) != (r, r)
-    ]
-    return torch.cat(bits, dim=1)
-
-
-def _box_mean(x: torch.Tensor, window: int) -> torch.Tensor:
-    r = window // 2
-    return F.avg_pool2d(F.pad(x, (r, r, r, r), mode="replicate"), window, stride=1)
-
-
-def zncc(x: torch.Tensor, y: torch.Tensor, window: int = 9, eps: float = 1e-6) -> torch.Tensor:
-    """Zero-mean normalised cross-correlation over ``window`` x ``window`` boxes, per pixel.
-
-    ``cov(x, y) / sqrt(var x var y + eps)`` of the local box statistics: the image-level
-    analogue of the nets' normalised (cosine) feature correlation.
-
-    Args:
-        x, y: ``(N, 1, H, W)``.
-
-    Returns:
-        ``(N, 1, H, W)`` in about ``[-1, 1]``.
-    """
-    mx, my = _box_mean(x, window), _box_mean(y, window)
-    var_x = (_box_mean(x * x, window) - mx * mx).clamp_min(0)
-    var_y = (_box_mean(y * y, window) - my * my).clamp_min(0)
-    cov = _box_mean(x * y, window) - mx * my
-    return cov / torch.sqrt(var_x * var_y + eps)
-
-
-def _masked_means(error: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """``(N, C, H, W)`` errors, ``(1, 1, H, W)`` bool mask -> ``(N,)`` means over mask and C."""
-    weight = mask.to(error.dtype)
-    return (error * weight).sum(dim=(1, 2, 3)) / (weight.sum() * error.shape[1]).clamp_min(1.0)
-
-
-def _warp(image: torch.Tensor, disparity: torch.Tensor) -> torch.Tensor:
-    return sample_at_offset(image, -disparity, padding_mode="border")[0]
-
-
-def _single_scale(
-    loss: str, left: torch.Tensor, right: torch.Tensor, disparity: torch.Tensor, settings: dict
-) -> torch.Tensor:
-    """Per-pixel error map ``(N, C, H, W)`` of ``loss`` for ``(N, 1, H, W)`` disparities."""
-    n = disparity.shape[0]
-    if loss in ("l1_grad", "ssim_grad"):
-        left, right = gradient_magnitude(left), gradient_magnitude(right)
-    if loss == "census":
-        left = census_transform(left, settings["census_window"])
-        right = census_transform(right, settings["census_window"])
-    warped = _warp(right.expand(n, -1, -1, -1), disparity)
-    left = left.expand(n, -1, -1, -1)
-    if loss in ("l1", "l1_grad", "census"):
-        return (left - warped).abs()
-    if loss in ("ssim", "ssim_grad"):
-        window, sigma = settings["ssim_window"], settings["ssim_sigma"]
-        return (1.0 - ssim(left, warped, window, sigma)) / 2.0
-    if loss == "zncc":
-        return (1.0 - zncc(left, warped, settings["zncc_window"])) / 2.0
-    raise ConfigError(f"unknown loss {loss!r}; known: {list(LOSSES)}")
-
-
-def _loss_values(
-    loss: str,
-    left: torch.Tensor,
-    right: torch.Tensor,
-    disparity: torch.Tensor,
-    mask: torch.Tensor,
-    settings: dict,
-) -> torch.Tensor:
-    """``(N,)`` masked mean errors of ``loss`` at ``(N, 1, H, W)`` disparities."""
-    if loss != "ssim_grad_ms":
-        return _masked_means(_single_scale(loss, left, right, disparity, settings), mask)
-    total = 0.0
-    scales = settings["scales"]
-    for s in scales:
-        left_s, d_s = downsample_pair(left, disparity, s)
-        right_s, _ = downsample_pair(right, None, s)
-        mask_s = downsample_pair(mask.to(left.dtype), None, s)[0] > 0.5  # majority, as L_gd
-        total = total + _masked_means(
-            _single_scale("ssim_grad", left_s, right_s, d_s, settings), mask_s
-        )
-    return total / len(scales)
-
-
 # -- landscapes ----------------------------------------------------------------------------------
 def _shift_rows(image: torch.Tensor, dy: float) -> torch.Tensor:
     """``out(x, y) = image(x, y + dy)`` (bilinear, border repeated)."""
@@ -341,12 +231,8 @@ def compute_landscapes(
     *,
     losses: Sequence[str] = LOSSES,
     grid: ShiftGrid | None = None,
-    scales: Sequence[int] = RECIPE_SCALES,
+    settings: CostSettings | None = None,
     threshold_px: float = 2.0,
-    ssim_window: int = 11,
-    ssim_sigma: float = 1.5,
-    census_window: int = 5,
-    zncc_window: int = 9,
     chunk: int = 16,
     progress=None,
 ) -> dict[str, Landscape]:
@@ -360,10 +246,9 @@ def compute_landscapes(
         disparity_right: ``(1, 1, H, W)`` reference ``D^r`` for the occlusion mask, or None.
         losses: names from :data:`LOSSES`.
         grid: the shifts (default :class:`ShiftGrid`).
-        scales: the scales of ``ssim_grad_ms``.
+        settings: windows and scales of the errors (default :class:`CostSettings`: the
+            recipe's scales ``(1, 2, 4)``, the losses' SSIM window).
         threshold_px: the left-right check's threshold.
-        ssim_window, ssim_sigma: the SSIM window (the losses' 11, 1.5).
-        census_window, zncc_window: window sizes of those costs, pixels.
         chunk: shifts evaluated in one batch.
         progress: called with no argument after each row ``dy`` (a progress bar's advance;
             :func:`rows_to_compute` rows in all).
@@ -400,13 +285,7 @@ def compute_landscapes(
 
     filled = fill_invalid_horizontal(disparity_left[0, 0].float().cpu().numpy())
     base = torch.from_numpy(filled)[None, None].to(left.device)
-    settings = {
-        "scales": tuple(scales),
-        "ssim_window": ssim_window,
-        "ssim_sigma": ssim_sigma,
-        "census_window": census_window,
-        "zncc_window": zncc_window,
-    }
+    settings = settings or CostSettings()
     # every shift to evaluate: the curve's row, then the heat map's other rows
     jobs = [(0.0, grid.x_px)] + [(float(dy), grid.heat_x_px) for dy in grid.y_px if dy != 0]
     results: dict[str, dict[float, np.ndarray]] = {loss: {} for loss in losses}
@@ -418,7 +297,7 @@ def compute_landscapes(
                 dx = torch.tensor(xs[start : start + chunk], dtype=left.dtype).view(-1, 1, 1, 1)
                 disparity = base + dx  # (n, 1, H, W)
                 for loss in losses:
-                    v = _loss_values(loss, left, shifted, disparity, mask, settings)
+                    v = loss_values(loss, left, shifted, disparity, mask, settings)
                     row[loss][start : start + len(dx)] = v.double().cpu().numpy()
             for loss in losses:
                 results[loss][dy] = row[loss]
@@ -500,3 +379,45 @@ def summarize(
         value_at_zero=at_zero,
         value_range=span,
     )
+
+
+def claim_verdict(summaries: Mapping[str, LandscapeSummary]) -> str:
+    """The paper's claim checked on one right input: "only SSIM on gradients has its minimum at
+    the true alignment with a clear basin" (:attr:`LandscapeSummary.clear_minimum_at_zero`).
+
+    Returns:
+        ``"agrees"`` (``ssim_grad`` clear, none of ``l1``, ``l1_grad``, ``ssim``),
+        ``"partly"`` (``ssim_grad`` clear, and some of the others too) or ``"disagrees"``
+        (``ssim_grad`` not clear).
+
+    Raises:
+        ConfigError: a loss of :data:`PAPER_LOSSES` is missing.
+    """
+    missing = [loss for loss in PAPER_LOSSES if loss not in summaries]
+    if missing:
+        raise ConfigError(f"the claim needs the losses {missing} too")
+    if not summaries["ssim_grad"].clear_minimum_at_zero:
+        return "disagrees"
+    others = [loss for loss in PAPER_LOSSES[:3] if summaries[loss].clear_minimum_at_zero]
+    return "partly" if others else "agrees"
+
+
+def study_record(landscapes: Mapping[str, Mapping[str, Landscape]]) -> dict[str, object]:
+    """The JSON-ready record of a study: right input -> its losses' summaries (with the curve
+    and the heat map) and its claim verdict (when the paper's losses are all there)."""
+    record: dict[str, object] = {}
+    for name, maps in landscapes.items():
+        summaries = {loss: summarize(land) for loss, land in maps.items()}
+        losses = {}
+        for loss, land in maps.items():
+            losses[loss] = {
+                **summaries[loss].to_dict(),
+                "pixels": land.pixels,
+                "curve": [round(float(v), 6) for v in land.curve],
+                "heat": [[round(float(v), 6) for v in row] for row in land.heat],
+            }
+        entry: dict[str, object] = {"losses": losses}
+        if all(loss in summaries for loss in PAPER_LOSSES):
+            entry["paper_claim"] = claim_verdict(summaries)
+        record[name] = entry
+    return record
