@@ -44,9 +44,10 @@ PAPER_LOSSES: tuple[str, ...] = ("l1", "l1_grad", "ssim", "ssim_grad")
 """The four losses of the paper's figure."""
 
 CLEAR_BASIN_MAX_OFFSET_PX = 0.5
-CLEAR_BASIN_MIN_DEPTH = 0.1
+CLEAR_BASIN_MIN_DEPTH = 0.05
 """A loss has its minimum at the alignment "with a clear basin" when its curve's minimum is
-within 0.5 px of shift 0 and its depth (:class:`LandscapeSummary`) is at least 0.1."""
+within 0.5 px of shift 0 and its depth (:class:`LandscapeSummary`) is at least 0.05: the
+alignment removes at least 5 % of the loss seen 2 px off."""
 
 
 @dataclass(frozen=True)
@@ -132,9 +133,11 @@ class LandscapeSummary:
     Attributes:
         argmin_x_px: the curve's minimum, refined by a parabola through it and its neighbours.
         argmin_xy_px: ``(dx, dy)`` of the heat map's minimum (no refinement).
-        depth: ``(min(V(-o), V(+o)) - V(0)) / (max V - min V)`` on the curve, ``o`` the depth
-            offset (2 px): 1 when both neighbours at ``o`` are the curve's maximum and ``V(0)``
-            its minimum, negative when a neighbour lies below ``V(0)``; 0 for a flat curve.
+        depth: ``(V_o - V(0)) / V_o`` with ``V_o = min(V(-o), V(+o))``, ``o`` the depth offset
+            (2 px): the share of the loss seen ``o`` px off that the alignment removes (every
+            loss here is >= 0); 1 when ``V(0) = 0``, near 0 for a curve that is flat against its
+            own level, negative when a neighbour at ``o`` lies below ``V(0)``; 0 when
+            ``V_o <= 0``.
         basin_width_px: ``b - a`` for the basin ``[a, b]`` around the curve's minimum ``s*``:
             walking outward from ``s*`` over the shifts ``s* + k * basin_step`` (1 px: the
             phase of ``s*``, so that the dips bilinear interpolation makes at fractional shifts
@@ -364,7 +367,7 @@ def summarize(
     span = float(curve.max() - curve.min())
     at_zero = _value_at(x, curve, 0.0)
     sides = min(_value_at(x, curve, -depth_offset_px), _value_at(x, curve, depth_offset_px))
-    depth = (sides - at_zero) / span if span > 0 else 0.0
+    depth = (sides - at_zero) / sides if sides > 0 else 0.0
     stride = max(1, round(basin_step_px / float(x[1] - x[0])))
     left_i, left_open = _crest(curve, i, -stride, tolerance * span)
     right_i, right_open = _crest(curve, i, +stride, tolerance * span)

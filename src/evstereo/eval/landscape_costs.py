@@ -49,7 +49,7 @@ def _box_mean(x: torch.Tensor, window: int) -> torch.Tensor:
     return F.avg_pool2d(F.pad(x, (r, r, r, r), mode="replicate"), window, stride=1)
 
 
-def zncc(x: torch.Tensor, y: torch.Tensor, window: int = 9, eps: float = 1e-6) -> torch.Tensor:
+def zncc(x: torch.Tensor, y: torch.Tensor, window: int = 9, eps: float = 1e-8) -> torch.Tensor:
     """Zero-mean normalised cross-correlation over ``window`` x ``window`` boxes, per pixel.
 
     ``cov(x, y) / sqrt(var x var y + eps)`` of the local box statistics: the image-level
