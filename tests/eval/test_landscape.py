@@ -80,7 +80,9 @@ def test_every_loss_is_clear_at_the_true_reference():
 def test_vertical_shift_is_found_by_the_heat_map():
     left = texture()
     grid = ShiftGrid(max_x_px=3.0, step_x_px=1.0, max_y_px=2.0, heat_step_x_px=1.0)
-    got = summaries(left, right_of(left, dy=1), reference=4.0, grid=grid, losses=("l1", "ssim_grad"))
+    got = summaries(
+        left, right_of(left, dy=1), reference=4.0, grid=grid, losses=("l1", "ssim_grad")
+    )
     for s in got.values():
         assert s.argmin_xy_px == (1.0, 1.0)
 
@@ -259,3 +261,56 @@ def test_census_and_zncc_known_values():
         CostSettings(census_window=4)
     with pytest.raises(ConfigError, match="unknown single-scale loss"):
         error_map("ssim_grad_ms", x, x, constant(0.0))
+
+
+# -- right inputs from events ----------------------------------------------------------------------
+def test_right_inputs_shapes_and_ranges(rng):
+    from evstereo.eval.landscape_inputs import count_image, event_windows, right_inputs
+    from evstereo.testing import random_events
+
+    events = random_events(rng, 3000, 20, 30, span_us=100_000)
+    windows, last, window_us = event_windows(events, t_end_us=100_000, window_ms=25, history=2)
+    assert windows.shape == (3, 5, 20, 30) and window_us == 25_000.0
+    assert last.t.min() >= 75_000 and last.t.max() < 100_000
+    got = right_inputs(windows, last, window_us=window_us, names=("filter", "voxel", "count"))
+    assert got["voxel"].shape == (1, 5, 20, 30)
+    assert torch.equal(got["voxel"][0], windows[-1])
+    for name in ("filter", "count"):
+        assert got[name].shape == (1, 1, 20, 30)
+        assert 0.0 <= got[name].min() and got[name].max() <= 1.0
+    counts = count_image(last)
+    assert counts.max() == 1.0 and (counts > 0).sum() > 0
+    with pytest.raises(ConfigError, match="unknown right inputs"):
+        right_inputs(windows, last, window_us=window_us, names=("gray",))
+
+
+def test_event_windows_and_study_errors(rng):
+    from evstereo.errors import EmptyWindowError
+    from evstereo.eval.landscape_inputs import event_windows, study_recording
+    from evstereo.testing import random_events
+
+    events = random_events(rng, 500, 20, 30, span_us=50_000)
+    with pytest.raises(EmptyWindowError, match="no events in the window"):
+        event_windows(events, t_end_us=500_000)
+    image = np.zeros((20, 30), np.float32)
+    with pytest.raises(ConfigError, match="needs a reference"):
+        study_recording(image, events)
+    with pytest.raises(ConfigError, match="'model' needs a model"):
+        study_recording(image, events, disparity_left=np.ones((20, 30)), names=("model",))
+    with pytest.raises(ShapeError, match="rectify"):
+        study_recording(np.zeros((21, 30)), events, disparity_left=np.ones((21, 30)))
+
+
+@pytest.mark.slow
+def test_real_pair_gray_control_finds_the_alignment(shared_data):
+    from evstereo.eval.landscape_inputs import left_tensor
+    from evstereo.eval.real_cases import DEFAULT_SCALES, build_case
+
+    scene = "middlebury2003-cones"
+    case = build_case(shared_data / "stereo" / scene, "pan", "clean", DEFAULT_SCALES[scene][0])
+    gray = left_tensor(case.pair.right)
+    plane = [torch.from_numpy(d)[None, None] for d in (case.disparity, case.pair.disparity_right)]
+    maps = compute_landscapes(left_tensor(case.left), gray, *plane, grid=CURVE)
+    for loss, land in maps.items():
+        s = summarize(land)
+        assert abs(s.argmin_x_px) <= 0.5 and s.clear_minimum_at_zero, (loss, s)
