@@ -209,8 +209,8 @@ def test_mask_keeps_matches_inside_at_every_shift_and_drops_occlusions():
     d = constant(3.0)
     d[..., 10, 40] = float("nan")
     mask = landscape_mask(d, grid)
-    assert not mask[..., :, :5].any() and mask[..., 1:-1, 5:].all() is not None
-    assert mask[..., 1:-1, 5:-1].sum() == (H - 2) * (W - 6) - 1
+    assert not mask[..., :, :5].any()  # x - 3 - 2 < 0 at some shift
+    assert mask[..., 1:-1, 5:].sum() == (H - 2) * (W - 5) - 1  # all but the unknown pixel
     assert not mask[..., 0, :].any() and not mask[..., -1, :].any()
     d_right = constant(3.0)
     d_right[..., 20, 30] = 9.0  # disagrees with the left view at x = 33
