@@ -155,7 +155,7 @@ def fragment(record: dict) -> str:
     rows = record["rows"]
     inputs = list(dict.fromkeys(r["input"] for r in rows))
     lines = [
-        "# Loss landscapes (the paper's Figure 3)",
+        "## Loss landscapes (the paper's Figure 3)",
         "",
         "Written by `uv run python scripts/results_landscape.py` "
         f"(`{record['command']}`); machine-readable: [landscape.json](landscape.json). How the "
@@ -183,7 +183,7 @@ def fragment(record: dict) -> str:
         lines.append(f"- `{name}`: {text}")
     lines += [
         "",
-        "## The paper's claim, row by row",
+        "### The paper's claim, row by row",
         "",
         "Claim: *only SSIM on gradients has its minimum at the true alignment with a clear "
         "basin*. A loss is ✓ when its curve's minimum is within "
@@ -220,7 +220,7 @@ def fragment(record: dict) -> str:
     others = [loss for loss in LOSSES if loss not in PAPER_LOSSES]
     lines += [
         "",
-        "## The recipe's multi-scale gradient SSIM and the nets' kinds of cost",
+        "### The recipe's multi-scale gradient SSIM and the nets' kinds of cost",
         "",
         "Same cells for SSIM of gradients at the training recipe's scales (1, 2, 4), a census "
         "(5x5, soft Hamming) cost and zero-mean normalised cross-correlation (9x9), the "
@@ -233,7 +233,7 @@ def fragment(record: dict) -> str:
         for name in inputs:
             cells = [cell(by[(case, name, loss)]) for loss in others]
             lines.append(f"| {case} | {name} | " + " | ".join(cells) + " |")
-    lines += ["", "## Figures", ""]
+    lines += ["", "### Figures", ""]
     for case, files in record["figures"].items():
         lines.append(f"`{case}`: curves (normalised to [0, 1] per curve, dots at the minima)")
         lines.append("")
@@ -254,7 +254,17 @@ def main() -> None:
     parser.add_argument("--frame", type=int, default=8, help="frame index in each sequence")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results")
     parser.add_argument("--images", type=Path, default=ROOT / "docs" / "images" / "landscape")
+    parser.add_argument(
+        "--render-only",
+        action="store_true",
+        help="rewrite landscape.md from the landscape.json under --out, computing nothing",
+    )
     args = parser.parse_args()
+    if args.render_only:
+        record = json.loads((args.out / "landscape.json").read_text(encoding="utf-8"))
+        write_text_atomic(args.out / "landscape.md", fragment(record))
+        print(f"wrote {args.out / 'landscape.md'} from {args.out / 'landscape.json'}")
+        return
     torch.manual_seed(0)
     grid = ShiftGrid()
     with tempfile.TemporaryDirectory() as tmp:

@@ -86,12 +86,14 @@ def landscape(
             help="The events file stores no sensor size (.npy, text): take the image's.",
         ),
     ] = False,
-    device: Annotated[str, typer.Option("--device", help="cpu or cuda.")] = "cpu",
+    device: Annotated[
+        str, typer.Option("--device", help="cpu or cuda: where the nets run.")
+    ] = "cpu",
 ) -> None:
     """Draw and measure each loss over shifts of the right view around a reference disparity."""
     from evstereo.apps.align import load_disparity
     from evstereo.errors import ConfigError, FormatError
-    from evstereo.eval.landscape import ShiftGrid
+    from evstereo.eval.landscape import ShiftGrid, rows_to_compute
     from evstereo.eval.landscape_inputs import study_recording
     from evstereo.eval.landscape_plots import write_study
     from evstereo.events import read
@@ -128,7 +130,7 @@ def landscape(
         heat_step_x_px=step_px * max(1, round(1.0 / step_px)),  # about 1 px
     )
     with make_progress() as progress:
-        task = progress.add_task("landscapes", total=len(names) * len(grid.y_px))
+        task = progress.add_task("landscapes", total=len(names) * rows_to_compute(grid))
         landscapes, reference = study_recording(
             image,
             stream,
@@ -142,6 +144,7 @@ def landscape(
             grid=grid,
             losses=_names(losses) or None,
             progress=lambda: progress.advance(task),
+            device=device,
         )
     meta = {"command": command_line(), "left": str(left), "events": str(events),
             "reference": reference}  # fmt: skip

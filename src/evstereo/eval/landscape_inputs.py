@@ -195,6 +195,7 @@ def study_recording(
     grid=None,
     losses: Sequence[str] | None = None,
     progress=None,
+    device: str | torch.device = "cpu",
 ) -> tuple[dict, dict[str, object]]:
     """The landscapes of one rectified recording for each right input.
 
@@ -212,7 +213,9 @@ def study_recording(
         history: earlier windows for the reconstructions.
         grid: a :class:`~evstereo.eval.landscape.ShiftGrid`.
         losses: loss names (default all).
-        progress: advanced once per row of each input.
+        progress: advanced once per row of each input
+            (:func:`~evstereo.eval.landscape.rows_to_compute` rows per input).
+        device: where the reconstructions run (the losses run on the CPU).
 
     Returns:
         ``(landscapes, reference)``: input -> loss -> Landscape, and a description of the
@@ -268,7 +271,9 @@ def study_recording(
             inputs[f"model ({pipeline.inputs.describe()})"] = right.float().cpu()
         else:
             mine = windows[-(history + 1) :]
-            inputs.update(right_inputs(mine, last, window_us=window_us, names=(name,)))
+            inputs.update(
+                right_inputs(mine, last, window_us=window_us, names=(name,), device=device)
+            )
     left_t = left_tensor(image)
     landscapes = {
         name: compute_landscapes(
