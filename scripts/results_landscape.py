@@ -217,6 +217,23 @@ def fragment(record: dict) -> str:
             + " | ".join(str(got.count(v)) for v in ("agrees", "partly", "disagrees"))
             + " |"
         )
+    lines += [
+        "",
+        "Mean over the cases of each loss's minimum `dx` (px) and depth, per right input "
+        "(a minimum that sits off 0 for every loss points at the input, not at the loss: an "
+        "event image made over a moving window spreads its edges along the motion):",
+        "",
+        "| input | " + " | ".join(LOSS_LABELS[k] for k in LOSSES) + " |",
+        "|---|" + "---|" * len(LOSSES),
+    ]
+    for name in inputs:
+        cells = []
+        for loss in LOSSES:
+            picked = [r for r in rows if r["input"] == name and r["loss"] == loss]
+            shift = np.mean([r["argmin_x_px"] for r in picked])
+            depth = np.mean([r["depth"] for r in picked])
+            cells.append(f"{shift:+.2f} / {depth:.2f}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     others = [loss for loss in LOSSES if loss not in PAPER_LOSSES]
     lines += [
         "",

@@ -38,7 +38,7 @@ def landscape(
             "--disparity",
             help="Ground-truth left disparity (.npy, NaN invalid, or 16-bit .png): the reference.",
         ),
-    ] = None,  # fmt: skip
+    ] = None,
     disparity_right: Annotated[
         Path | None,
         typer.Option(
@@ -101,8 +101,9 @@ def landscape(
     from evstereo.viz import read_png
 
     if model is None and disparity is None:
-        raise ConfigError("give --disparity (ground truth) or --model (its prediction) as the "
-                          "reference")  # fmt: skip
+        raise ConfigError(
+            "give --disparity (ground truth) or --model (its prediction) as the reference"
+        )
     if disparity is None and disparity_right is not None:
         raise ConfigError("--disparity-right needs --disparity")
     if not left.is_file():
@@ -146,8 +147,14 @@ def landscape(
             progress=lambda: progress.advance(task),
             device=device,
         )
-    meta = {"command": command_line(), "left": str(left), "events": str(events),
-            "reference": reference}  # fmt: skip
+    meta = {
+        "command": command_line(),
+        "left": str(left),
+        "events": str(events),
+        "reference": reference,
+    }
     paths = write_study(out, landscapes, meta, title=f"{left.name}: {reference['kind']}")
-    typer.echo(f"{len(landscapes)} right inputs x {len(next(iter(landscapes.values())))} losses "
-               f"-> {paths['json']}, {paths['curves']}, {paths['heatmaps']}")  # fmt: skip
+    typer.echo(
+        f"{len(landscapes)} right inputs x {len(next(iter(landscapes.values())))} losses "
+        f"-> {paths['json']}, {paths['curves']}, {paths['heatmaps']}"
+    )

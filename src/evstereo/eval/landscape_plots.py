@@ -104,9 +104,11 @@ def plot_heatmaps(
     inputs = list(landscapes)
     losses = list(next(iter(landscapes.values())))
     fig, axes = plt.subplots(
-        len(inputs), len(losses), figsize=(1.9 * len(losses), 1.3 * len(inputs) + 0.6),
+        len(inputs),
+        len(losses),
+        figsize=(1.9 * len(losses), 1.3 * len(inputs) + 0.6),
         squeeze=False,
-    )  # fmt: skip
+    )
     for i, name in enumerate(inputs):
         for j, loss in enumerate(losses):
             land = landscapes[name][loss]
