@@ -145,6 +145,17 @@ def study(frame: dict, grid: ShiftGrid, reconstructors: dict, seed: int) -> dict
     }
 
 
+def input_descriptions() -> dict[str, str]:
+    described = dict(describe_inputs(DEFAULT_RIGHT_INPUTS, DEFAULT_HISTORY))
+    described[CONTROL] = (
+        "the right view's own gray image: the real right image for the real pairs (the left's "
+        "modality), the right sensor's linear gray frame for the synthetic frames (whose left "
+        "frame is gamma-encoded, so even this control differs in brightness from the left)"
+    )
+    described[FLOOR] = "i.i.d. uniform noise, unrelated to the scene"
+    return described
+
+
 def cell(summary: dict) -> str:
     mark = "✓" if summary["clear_minimum_at_zero"] else "✗"
     width = f"{summary['basin_width_px']:g}{'+' if summary['basin_open'] else ''}"
@@ -192,7 +203,8 @@ def fragment(record: dict) -> str:
         "(px; `+`: the basin reaches the end of the shifts). Verdict: *agrees* (SSIM on "
         "gradients ✓, L1, L1 of gradients and SSIM ✗), *partly* (SSIM on gradients ✓ and "
         "another too), *disagrees* (SSIM on gradients ✗). The control (the right view's own "
-        "gray image: every loss should find the alignment) and the floor (noise: none should) "
+        "gray image: on the real pairs every loss should find the alignment) and the floor "
+        "(noise: none should) "
         "are not part of the tally.",
         "",
         "| case | input | " + " | ".join(LOSS_LABELS[k] for k in PAPER_LOSSES) + " | verdict |",
@@ -279,6 +291,7 @@ def main() -> None:
     args = parser.parse_args()
     if args.render_only:
         record = json.loads((args.out / "landscape.json").read_text(encoding="utf-8"))
+        record["inputs"] = input_descriptions()
         write_text_atomic(args.out / "landscape.md", fragment(record))
         print(f"wrote {args.out / 'landscape.md'} from {args.out / 'landscape.json'}")
         return
@@ -318,10 +331,7 @@ def main() -> None:
                             "heat": [[round(float(v), 6) for v in r] for r in by_loss[loss].heat],
                         }
                     )
-    described = dict(describe_inputs(DEFAULT_RIGHT_INPUTS, DEFAULT_HISTORY))
-    described[CONTROL] = "the right view's own gray image (simulator ground truth for the "
-    described[CONTROL] += "synthetic frames, the real right image for the real pairs)"
-    described[FLOOR] = "i.i.d. uniform noise, unrelated to the scene"
+    described = input_descriptions()
     command = shlex.join(
         ["uv", "run", "python", "scripts/results_landscape.py"]
         + (["--data", "DATA/stereo"] if args.data is not None else [])
