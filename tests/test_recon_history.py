@@ -15,12 +15,12 @@ from evstereo.data.synthetic import HISTORY_KEY
 from evstereo.errors import ConfigError, EmptyWindowError, ShapeError, WeightsError
 from evstereo.events.io.dsec import DsecEventsFile
 from evstereo.events.representations import to_voxel_grid
+from evstereo.inputs import RightInput
 from evstereo.pipeline import ModelInputs, StereoPipeline
 from evstereo.recon import build as build_recon
 from evstereo.stereo import Modality
 from evstereo.testing import random_events
 from evstereo.train.config import DataConfig
-from evstereo.train.stereo_steps import RightInput
 from tests.data.test_synthetic import TINY
 from tests.test_pipeline import H, W, save_run
 
@@ -103,7 +103,7 @@ def test_training_input_steps_through_the_history(tiny_set):
     data = DataConfig(
         train_dir=tiny_set, right_input="recon", recon="filter", recon_history=2, window_ms=10
     )
-    right_input = RightInput(data, torch.device("cpu"))
+    right_input = RightInput.from_config(data, left_channels=1)
     voxel, history = torch.randn(2, 5, 20, 26), torch.randn(2, 2, 5, 20, 26)
     _, with_history = right_input(
         {"left": torch.rand(2, 1, 20, 26), "right_voxel": voxel, HISTORY_KEY: history}
@@ -111,8 +111,11 @@ def test_training_input_steps_through_the_history(tiny_set):
     rec = build_recon("filter")
     expected = rec.run_windows(torch.cat([history, voxel[:, None]], 1), duration_us=10_000)
     assert torch.equal(with_history, expected)
-    _, fresh = right_input({"left": torch.rand(2, 1, 20, 26), "right_voxel": voxel})
-    assert not torch.equal(with_history, fresh)
+    fresh = RightInput.from_config(dataclasses.replace(data, recon_history=0), left_channels=1)
+    _, without = fresh({"left": torch.rand(2, 1, 20, 26), "right_voxel": voxel})
+    assert not torch.equal(with_history, without)
+    with pytest.raises(ConfigError, match="2 earlier event windows"):
+        right_input({"left": torch.rand(2, 1, 20, 26), "right_voxel": voxel})
 
 
 def test_data_config_checks_the_history():

@@ -5,7 +5,7 @@ The card holds the caller's part (at least the exact ``command`` that trained th
 plain data (enough to rebuild the net), the parameter count, the file name and the SHA-256 of
 the tensor file, which :func:`read_tensors` checks. Both files are written atomically. The
 reconstruction nets (:mod:`evstereo.recon.weights`) and the stereo nets
-(:mod:`evstereo.train.export`) store their weights this way.
+(:mod:`evstereo.stereo.weights`) store their weights this way.
 """
 
 from __future__ import annotations

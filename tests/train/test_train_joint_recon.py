@@ -10,10 +10,11 @@ import pytest
 import torch
 
 from evstereo.errors import ConfigError, WeightsError
+from evstereo.inputs import RightInput
 from evstereo.modelcard import read_tensors
 from evstereo.pipeline import StereoPipeline
 from evstereo.recon.weights import shipped_weights_path
-from evstereo.train import checkpoint_path, load_checkpoint, stereo_steps, train
+from evstereo.train import checkpoint_path, load_checkpoint, train
 from evstereo.train.config import DataConfig, OptimizerConfig
 from evstereo.train.export import RECON_WEIGHTS_NAME, export_weights, read_card
 from tests.train.test_train_resume import Killed, _assert_same_state, _kill_at
@@ -137,7 +138,7 @@ def test_the_trainable_input_carries_gradients_only_in_training(joint_run, tiny_
     data = DataConfig(
         train_dir=tiny_data, right_input="recon", recon="firenet", recon_trainable=True
     )
-    right_input = stereo_steps.RightInput(data, torch.device("cpu"))
+    right_input = RightInput.from_config(data, left_channels=1)
     batch = {"left": torch.rand(1, 1, 16, 16), "right_voxel": torch.randn(1, 5, 16, 16)}
     _, right = right_input(batch)
     assert right.requires_grad and right.shape == (1, 1, 16, 16)

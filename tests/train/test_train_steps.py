@@ -10,6 +10,7 @@ import torch
 
 from evstereo.data.synthetic import GROUND_TRUTH_KEYS
 from evstereo.errors import TrainingError, WeightsError
+from evstereo.inputs import RightInput
 from evstereo.losses import LossConfig, SelfSupervisedLoss
 from evstereo.stereo import build
 from evstereo.train import stereo_steps, train
@@ -122,7 +123,7 @@ def test_recon_input_runs_the_reconstructor(tiny_data):
     data = DataConfig(
         train_dir=tiny_data, right_input="recon", recon="firenet", recon_pretrained=False
     )
-    right_input = stereo_steps.RightInput(data, torch.device("cpu"))
+    right_input = RightInput.from_config(data, left_channels=1)
     batch = {"left": torch.rand(2, 1, 32, 48), "right_voxel": torch.randn(2, 5, 32, 48)}
     left, right = right_input(batch)
     assert left.shape == (2, 1, 32, 48) and right.shape == (2, 1, 32, 48)
@@ -140,4 +141,4 @@ def test_recon_without_shipped_weights_says_so(tiny_data, monkeypatch, tmp_path)
     )
     data = DataConfig(train_dir=tiny_data, right_input="recon", recon="e2vid")
     with pytest.raises(WeightsError, match="e2vid"):
-        stereo_steps.RightInput(data, torch.device("cpu"))
+        RightInput.from_config(data, left_channels=1)

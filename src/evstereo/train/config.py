@@ -23,13 +23,9 @@ from typing import Any, Literal
 
 from evstereo.config import from_dict, load_config, to_dict
 from evstereo.errors import ConfigError
+from evstereo.inputs import RightInputKind, check_right_input, right_modality
 from evstereo.losses import LossConfig
-from evstereo.stereo import StereoConfig
-
-RightInput = Literal["gray", "voxel", "recon"]
-
-RIGHT_MODALITY_KIND: dict[str, str] = {"gray": "image", "voxel": "voxel", "recon": "recon"}
-"""The stereo net's modality kind for each ``data.right_input``."""
+from evstereo.stereo import StereoConfig, config_from_name
 
 
 @dataclass(frozen=True)
@@ -71,7 +67,7 @@ class DataConfig:
 
     train_dir: Path
     val_dir: Path | None = None
-    right_input: RightInput = "gray"
+    right_input: RightInputKind = "gray"
     left_frame: Literal["sharp", "blurred"] = "sharp"
     recon: str = "firenet"
     recon_pretrained: bool = True
@@ -88,11 +84,7 @@ class DataConfig:
     val_max_samples: int | None = None
 
     def __post_init__(self) -> None:
-        if self.right_input not in RIGHT_MODALITY_KIND:
-            raise ConfigError(
-                f"data.right_input must be one of {sorted(RIGHT_MODALITY_KIND)}, got "
-                f"{self.right_input!r}"
-            )
+        check_right_input(self.right_input, "data.right_input")
         for name in ("num_bins", "batch_size"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"data.{name} must be >= 1, got {getattr(self, name)}")
@@ -314,8 +306,6 @@ def _resolve_model(model: Any) -> StereoConfig | None:
             return load_config(StereoConfig, text)
         name, sep, size = text.rpartition("-")
         if sep and name:
-            from evstereo.stereo import config_from_name
-
             return config_from_name(name, size)
         raise ConfigError(
             f"model {text!r} is neither a .yaml file nor a preset '<net>-<size>' (e.g. 'aanet-cpu')"
@@ -337,8 +327,8 @@ def check_right_modality(model: StereoConfig, data: DataConfig) -> None:
             f"the left input is an intensity frame: model.left_modality must be kind 'image' "
             f"with 1 or 3 channels, got {left.kind!r} with {left.channels}"
         )
-    kind = RIGHT_MODALITY_KIND[data.right_input]
-    channels = data.num_bins if data.right_input == "voxel" else 1
+    wanted = right_modality(data.right_input, data.num_bins)
+    kind, channels = wanted["kind"], wanted["channels"]
     right = model.right_modality
     if (right.kind, right.channels) != (kind, channels):
         raise ConfigError(
@@ -349,8 +339,7 @@ def check_right_modality(model: StereoConfig, data: DataConfig) -> None:
 
 def right_modality_for(data: DataConfig) -> dict[str, Any]:
     """The ``right_modality`` mapping that ``data.right_input`` calls for."""
-    kind = RIGHT_MODALITY_KIND[data.right_input]
-    return {"kind": kind, "channels": data.num_bins if data.right_input == "voxel" else 1}
+    return right_modality(data.right_input, data.num_bins)
 
 
 def load_train_config(path: str | Path | None, overrides: tuple[str, ...] = ()) -> TrainConfig:

@@ -1,4 +1,4 @@
-"""Training data: the samples a step sees, random crops, and a resumable, sharded batch sampler.
+"""Training data (``to_gray`` and ``right_key`` are re-exported from their low-level modules): the samples a step sees, random crops, and a resumable, sharded batch sampler.
 
 Every random choice of the data pipeline is a function of ``(seed, epoch, position)``: the
 sampler's permutation of an epoch comes from ``default_rng([seed, epoch])`` and each sample's
@@ -18,22 +18,21 @@ from torch.utils.data import DataLoader, Dataset
 
 from evstereo.data import SyntheticStereo, collate
 from evstereo.data.synthetic import GROUND_TRUTH_KEYS, HISTORY_KEY
-from evstereo.errors import ConfigError
+from evstereo.errors import ConfigError, TrainingError
+from evstereo.images import LUMA_WEIGHTS, to_gray
+from evstereo.inputs import right_key
 from evstereo.train.config import DataConfig
 
-LUMA_WEIGHTS = (0.299, 0.587, 0.114)
-"""Rec. 601 weights turning the left RGB frame into one gray channel."""
-
-
-def to_gray(rgb: torch.Tensor) -> torch.Tensor:
-    """``(3, H, W)`` (or ``(N, 3, H, W)``) RGB in [0, 1] to ``(1, H, W)`` luminance."""
-    w = torch.tensor(LUMA_WEIGHTS, dtype=rgb.dtype, device=rgb.device).view(3, 1, 1)
-    return (rgb * w).sum(dim=-3, keepdim=True)
-
-
-def right_key(right_input: str) -> str:
-    """The sample key that feeds the right input (``recon`` reconstructs from the voxel)."""
-    return "right_gray" if right_input == "gray" else "right_voxel"
+__all__ = [
+    "LUMA_WEIGHTS",
+    "StepSampler",
+    "TrainSamples",
+    "check_no_ground_truth",
+    "make_train_loader",
+    "make_val_loader",
+    "right_key",
+    "to_gray",
+]
 
 
 class TrainSamples(Dataset):
@@ -208,8 +207,6 @@ def check_no_ground_truth(batch: dict[str, Any]) -> None:
     """Fail loudly when a self-supervised batch carries a ground-truth key."""
     leaked = sorted(set(batch) & set(GROUND_TRUTH_KEYS))
     if leaked:
-        from evstereo.errors import TrainingError
-
         raise TrainingError(f"a self-supervised batch holds ground truth {leaked}; it must not")
 
 

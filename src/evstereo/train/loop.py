@@ -25,8 +25,11 @@ from torch import nn
 from evstereo.config import from_dict, save_config, to_dict
 from evstereo.errors import ConfigError, TrainingError
 from evstereo.eval.metrics import MetricsAccumulator
+from evstereo.inputs import RightInput
 from evstereo.losses import SelfSupervisedLoss
+from evstereo.recon.weights import save_weights
 from evstereo.stereo import StereoNet, build
+from evstereo.stereo.weights import RECON_WEIGHTS_NAME, WEIGHTS_NAME, save_stereo_weights
 from evstereo.train import stereo_steps
 from evstereo.train.checkpoint import (
     capture_rng_state,
@@ -49,7 +52,6 @@ from evstereo.train.distributed import (
     teardown_distributed,
     wrap_ddp,
 )
-from evstereo.train.export import RECON_WEIGHTS_NAME, WEIGHTS_NAME, save_stereo_weights
 from evstereo.train.logging import MetricsLogger, TrainProgress, truncate_metrics
 from evstereo.train.model import inherited_reconstructor, initial_model
 from evstereo.train.optim import bad_gradients, build_optimizer, grad_norm
@@ -91,7 +93,7 @@ def _describe(terms: dict[str, torch.Tensor]) -> str:
 
 
 def evaluate(
-    net: StereoNet, loader: Any, right_input: stereo_steps.RightInput, max_disp_px: float
+    net: StereoNet, loader: Any, right_input: RightInput, max_disp_px: float
 ) -> dict[str, float]:
     """EPE and bad-pixel rates of ``net`` over a validation loader (full frames, no grad)."""
     was_training = net.training
@@ -236,7 +238,7 @@ def _run(
         val_loader = make_val_loader(
             val_set, batch_size=data.batch_size, limit=data.val_max_samples
         )
-    right_input = stereo_steps.RightInput(data, device)
+    right_input = RightInput.from_config(data, left_channels=left_channels, device=device)
     recon_net = right_input.trainable
     if recon_net is not None and checkpoint is not None:
         if "reconstructor" not in checkpoint:
@@ -427,8 +429,6 @@ def _card(
 
 def _save_reconstructor(recon_net: nn.Module, path: Path, card: dict[str, Any]) -> None:
     """The fine-tuned reconstructor's tensors and card (``recon.safetensors`` of the run)."""
-    from evstereo.recon.weights import save_weights
-
     recon_card = {
         "command": card["command"],
         "data": dict(card["data"]),

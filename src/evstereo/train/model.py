@@ -19,7 +19,9 @@ import torch
 
 from evstereo.config import from_dict
 from evstereo.errors import ConfigError, TrainingError
+from evstereo.modelcard import read_card, read_tensors
 from evstereo.stereo import Modality, StereoConfig, StereoNet, build, to_modality_specific
+from evstereo.stereo.weights import architecture_of, own_recon_weights
 from evstereo.train.config import TrainConfig, check_right_modality, right_modality_for
 
 NEW_TENSOR_PREFIX = "features.stems."
@@ -64,9 +66,6 @@ def read_init_source(path: str | Path) -> tuple[StereoConfig, dict[str, torch.Te
     if not path.is_file():
         raise ConfigError(f"init_from.path {path} does not exist")
     if path.suffix == ".safetensors":
-        from evstereo.modelcard import read_tensors
-        from evstereo.train.export import architecture_of
-
         tensors, card = read_tensors(path)
         return architecture_of(card, where=str(path)), tensors
     if path.suffix == ".pt":
@@ -162,7 +161,7 @@ def inherited_reconstructor(config: TrainConfig) -> Path | None:
     """The fine-tuned reconstructor that ``init_from`` weights were trained with, when the run
     should keep it: a ``recon`` right input, no ``data.recon_weights`` of its own, and a source
     card that names its reconstruction weights (a run with ``data.recon_trainable``, see
-    :func:`evstereo.train.export.own_recon_weights`). Otherwise None, and the run's data config
+    :func:`evstereo.stereo.weights.own_recon_weights`). Otherwise None, and the run's data config
     decides.
 
     Raises:
@@ -185,7 +184,5 @@ def inherited_reconstructor(config: TrainConfig) -> Path | None:
                 "reconstructor's weights"
             )
         return None
-    from evstereo.modelcard import read_card
-    from evstereo.train.export import own_recon_weights
 
     return own_recon_weights(read_card(path), path.parent)

@@ -7,6 +7,7 @@
   modality-swapped pair) and ``L_itn`` (one pass on each same-view pair) only while their
   scheduled weight is above 0. It never reads ground truth.
 
+The step's ``(left, right)`` inputs come from the front end :class:`evstereo.inputs.RightInput`.
 The net is called through :class:`StereoCaller`, a thin module whose ``forward`` dispatches to
 the net's ``forward`` or ``predict_both``, so that DistributedDataParallel sees every pass.
 """
@@ -18,7 +19,6 @@ from typing import Any
 import torch
 from torch import nn
 
-from evstereo.data.synthetic import HISTORY_KEY
 from evstereo.errors import TrainingError
 from evstereo.losses import (
     SelfSupervisedLoss,
@@ -27,8 +27,8 @@ from evstereo.losses import (
     supervised_loss,
 )
 from evstereo.stereo import StereoNet
-from evstereo.train.config import DataConfig, SupervisedConfig
-from evstereo.train.data import check_no_ground_truth, right_key
+from evstereo.train.config import SupervisedConfig
+from evstereo.train.data import check_no_ground_truth
 
 
 class StereoCaller(nn.Module):
@@ -57,67 +57,6 @@ class StereoCaller(nn.Module):
         if what == "both":
             return self.net.predict_both(left, right, **kinds)
         raise ValueError(f"StereoCaller.forward: what must be 'pyramid' or 'both', got {what!r}")
-
-
-class RightInput:
-    """Turns a batch into the net's ``(left, right)`` inputs on a device.
-
-    ``gray`` and ``voxel`` pass the sample's tensor through; ``recon`` runs the reconstruction
-    net from a zero state on the voxel grid of each sample, after the ``data.recon_history``
-    windows before it when the batch holds them. A frozen reconstructor runs without gradients;
-    with ``data.recon_trainable`` its net (:attr:`trainable`) runs with them, so the losses
-    reach its weights through every window.
-
-    Args:
-        data: the data config.
-        device: where the inputs go (and the reconstructor runs).
-
-    Raises:
-        WeightsError: ``recon`` with ``recon_pretrained`` and no shipped weights (from
-            :func:`evstereo.recon.build`).
-    """
-
-    def __init__(self, data: DataConfig, device: torch.device) -> None:
-        self.kind = data.right_input
-        self.key = right_key(data.right_input)
-        self.device = device
-        self.reconstructor = None
-        self.trainable: nn.Module | None = None
-        self.window_us = float(data.window_ms) * 1e3
-        if self.kind == "recon":
-            from evstereo.recon import build
-
-            self.reconstructor = build(
-                data.recon,
-                pretrained=data.recon_pretrained,
-                device=device,
-                weights=data.recon_weights,
-            )
-            if data.recon_trainable:
-                self.trainable = self.reconstructor.net.train()
-
-    def train(self, mode: bool = True) -> None:
-        """Put a trainable reconstructor in training (or evaluation) mode."""
-        if self.trainable is not None:
-            self.trainable.train(mode)
-
-    def __call__(self, batch: dict[str, Any]) -> tuple[torch.Tensor, torch.Tensor]:
-        """``left`` ``(N, C_l, H, W)`` and ``right`` ``(N, C_r, H, W)``, float32 on the device."""
-        left = batch["left"].to(self.device, torch.float32, non_blocking=True)
-        right = batch[self.key].to(self.device, torch.float32, non_blocking=True)
-        if self.reconstructor is not None:
-            windows = right[:, None]
-            if HISTORY_KEY in batch:
-                history = batch[HISTORY_KEY].to(self.device, torch.float32, non_blocking=True)
-                windows = torch.cat([history, windows], dim=1)
-            if self.trainable is not None and torch.is_grad_enabled():
-                state = None
-                for k in range(windows.shape[1]):
-                    right, state = self.trainable(windows[:, k], state)
-            else:
-                right = self.reconstructor.run_windows(windows, duration_us=self.window_us)
-            right = right.to(self.device, torch.float32)
-        return left, right
 
 
 def supervised_step(
