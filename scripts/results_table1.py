@@ -738,7 +738,9 @@ def train_command(stem: str, runs: Path) -> str:
 
 # -- evaluation ------------------------------------------------------------------------------------
 def make_recording_pipeline(pipe: Any, batch_stats: bool = False) -> Any:
-    """A copy of ``pipe`` that keeps prediction and ground-truth statistics while it evaluates.
+    """``(matcher, on_frame)``: ``pipe`` (or, with ``batch_stats``, a copy of it) and a callback
+    for :func:`evaluate_stereo` that keeps prediction and ground-truth statistics in
+    ``on_frame.pairs``.
 
     The statistics (valid ground-truth pixels only) are the disparity range check of FACTS:
     mean and standard deviation of predicted and true disparity. With ``batch_stats`` every
@@ -750,43 +752,39 @@ def make_recording_pipeline(pipe: Any, batch_stats: bool = False) -> Any:
 
     from evstereo.pipeline import StereoPipeline
 
-    class Recording(StereoPipeline):
-        def prepare_batch(self, batch):  # type: ignore[override]
-            self._gt = [g[0].numpy() for g in batch["disparity_left"]]
-            return super().prepare_batch(batch)
+    class BatchStats(StereoPipeline):
+        def left_disparity(self, left, right):  # type: ignore[override]
+            norms = [m for m in self.net.modules() if isinstance(m, _BatchNorm)]
+            saved = [m.momentum for m in norms]
+            for m in norms:
+                m.train()
+                m.momentum = 0.0
+            try:
+                return super().left_disparity(left, right)
+            finally:
+                for m, mom in zip(norms, saved, strict=True):
+                    m.eval()
+                    m.momentum = mom
 
-        def predict_batch(self, left, right):  # type: ignore[override]
-            if batch_stats:
-                norms = [m for m in self.net.modules() if isinstance(m, _BatchNorm)]
-                saved = [m.momentum for m in norms]
-                for m in norms:
-                    m.train()
-                    m.momentum = 0.0
-                try:
-                    d_left, d_right = super().predict_batch(left, right)
-                finally:
-                    for m, mom in zip(norms, saved, strict=True):
-                        m.eval()
-                        m.momentum = mom
-            else:
-                d_left, d_right = super().predict_batch(left, right)
-            for pred, gt in zip(d_left, self._gt, strict=True):
-                p = pred[0].cpu().numpy()
-                valid = np.isfinite(gt) & np.isfinite(p)
-                self.pairs.append((p[valid].astype(np.float64), gt[valid].astype(np.float64)))
-            return d_left, d_right
+    matcher = pipe
+    if batch_stats:
+        matcher = BatchStats(
+            pipe.net,
+            pipe.inputs,
+            device=pipe.device,
+            reconstructor=pipe.reconstructor,
+            card=pipe.card,
+            source=pipe.source,
+        )
+    pairs: list[tuple[np.ndarray, np.ndarray]] = []
 
-    rec = Recording(
-        pipe.net,
-        pipe.inputs,
-        device=pipe.device,
-        reconstructor=pipe.reconstructor,
-        card=pipe.card,
-        source=pipe.source,
-    )
-    rec.pairs = []
-    rec._gt = []
-    return rec
+    def on_frame(frame: Any) -> None:
+        p, gt = frame.disparity, frame.ground_truth
+        valid = np.isfinite(gt) & np.isfinite(p)
+        pairs.append((p[valid].astype(np.float64), gt[valid].astype(np.float64)))
+
+    on_frame.pairs = pairs  # type: ignore[attr-defined]
+    return matcher, on_frame
 
 
 def range_stats(pairs: list[tuple[np.ndarray, np.ndarray]]) -> dict[str, float]:
@@ -811,7 +809,7 @@ def evaluate_row(
     "reason": ...}``."""
     from evstereo.eval.stereo_eval import evaluate_stereo
     from evstereo.pipeline import ModelInputs, StereoPipeline
-    from evstereo.train.export import WEIGHTS_NAME, load_stereo_weights, read_card
+    from evstereo.stereo.weights import WEIGHTS_NAME, load_stereo_weights, read_card
 
     if row.needs_recon is not None:
         shipped = ROOT / "src" / "evstereo" / "weights" / f"recon-{row.needs_recon}.safetensors"
@@ -850,17 +848,17 @@ def evaluate_row(
         pipe = StereoPipeline(net, inputs, card=card, source=str(run_dir))
     else:
         pipe = StereoPipeline.load(run_dir)
-    rec = make_recording_pipeline(pipe)
-    result = evaluate_stereo(rec, data)
-    result["range"] = range_stats(rec.pairs)
+    rec, on_frame = make_recording_pipeline(pipe)
+    result = evaluate_stereo(rec, data, on_frame=on_frame)
+    result["range"] = range_stats(on_frame.pairs)
     if row.features == "shared":
-        diag = make_recording_pipeline(pipe, batch_stats=True)
-        figures = evaluate_stereo(diag, data, limit=DIAG_FRAMES)
+        diag, on_diag = make_recording_pipeline(pipe, batch_stats=True)
+        figures = evaluate_stereo(diag, data, limit=DIAG_FRAMES, on_frame=on_diag)
         result["batch_stats_diagnostic"] = {
             "note": "BatchNorm with per-call statistics (left and right views apart), "
             f"{DIAG_FRAMES} frames spread over the set, batches of 4",
             **{k: figures[k] for k in ("epe", "bad1", "bad3", "bad5", "n_frames")},
-            "range": range_stats(diag.pairs),
+            "range": range_stats(on_diag.pairs),
         }
     result.pop("per_sequence", None)
     result.update(

@@ -251,7 +251,8 @@ class StereoPipeline:
     def disparity_batch(self, batch: Mapping[str, Any]) -> torch.Tensor:
         """The matcher's batch method: ``D^l`` ``(N, 1, H, W)`` float32 pixels of a collated
         batch (:meth:`prepare_batch`), on the pipeline's device."""
-        return self.left_disparity(*self.prepare_batch(batch))
+        with torch.no_grad():
+            return self.left_disparity(*self.prepare_batch(batch))
 
     def _inputs_of_pair(
         self,

@@ -159,7 +159,7 @@ def test_existing_checkpoint_needs_resume(tiny_set, tmp_path):
 
 def test_nan_guard_keeps_the_last_good_checkpoint(tiny_set, tmp_path, monkeypatch):
     import evstereo.recon.training as training
-    from evstereo.train.checkpoint import load_checkpoint
+    from evstereo.runs.checkpoint import load_checkpoint
 
     real = training.reconstruction_loss
     calls = {"n": 0}

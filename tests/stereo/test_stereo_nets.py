@@ -175,3 +175,23 @@ def test_shared_branch_normalises_both_views_together(tiny) -> None:
     net(left, right)
     handle.remove()
     assert len(calls) == 1 and calls[0].shape[0] == 2 * left.shape[0]
+
+
+def test_deformable_forward_without_torchvision_matches_torchvision():
+    from torchvision.ops import deform_conv2d as reference
+
+    from evstereo.stereo.deform import deform_conv2d
+
+    gen = torch.Generator().manual_seed(0)
+    x = torch.randn(2, 8, 10, 12, generator=gen)
+    weight = torch.randn(6, 8, 3, 3, generator=gen, requires_grad=True)
+    offset = torch.randn(2, 2 * 2 * 9, 10, 12, generator=gen)
+    mask = torch.rand(2, 2 * 9, 10, 12, generator=gen)
+    with torch.no_grad():
+        fast = deform_conv2d(x, offset, weight, mask=mask, padding=2, dilation=2)
+    expected = reference(x, offset, weight, padding=2, dilation=2, mask=mask)
+    assert fast.shape == (2, 6, 10, 12)
+    assert torch.equal(fast, expected)
+    trained = deform_conv2d(x, offset, weight, mask=mask, padding=2, dilation=2)
+    trained.sum().backward()
+    assert weight.grad is not None and weight.grad.shape == (6, 8, 3, 3)

@@ -17,6 +17,7 @@ import torch.multiprocessing as mp
 import yaml
 
 from evstereo.config import to_dict
+from evstereo.runs.logging import read_metrics
 from evstereo.train import (
     TrainConfig,
     checkpoint_path,
@@ -25,7 +26,6 @@ from evstereo.train import (
     stereo_steps,
     train,
 )
-from evstereo.train.logging import read_metrics
 from tests.train.train_helpers import tiny_config, tiny_model
 
 pytestmark = [

@@ -10,9 +10,9 @@ import pytest
 import torch
 
 from evstereo.errors import ConfigError, TrainingError
+from evstereo.runs.checkpoint import capture_rng_state, restore_rng_state
+from evstereo.runs.logging import read_metrics
 from evstereo.train import checkpoint_path, load_checkpoint, stereo_steps, train
-from evstereo.train.checkpoint import capture_rng_state, restore_rng_state
-from evstereo.train.logging import read_metrics
 from tests.train.train_helpers import tiny_config, tiny_model
 
 pytestmark = pytest.mark.usefixtures("one_thread")

@@ -12,10 +12,10 @@ from evstereo.data.synthetic import GROUND_TRUTH_KEYS
 from evstereo.errors import TrainingError, WeightsError
 from evstereo.inputs import RightInput
 from evstereo.losses import LossConfig, SelfSupervisedLoss
+from evstereo.runs.logging import read_metrics
 from evstereo.stereo import build
 from evstereo.train import stereo_steps, train
 from evstereo.train.config import DataConfig
-from evstereo.train.logging import read_metrics
 from tests.train.train_helpers import tiny_config, tiny_model
 
 pytestmark = pytest.mark.usefixtures("one_thread")

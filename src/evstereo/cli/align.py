@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from evstereo.cli.app import app
-from evstereo.errors import ConfigError, EvStereoError, ShapeError
+from evstereo.errors import ConfigError, ShapeError
 
 
 def load_frame(path: Path):
@@ -37,21 +37,24 @@ def check_frame_size(image, sensor_size: tuple[int, int], name: str) -> None:
 
 
 def model_disparity(model: str, image, events, t_end_us: int | None, window_ms: float):
-    """``(D^l, D^r)`` predicted by a stereo model (:class:`evstereo.pipeline.StereoPipeline`).
+    """``(D^l, D^r)`` predicted by a matcher that gives both views: a stereo model
+    (:class:`evstereo.pipeline.StereoPipeline`) or ``sgbm`` (:func:`evstereo.eval.build_matcher`;
+    SGBM leaves NaN where it finds no match).
 
     Raises:
-        EvStereoError: the pipeline is not part of this copy of evstereo.
-        WeightsError: no model of that name or path (none ships yet).
+        ConfigError: a matcher that predicts the left view only.
+        WeightsError: no model of that name or path.
     """
-    try:
-        from evstereo.pipeline import StereoPipeline
-    except ImportError as exc:
-        raise EvStereoError(
-            f"--model {model}: no stereo model is shipped with evstereo yet (evstereo.pipeline "
-            "is missing); give a disparity map with --disparity instead"
-        ) from exc
-    pipeline = StereoPipeline.load(model)
-    return pipeline.predict(image, events, t_end_us=t_end_us, window_ms=window_ms)
+    from evstereo.eval.matcher import build_matcher  # torch: loaded by the commands that need it
+
+    matcher = build_matcher(model)
+    predict = getattr(matcher, "predict", None)
+    if predict is None:
+        raise ConfigError(
+            f"--model {model} predicts the left view only; align needs both views' disparities "
+            "(give a right-view map with --disparity instead)"
+        )
+    return predict(image, events, t_end_us=t_end_us, window_ms=window_ms)
 
 
 @app.command("align")

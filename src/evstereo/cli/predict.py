@@ -26,7 +26,10 @@ def predict(
     ],
     model: Annotated[
         str,
-        typer.Option("--model", help="'default', a shipped model name, a run folder or a path."),
+        typer.Option(
+            "--model",
+            help="'default', a shipped model name, a run folder or a path, or 'sgbm'.",
+        ),
     ] = "default",
     t_end_us: Annotated[
         int | None,
@@ -49,9 +52,9 @@ def predict(
     import numpy as np
 
     from evstereo.errors import ConfigError, FormatError, ShapeError
+    from evstereo.eval.matcher import build_matcher
     from evstereo.events import read
     from evstereo.fileio import atomic_path
-    from evstereo.pipeline import StereoPipeline
     from evstereo.viz import colorize_disparity, read_png, save_png, write_disparity_png
 
     suffix = out.suffix.lower()
@@ -71,17 +74,17 @@ def predict(
             "first with `evstereo rectify` (a file that stores no sensor size takes the "
             "smallest one holding its events: pass --assume-image-size)"
         )
-    pipe = StereoPipeline.load(model, device=device)
-    d_left, _ = pipe.predict(image, stream, t_end_us=t_end_us, window_ms=window_ms)
+    matcher = build_matcher(model, device=device)
+    d_left = matcher.disparity(image, stream, t_end_us=t_end_us, window_ms=window_ms)
     if suffix == ".npy":
         with atomic_path(out) as tmp, open(tmp, "wb") as f:
             np.save(f, d_left.astype(np.float32))
     else:
         write_disparity_png(out, d_left)
     preview = preview_path(out)
-    save_png(preview, colorize_disparity(d_left, max_disp=float(pipe.max_disp_px)))
+    save_png(preview, colorize_disparity(d_left, max_disp=float(matcher.max_disp_px)))
     finite = d_left[np.isfinite(d_left)]
     typer.echo(
         f"disparity {d_left.shape[0]}x{d_left.shape[1]} in [{finite.min():.2f}, "
-        f"{finite.max():.2f}] px ({pipe.describe()}) -> {out}, {preview}"
+        f"{finite.max():.2f}] px ({matcher.describe()}) -> {out}, {preview}"
     )

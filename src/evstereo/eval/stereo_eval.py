@@ -1,136 +1,113 @@
-"""Evaluation of a stereo model (or the SGBM anchor) on a synthetic data set with ground truth.
+"""One evaluation loop over any matcher, on a synthetic data set with ground truth.
 
-:func:`evaluate_stereo` predicts the left-view disparity of every frame of a folder written by
-``evstereo simulate`` and sums the figures of :mod:`evstereo.eval.metrics` over valid
-ground-truth pixels only: overall (pixel-weighted), per sequence, and the plain means over
-sequences and frames.
+:func:`predict_frames` runs a :class:`~evstereo.eval.Matcher` over batches and yields one
+:class:`FramePrediction` per frame (NaN-invalid pixels filled along the row with
+:func:`~evstereo.eval.sgbm.fill_invalid_horizontal`, their share over valid ground truth kept);
+:func:`score_frames` sums the figures of :mod:`evstereo.eval.metrics` over valid ground-truth
+pixels only: overall (pixel-weighted), per sequence, and the plain means over sequences and
+frames. :func:`evaluate_stereo` does both over a folder written by ``evstereo simulate`` and
+reports; training's validation (:func:`evstereo.train.evaluate`) calls the same two functions.
 
-For SGBM the left input is the left frame's luminance and the right input one of:
-
-* ``gray``: the right sensor's gray frame (ground truth of the simulator, an upper-bound-style
-  input no event camera gives);
-* ``voxel``: the voxel grid's signed sum over time as an 8-bit image (no reconstruction);
-* ``recon:<name>``: a reconstruction of the voxel grid (``filter`` needs no weights; ``e2vid``
-  and ``firenet`` need shipped weights).
-
-The default (``None``) is the first learned reconstruction with shipped weights, else ``voxel``.
-SGBM's invalid pixels are filled along the row (:func:`~evstereo.eval.sgbm.fill_invalid_horizontal`)
-before the metrics; the share of valid ground-truth pixels SGBM left invalid is reported as
-``sgbm_invalid_fraction``.
+SGBM's right inputs are described in :mod:`evstereo.eval.sgbm_stereo`; the share of valid
+ground-truth pixels SGBM left invalid is reported as ``sgbm.invalid_fraction``.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
+from torch.utils.data import DataLoader, Dataset, Subset
 
-from evstereo.data.synthetic import HISTORY_KEY
-from evstereo.errors import ConfigError, WeightsError
+from evstereo.data import SyntheticStereo, collate
+from evstereo.errors import ConfigError
+from evstereo.eval.matcher import Matcher, build_matcher
 from evstereo.eval.metrics import METRIC_KEYS, MetricsAccumulator
-from evstereo.eval.sgbm import (
-    SgbmMatcher,
-    fill_invalid_horizontal,
-    signed_sum_uint8,
-    to_gray_uint8,
-)
+from evstereo.eval.sgbm import fill_invalid_horizontal
+from evstereo.eval.sgbm_stereo import SGBM_NUM_BINS, SGBM_WINDOW_MS, default_sgbm_right
+from evstereo.progress import track
 
-SGBM_NUM_BINS = 5
-SGBM_WINDOW_MS = 50.0
-"""The voxel grid of SGBM's event inputs: the training defaults (5 bins over 50 ms)."""
-
-LEARNED_RECONS = ("firenet", "e2vid")
-
-
-def default_sgbm_right() -> tuple[str, str]:
-    """``(right input, note)``: a learned reconstruction with shipped weights, else ``voxel``."""
-    from evstereo.recon import shipped_weights_path
-
-    for name in LEARNED_RECONS:
-        if shipped_weights_path(name).is_file():
-            return f"recon:{name}", f"the shipped {name} reconstruction"
-    return "voxel", (
-        "no reconstruction weights ship with this copy, so the right input is the voxel grid's "
-        "signed sum as an 8-bit image (no reconstruction)"
-    )
+__all__ = [
+    "SGBM_NUM_BINS",
+    "SGBM_WINDOW_MS",
+    "FramePrediction",
+    "default_sgbm_right",
+    "evaluate_stereo",
+    "predict_frames",
+    "score_frames",
+]
 
 
-def _parse_right(right: str) -> tuple[str, str | None]:
-    kind, _, name = right.partition(":")
-    if kind in ("gray", "voxel") and not name:
-        return kind, None
-    if kind == "recon" and name:
-        return kind, name
-    raise ConfigError(f"the right input must be 'gray', 'voxel' or 'recon:<name>', got {right!r}")
+@dataclass(frozen=True)
+class FramePrediction:
+    """One frame's prediction beside its ground truth.
+
+    Attributes:
+        sequence: the frame's sequence name.
+        frame_index: its index in the sequence (``-1`` when the batch has none).
+        disparity: ``(H, W)`` float32 left-view disparity, pixels, invalid pixels filled.
+        ground_truth: ``(H, W)`` float32, NaN invalid.
+        n_invalid: pixels of valid ground truth (finite, > 0) that the matcher left NaN.
+        n_counted: pixels of valid ground truth.
+    """
+
+    sequence: str
+    frame_index: int
+    disparity: np.ndarray
+    ground_truth: np.ndarray
+    n_invalid: int
+    n_counted: int
 
 
-class _SgbmRunner:
-    """SGBM with its right-input preparation, on a collated batch."""
-
-    def __init__(
-        self,
-        right: str,
-        max_disp_px: float | None,
-        recon_history: int = 0,
-        recon_weights: str | Path | None = None,
-    ) -> None:
-        self.kind, recon = _parse_right(right)
-        self.recon_history = int(recon_history)
-        if self.recon_history < 0 or (self.recon_history and recon is None):
-            raise ConfigError(
-                f"recon_history {recon_history} needs a --right recon:<name> input and must be >= 0"
+def predict_frames(
+    matcher: Matcher, batches: Iterable[Mapping[str, Any]]
+) -> Iterator[FramePrediction]:
+    """Run ``matcher`` over collated batches (``left``, the right input's keys,
+    ``disparity_left``, ``sequence``) and yield each frame's :class:`FramePrediction`."""
+    for batch in batches:
+        predictions = matcher.disparity_batch(batch).detach().cpu().numpy()
+        indices = batch.get("frame_index")
+        for i, (pred, gt, seq) in enumerate(
+            zip(predictions, batch["disparity_left"], batch["sequence"], strict=True)
+        ):
+            raw = pred[0].astype(np.float32, copy=False)
+            truth = gt[0].numpy()
+            valid = np.isfinite(truth) & (truth > 0)
+            invalid = np.isnan(raw)
+            yield FramePrediction(
+                sequence=str(seq),
+                frame_index=-1 if indices is None else int(indices[i]),
+                disparity=fill_invalid_horizontal(raw) if invalid.any() else raw,
+                ground_truth=truth,
+                n_invalid=int(invalid[valid].sum()),
+                n_counted=int(valid.sum()),
             )
-        if recon_weights is not None and recon in (None, "filter"):
-            raise ConfigError(
-                "recon weights need a --right recon:<name> input with a learned reconstructor "
-                f"(e2vid, firenet), not {right!r}"
-            )
-        # equalise intensity-like inputs only: the signed voxel sum is mostly mid gray
-        self.matcher = SgbmMatcher(
-            **({} if max_disp_px is None else {"max_disp_px": float(max_disp_px)}),
-            equalize=self.kind != "voxel",
-        )
-        self.reconstructor = None
-        if recon is not None:
-            from evstereo.recon import build
 
-            try:
-                self.reconstructor = build(recon, pretrained=True, weights=recon_weights)
-            except WeightsError as exc:
-                raise WeightsError(
-                    f"the right input {right!r} needs trained weights: {exc}; use --right voxel "
-                    "or --right recon:filter"
-                ) from exc
-        self.invalid = 0
-        self.counted = 0
 
-    def right_image(self, sample: dict[str, Any], i: int) -> np.ndarray:
-        if self.kind == "gray":
-            return sample["right_gray"][i, 0].numpy()
-        voxel = sample["right_voxel"][i]
-        if self.kind == "voxel":
-            return signed_sum_uint8(voxel.numpy())
-        assert self.reconstructor is not None
-        windows = voxel[None, None]
-        if self.recon_history:
-            windows = torch.cat([sample[HISTORY_KEY][i][None], windows], dim=1)
-        image = self.reconstructor.run_windows(windows, duration_us=SGBM_WINDOW_MS * 1e3)
-        return image[0, 0].cpu().numpy()
-
-    def predict(self, batch: dict[str, Any]) -> list[np.ndarray]:
-        out = []
-        for i in range(batch["left"].shape[0]):
-            left = to_gray_uint8(batch["left"][i].permute(1, 2, 0).numpy())
-            raw = self.matcher.match(left, self.right_image(batch, i))
-            gt = batch["disparity_left"][i, 0].numpy()
-            valid = np.isfinite(gt) & (gt > 0)
-            self.invalid += int(np.isnan(raw[valid]).sum())
-            self.counted += int(valid.sum())
-            out.append(fill_invalid_horizontal(raw))
-        return out
+def score_frames(
+    frames: Iterable[FramePrediction], *, max_disp_px: float | None = None
+) -> dict[str, Any]:
+    """The figures of ``frames``: :meth:`MetricsAccumulator.result` (``overall``,
+    ``per_sequence``, ``sequence_mean``, ``frame_mean``, ``n_frames``) plus ``frames_per_sequence``
+    and ``invalid_fraction`` (the share of valid ground truth the matcher left invalid; None
+    without valid ground truth)."""
+    acc = MetricsAccumulator(max_disp_px=max_disp_px)
+    counts: dict[str, int] = {}
+    invalid = counted = 0
+    for frame in frames:
+        acc.update(frame.disparity, frame.ground_truth, sequence=frame.sequence)
+        counts[frame.sequence] = counts.get(frame.sequence, 0) + 1
+        invalid += frame.n_invalid
+        counted += frame.n_counted
+    return {
+        **acc.result(),
+        "frames_per_sequence": counts,
+        "invalid_fraction": invalid / counted if counted else None,
+    }
 
 
 def _pick(n: int, limit: int | None) -> list[int]:
@@ -143,8 +120,8 @@ def _pick(n: int, limit: int | None) -> list[int]:
 
 
 def evaluate_stereo(
-    model: Any,
-    data_dir: str | Path,
+    model: Matcher | str | Path,
+    data_dir: str | Path | Dataset,
     *,
     max_disp: float | None = None,
     limit: int | None = None,
@@ -153,24 +130,25 @@ def evaluate_stereo(
     recon_weights: str | Path | None = None,
     batch_size: int = 4,
     device: str = "cpu",
+    on_frame: Callable[[FramePrediction], None] | None = None,
 ) -> dict[str, Any]:
-    """Evaluate ``model`` on every frame of a synthetic data set with ground truth.
+    """Evaluate any matcher on every frame of a synthetic data set with ground truth.
 
     Args:
-        model: a :class:`~evstereo.pipeline.StereoPipeline`, ``"sgbm"``, or a name or path
-            for :meth:`StereoPipeline.load`.
-        data_dir: a folder written by ``evstereo simulate``.
+        model: a matcher (:class:`~evstereo.pipeline.StereoPipeline`, SGBM, ...) or a name for
+            :func:`~evstereo.eval.build_matcher` (``"sgbm"``, a stereo model's name or path).
+        data_dir: a folder written by ``evstereo simulate``, or a
+            :class:`~evstereo.data.SyntheticStereo` with ground truth (and the matcher's bins,
+            window and history windows).
         max_disp: ground truth at or above this disparity is left out, and SGBM searches this
             range (default: all valid ground truth; SGBM searches 48 px).
         limit: evaluate this many frames, spread evenly over the set (default all).
-        right: SGBM's right input (``gray``, ``voxel``, ``recon:<name>``; default see the
-            module docstring); a model takes its right input from its card.
-        recon_history: for SGBM with ``recon:<name>``, the earlier windows the reconstructor
-            steps through before each frame's own (a model's is in its card).
-        recon_weights: for SGBM with ``recon:<name>``, a ``.safetensors`` file of that
-            reconstructor to use instead of the shipped weights (a model's is in its card).
-        batch_size: frames per net pass.
+        right, recon_history, recon_weights: a named classical matcher's right input
+            (``gray``, ``voxel``, ``recon:<name>``; see :mod:`evstereo.eval.sgbm_stereo`), its
+            earlier windows and reconstruction weights; a model takes them from its card.
+        batch_size: frames per batch.
         device: where a loaded model runs.
+        on_frame: called with each frame's :class:`FramePrediction` (to keep predictions).
 
     Returns:
         ``{"model", "data_dir", "right_input", "right_input_note", "max_disp", "limit",
@@ -182,93 +160,52 @@ def evaluate_stereo(
     Raises:
         FormatError: ``data_dir`` is not a synthetic data set.
         WeightsError: a model or reconstruction without weights.
-        ConfigError: a bad ``right`` or ``limit``.
+        ConfigError: a bad ``right`` or ``limit``, or right-input options for a model.
     """
-    from torch.utils.data import DataLoader, Subset
-
-    from evstereo.data import SyntheticStereo, collate
-    from evstereo.pipeline import StereoPipeline, recon_weights_tag, right_input_label
-    from evstereo.progress import track
-
     start = time.perf_counter()
-    is_sgbm = isinstance(model, str) and model == "sgbm"
-    report: dict[str, Any] = {}
-    if is_sgbm:
-        note = "given"
-        if right is None:
-            right, note = default_sgbm_right()
-        elif right == "gray":
-            note = "the right sensor's gray frame: ground truth of the simulator, an upper bound"
-        elif right == "voxel":
-            note = "the voxel grid's signed sum as an 8-bit image (no reconstruction)"
-        elif right.startswith("recon:"):
-            note = (
-                f"the {right[6:]} reconstruction of the voxel grid (one window, fresh state)"
-                if not recon_history
-                else f"the {right[6:]} reconstruction of the voxel grid after "
-                f"{recon_history} earlier windows (recurrent, from a fresh state)"
-            )
-        runner = _SgbmRunner(right, max_disp, recon_history, recon_weights)
-        num_bins, window_ms, name = SGBM_NUM_BINS, SGBM_WINDOW_MS, "sgbm"
-        history = runner.recon_history
-        label = right_input_label(f"{right}{recon_weights_tag(recon_weights)}", history)
-        if recon_weights is not None:
-            note += f", weights {recon_weights}"
+    matcher = build_matcher(
+        model,
+        device=device,
+        right=right,
+        recon_history=recon_history,
+        recon_weights=recon_weights,
+        max_disp_px=max_disp,
+    )
+    inputs = matcher.inputs
+    if isinstance(data_dir, Dataset):
+        dataset = data_dir
     else:
-        if right is not None or recon_history or recon_weights is not None:
-            raise ConfigError(
-                "--right, --recon-history and --recon-weights apply to sgbm only; a model's "
-                "right input is in its card"
-            )
-        pipe = (
-            model
-            if isinstance(model, StereoPipeline)
-            else StereoPipeline.load(model, device=device)
+        dataset = SyntheticStereo(
+            data_dir,
+            with_ground_truth=True,
+            num_bins=inputs.num_bins,
+            window_ms=inputs.window_ms,
+            history_windows=inputs.recon_history,
         )
-        num_bins, window_ms = pipe.inputs.num_bins, pipe.inputs.window_ms
-        history = pipe.inputs.recon_history
-        label, note = pipe.inputs.describe(), "from the model card"
-        name = pipe.source or pipe.describe()
-        report["card"] = {k: pipe.card.get(k) for k in ("command", "data", "seed", "metrics")}
-    dataset = SyntheticStereo(
-        data_dir,
-        with_ground_truth=True,
-        num_bins=num_bins,
-        window_ms=window_ms,
-        history_windows=history,
-    )
     if len(dataset) == 0:
-        raise ConfigError(f"{data_dir} holds no frame with a full {window_ms} ms event window")
+        raise ConfigError(
+            f"{data_dir} holds no frame with a full {inputs.window_ms} ms event window"
+        )
     indices = _pick(len(dataset), limit)
+    size = max(1, int(batch_size))
     loader = DataLoader(
-        Subset(dataset, indices),
-        batch_size=max(1, int(batch_size)),
-        shuffle=False,
-        collate_fn=collate,
+        Subset(dataset, indices), batch_size=size, shuffle=False, collate_fn=collate
     )
-    acc = MetricsAccumulator(max_disp_px=max_disp)
-    frames: dict[str, int] = {}
-    batches = -(-len(indices) // max(1, int(batch_size)))
-    for batch in track(loader, f"evaluating {name}", total=batches):
-        if is_sgbm:
-            preds = runner.predict(batch)
-        else:
-            left, right_t = pipe.prepare_batch(batch)
-            d_left, _ = pipe.predict_batch(left, right_t)
-            preds = [d[0].cpu().numpy() for d in d_left]
-        for pred, gt, seq in zip(preds, batch["disparity_left"], batch["sequence"], strict=True):
-            acc.update(pred, gt[0].numpy(), sequence=seq)
-            frames[seq] = frames.get(seq, 0) + 1
-    result = acc.result()
+    batches = track(loader, f"evaluating {matcher.name}", total=-(-len(indices) // size))
+    frames = predict_frames(matcher, batches)
+    if on_frame is not None:
+        frames = _observed(frames, on_frame)
+    result = score_frames(frames, max_disp_px=max_disp)
+    counts = result["frames_per_sequence"]
     per_sequence = {
-        seq: {**figures, "n_frames": frames[seq]} for seq, figures in result["per_sequence"].items()
+        seq: {**figures, "n_frames": counts[seq]} for seq, figures in result["per_sequence"].items()
     }
     overall = result["overall"]
     out: dict[str, Any] = {
-        "model": str(name),
+        "model": str(matcher.name),
         "data_dir": str(data_dir),
-        "right_input": label,
-        "right_input_note": note,
+        "right_input": inputs.describe(),
+        "right_input_note": getattr(matcher, "note", "from the model card"),
         "max_disp": max_disp,
         "limit": limit,
         "n_frames": result["n_frames"],
@@ -276,18 +213,20 @@ def evaluate_stereo(
         "per_sequence": per_sequence,
         "sequence_mean": result["sequence_mean"],
         "frame_mean": result["frame_mean"],
-        **report,
     }
-    if is_sgbm:
-        out["sgbm"] = {
-            **runner.matcher.params(),
-            "invalid_fraction": runner.invalid / runner.counted if runner.counted else None,
-            "num_bins": num_bins,
-            "window_ms": window_ms,
-            "recon_history": history,
-        }
+    card = getattr(matcher, "card", None)
+    if card is not None:
+        out["card"] = {k: card.get(k) for k in ("command", "data", "seed", "metrics")}
+    report = getattr(matcher, "report", None)
+    if report is not None:
+        out[matcher.name] = {**report(), "invalid_fraction": result["invalid_fraction"]}
     out["seconds"] = round(time.perf_counter() - start, 3)
     return out
 
 
-__all__ = ["default_sgbm_right", "evaluate_stereo"]
+def _observed(
+    frames: Iterator[FramePrediction], on_frame: Callable[[FramePrediction], None]
+) -> Iterator[FramePrediction]:
+    for frame in frames:
+        on_frame(frame)
+        yield frame

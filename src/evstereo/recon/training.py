@@ -9,8 +9,8 @@ reconstruction_loss`) is back-propagated, Adam steps, and the state is detached.
 clip boundaries (``checkpoint_every`` is a multiple of ``chunks_per_clip``), so a checkpoint
 holds no recurrent state and resuming continues to the same bytes.
 
-A run folder holds ``config.yaml``, ``checkpoint.pt`` (:mod:`evstereo.train.checkpoint`),
-``metrics.jsonl`` and ``tb/`` (TensorBoard, :class:`evstereo.train.logging.MetricsLogger`), and
+A run folder holds ``config.yaml``, ``checkpoint.pt`` (:mod:`evstereo.runs.checkpoint`),
+``metrics.jsonl`` and ``tb/`` (TensorBoard, :class:`evstereo.runs.logging.MetricsLogger`), and
 at the end ``model.safetensors`` + ``model.json`` (:func:`evstereo.recon.weights.save_weights`);
 ``export`` writes a second copy (the shipped weights) with the same card.
 """
@@ -19,17 +19,32 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import random
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 
 from evstereo.config import from_dict, load_config, save_config, to_dict
 from evstereo.errors import ConfigError, TrainingError
+from evstereo.recon.base import NetReconstructor
 from evstereo.recon.data import ClipSampler, ClipSpec, load_sequences
+from evstereo.recon.evaluate import evaluate_sequences
 from evstereo.recon.losses import reconstruction_loss
+from evstereo.recon.registry import build_net, config_from_dict, load_recon_config
+from evstereo.recon.weights import save_weights
+from evstereo.runs.checkpoint import (
+    capture_rng_state,
+    checkpoint_path,
+    git_revision,
+    load_checkpoint,
+    restore_rng_state,
+    save_checkpoint,
+)
+from evstereo.runs.logging import MetricsLogger, TrainProgress, truncate_metrics
 
 
 @dataclass(frozen=True)
@@ -140,8 +155,6 @@ def load_train_config(path: str | Path, overrides: tuple[str, ...] = ()) -> Reco
 
 def model_config(cfg: ReconTrainConfig):
     """The architecture config of the run (the model YAML with ``model_overrides``)."""
-    from evstereo.recon.registry import load_recon_config
-
     arch = load_recon_config(cfg.model, tuple(cfg.model_overrides))
     if arch.arch not in ("e2vid", "firenet"):
         raise ConfigError(f"train-recon trains e2vid or firenet, {cfg.model} is {arch.arch!r}")
@@ -159,10 +172,6 @@ def _lr_factor(cfg: ReconTrainConfig):
 
 
 def _seed_everything(seed: int) -> None:
-    import random
-
-    import numpy as np
-
     random.seed(seed)
     np.random.seed(seed % 2**32)  # noqa: NPY002 (the legacy global RNG, for third-party code)
     torch.manual_seed(seed)
@@ -219,8 +228,6 @@ def train_recon(
             missing checkpoint with ``resume``, or an existing one without it.
         ConfigError: a bad config.
     """
-    from evstereo.train.checkpoint import checkpoint_path, load_checkpoint
-
     if cfg is None and (not resume or run_dir is None):
         raise ConfigError("give a config, or resume=True with the run folder")
     if run_dir is None:
@@ -255,23 +262,10 @@ def train_recon(
 
 def _run(cfg, run_dir: Path, state, command: str, stop_at_step, progress) -> TrainResult:
     """The loop of :func:`train_recon` (threads set, checkpoint state read)."""
-    from evstereo.train.checkpoint import (
-        capture_rng_state,
-        checkpoint_path,
-        git_revision,
-        restore_rng_state,
-        save_checkpoint,
-    )
-    from evstereo.train.logging import MetricsLogger, TrainProgress, truncate_metrics
-
     ckpt_file = checkpoint_path(run_dir)
     arch = model_config(cfg)
     if state is not None and "architecture" in state:
-        from evstereo.recon.registry import config_from_dict
-
         arch = config_from_dict(state["architecture"])
-    from evstereo.recon.registry import build_net
-
     _seed_everything(cfg.seed)
     net = build_net(arch)
     optimizer = torch.optim.Adam(net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
@@ -394,9 +388,6 @@ def _run(cfg, run_dir: Path, state, command: str, stop_at_step, progress) -> Tra
 
 
 def _validate(net, arch, sequences) -> dict[str, Any]:
-    from evstereo.recon.base import NetReconstructor
-    from evstereo.recon.evaluate import evaluate_sequences
-
     rec = NetReconstructor(arch.arch, net)
     try:
         summary = evaluate_sequences(rec, sequences)
@@ -406,8 +397,6 @@ def _validate(net, arch, sequences) -> dict[str, Any]:
 
 
 def _export(net, arch, cfg, run_dir: Path, command: str, step: int, metrics, t_start) -> Path:
-    from evstereo.recon.weights import save_weights
-
     card = {
         "command": command,
         "data": {

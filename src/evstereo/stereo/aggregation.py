@@ -3,7 +3,7 @@
 Cost volumes are treated as 2-D maps whose channels are the disparity candidates: scale ``i``
 holds ``(N, D_i, H_i, W_i)``. One :class:`AdaptiveAggregation` module aggregates each scale with
 residual blocks (deformable ones with learned offsets and modulation masks, sampled by
-``torchvision.ops.deform_conv2d``) and then fuses the scales: every output scale sums all inputs,
+torchvision's kernel, :func:`evstereo.stereo.deform.deform_conv2d`) and then fuses the scales: every output scale sums all inputs,
 brought to its resolution and candidate count (strided convs going coarser, 1x1 conv and
 bilinear up-sampling going finer).
 """
@@ -15,8 +15,8 @@ import math
 import torch
 import torch.nn.functional as F
 from torch import nn
-from torchvision.ops import deform_conv2d
 
+from evstereo.stereo.deform import deform_conv2d
 from evstereo.stereo.features import ResidualBlock, conv_bn_relu
 
 
@@ -46,7 +46,7 @@ class DeformableConv2d(nn.Module):
         om = self.offset_mask(x)
         offset, mask = om[:, : 2 * n], torch.sigmoid(om[:, 2 * n :])
         pad = self.dilation * (self.kernel - 1) // 2
-        return deform_conv2d(x, offset, self.weight, padding=pad, dilation=self.dilation, mask=mask)
+        return deform_conv2d(x, offset, self.weight, mask=mask, padding=pad, dilation=self.dilation)
 
 
 class DeformableBlock(nn.Module):

@@ -6,7 +6,7 @@ same state; the final weights are ``model.safetensors`` with a ``model.json`` ca
 (:func:`export_weights`, :func:`load_stereo_weights`). See ``docs/training.md``.
 """
 
-from evstereo.train.checkpoint import checkpoint_path, load_checkpoint, save_checkpoint
+from evstereo.runs.checkpoint import checkpoint_path, load_checkpoint, save_checkpoint
 from evstereo.train.config import (
     DataConfig,
     InitConfig,

@@ -24,14 +24,12 @@ from torch import nn
 
 from evstereo.config import from_dict, save_config, to_dict
 from evstereo.errors import ConfigError, TrainingError
-from evstereo.eval.metrics import MetricsAccumulator
+from evstereo.eval import predict_frames, score_frames
 from evstereo.inputs import RightInput
 from evstereo.losses import SelfSupervisedLoss
+from evstereo.pipeline import StereoPipeline
 from evstereo.recon.weights import save_weights
-from evstereo.stereo import StereoNet, build
-from evstereo.stereo.weights import RECON_WEIGHTS_NAME, WEIGHTS_NAME, save_stereo_weights
-from evstereo.train import stereo_steps
-from evstereo.train.checkpoint import (
+from evstereo.runs.checkpoint import (
     capture_rng_state,
     checkpoint_path,
     git_revision,
@@ -39,9 +37,7 @@ from evstereo.train.checkpoint import (
     restore_rng_state,
     save_checkpoint,
 )
-from evstereo.train.config import TrainConfig, resume_config, with_model
-from evstereo.train.data import StepSampler, TrainSamples, make_train_loader, make_val_loader
-from evstereo.train.distributed import (
+from evstereo.runs.distributed import (
     DistContext,
     any_true,
     average_gradients,
@@ -52,7 +48,12 @@ from evstereo.train.distributed import (
     teardown_distributed,
     wrap_ddp,
 )
-from evstereo.train.logging import MetricsLogger, TrainProgress, truncate_metrics
+from evstereo.runs.logging import MetricsLogger, TrainProgress, truncate_metrics
+from evstereo.stereo import StereoNet, build
+from evstereo.stereo.weights import RECON_WEIGHTS_NAME, WEIGHTS_NAME, save_stereo_weights
+from evstereo.train import stereo_steps
+from evstereo.train.config import TrainConfig, resume_config, with_model
+from evstereo.train.data import StepSampler, TrainSamples, make_train_loader, make_val_loader
 from evstereo.train.model import inherited_reconstructor, initial_model
 from evstereo.train.optim import bad_gradients, build_optimizer, grad_norm
 
@@ -95,20 +96,22 @@ def _describe(terms: dict[str, torch.Tensor]) -> str:
 def evaluate(
     net: StereoNet, loader: Any, right_input: RightInput, max_disp_px: float
 ) -> dict[str, float]:
-    """EPE and bad-pixel rates of ``net`` over a validation loader (full frames, no grad)."""
+    """EPE and bad-pixel rates of ``net`` over a validation loader (full frames, no grad):
+    the evaluation loop of :func:`evstereo.eval.evaluate_stereo` on the net with its front
+    end."""
     was_training = net.training
-    net.eval()
     right_input.train(False)
-    acc = MetricsAccumulator(max_disp_px=max_disp_px)
-    with torch.no_grad():
-        for batch in loader:
-            left, right = right_input(batch)
-            pred = net(left, right).disparity.cpu()
-            for i in range(pred.shape[0]):
-                acc.update(pred[i], batch["disparity_left"][i], sequence=batch["sequence"][i])
-    net.train(was_training)
-    right_input.train(was_training)
-    overall = acc.result()["overall"]
+    matcher = StereoPipeline(
+        net,
+        right_input.inputs,
+        device=right_input.device,
+        reconstructor=right_input.reconstructor,
+    )
+    try:
+        overall = score_frames(predict_frames(matcher, loader), max_disp_px=max_disp_px)["overall"]
+    finally:
+        net.train(was_training)
+        right_input.train(was_training)
     return {k: float(overall[k]) for k in ("epe", "bad1", "bad3", "bad5", "d1", "n_valid")}
 
 

@@ -20,6 +20,7 @@ import torch
 from evstereo.config import from_dict
 from evstereo.errors import ConfigError, TrainingError
 from evstereo.modelcard import read_card, read_tensors
+from evstereo.runs.checkpoint import load_checkpoint
 from evstereo.stereo import Modality, StereoConfig, StereoNet, build, to_modality_specific
 from evstereo.stereo.weights import architecture_of, own_recon_weights
 from evstereo.train.config import TrainConfig, check_right_modality, right_modality_for
@@ -69,8 +70,6 @@ def read_init_source(path: str | Path) -> tuple[StereoConfig, dict[str, torch.Te
         tensors, card = read_tensors(path)
         return architecture_of(card, where=str(path)), tensors
     if path.suffix == ".pt":
-        from evstereo.train.checkpoint import load_checkpoint
-
         state = load_checkpoint(path)
         model = state["config"].get("model")
         if not isinstance(model, dict):
@@ -174,8 +173,6 @@ def inherited_reconstructor(config: TrainConfig) -> Path | None:
         return None
     path = Path(init.path)
     if path.suffix == ".pt":
-        from evstereo.train.checkpoint import load_checkpoint
-
         trained = (load_checkpoint(path)["config"].get("data") or {}).get("recon_trainable")
         if trained:
             raise ConfigError(
