@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from evstereo.config import from_dict, to_dict
-from evstereo.errors import ConfigError, TrainingError
+from evstereo.errors import ConfigError
 from evstereo.losses import (
     LossConfig,
     SelfSupervisedLoss,
@@ -87,6 +87,18 @@ def test_weight_schedule_ramps_cc_and_itn_in_linearly():
         loss_weights_at(-1, cfg)
 
 
+class ScriptedNet:
+    """Stand-in for StereoPasses: returns the given outputs in order and records each call."""
+
+    def __init__(self, *outputs):
+        self.outputs = list(outputs)
+        self.calls = []
+
+    def __call__(self, what, left, right, left_modality=None, right_modality=None):
+        self.calls.append((what, left_modality, right_modality))
+        return self.outputs.pop(0)
+
+
 def test_total_is_the_weighted_sum_of_the_terms(pair):
     left, right = pair
     cfg = LossConfig(scales=(1, 2), rho=1.5, ramp_start_step=0, ramp_steps=10)
@@ -95,18 +107,10 @@ def test_total_is_the_weighted_sum_of_the_terms(pair):
     cross = make_cross_pairs(left, right, d_left, d_right)
     internal = make_internal_pairs(left, right, d_left, d_right)
     first, second = torch.full_like(d_left, 2.0), torch.full_like(d_left, 2.5)
-    out = loss(
-        left,
-        right,
-        d_left,
-        d_right,
-        step=5,
-        cross_pairs=cross,
-        cross_disparities=(first, second),
-        internal_pairs=internal,
-        internal_left=[first],
-        internal_right=[second],
-    )
+    net = ScriptedNet((d_left, d_right), (first, second), (first,), (second,))
+    out = loss(net, left, right, step=5, left_kind="image", right_kind="voxel")
+    assert [c[0] for c in net.calls] == ["both", "both", "pyramid", "pyramid"]
+    assert net.calls[1][1:] == ("image", "voxel")  # mirrored: the intensity image first
     assert set(out) == {"gd", "sm", "cc", "itn", "total"}
     gd = gradient_consistency_multiscale(left, right, d_left, d_right, scales=(1, 2), rho=1.5)
     sm = 0.5 * (edge_aware_smoothness(d_left, left) + edge_aware_smoothness(d_right, right))
@@ -118,44 +122,46 @@ def test_total_is_the_weighted_sum_of_the_terms(pair):
         torch.testing.assert_close(out[key], value)
     expected = gd + 0.1 * sm + 0.5 * 0.025 * cc + 0.5 * 0.005 * itn
     torch.testing.assert_close(out["total"], expected)
+    assert loss.passes(5) == 6 and loss.term_weights(5)["cc"] == pytest.approx(0.0125)
 
 
-def test_missing_terms_are_an_error_only_when_weighted(pair):
+def test_terms_with_zero_weight_make_no_passes(pair):
     left, right = pair
     d = torch.full((1, 1, H, W), 2.0)
-    with pytest.raises(TrainingError, match="lambda_cc is 0.025 at step 0"):
-        SelfSupervisedLoss()(left, right, d, d)
     warm = SelfSupervisedLoss(LossConfig(ramp_start_step=100))
     assert not warm.needs_cross(50) and warm.needs_cross(100) and warm.needs_internal(100)
-    out = warm(left, right, d, d, step=50)
+    assert warm.passes(50) == 2 and warm.passes(100) == 6
+    net = ScriptedNet((d, d))
+    out = warm(net, left, right, step=50)
+    assert len(net.calls) == 1
     assert out["cc"] == 0 and out["itn"] == 0
     torch.testing.assert_close(out["total"], out["gd"] + 0.1 * out["sm"])
-    with pytest.raises(TrainingError, match="lambda_itn"):
-        cross = make_cross_pairs(left, right, d, d)
-        warm(left, right, d, d, step=100, cross_pairs=cross, cross_disparities=(d, d))
 
 
 def test_a_training_step_with_all_four_terms_back_propagates(pair):
     left, right = pair
-    net = ConstantNet(3.0)
-    loss = SelfSupervisedLoss(LossConfig(scales=(1, 2)))
-    d_left, d_right = net(left, right)
-    cross = make_cross_pairs(left, right, d_left, d_right)
-    internal = make_internal_pairs(left, right, d_left, d_right)
-    out = loss(
-        left,
-        right,
-        d_left,
-        d_right,
-        cross_pairs=cross,
-        cross_disparities=net(cross.left_input, cross.right_input),
-        internal_pairs=internal,
-        internal_left=net(internal.left_intensity, internal.left_other),
-        internal_right=net(internal.right_intensity, internal.right_other),
-    )
+    constant = ConstantNet(3.0)
+
+    def net(what, first, second, *kinds):
+        d_left, d_right = constant(first, second)
+        return (d_left, d_right) if what == "both" else (d_left,)
+
+    out = SelfSupervisedLoss(LossConfig(scales=(1, 2)))(net, left, right)
     assert all(torch.isfinite(v) for v in out.values())
     assert out["cc"].item() == pytest.approx(0.0, abs=1e-6)  # a constant net is consistent
     assert out["itn"].item() == pytest.approx(3.0, rel=1e-5)  # and says 3 px on one view
     out["total"].backward()
-    assert net.value.grad is not None and torch.isfinite(net.value.grad)
-    assert net.value.grad > 0  # 3 px is too far from the true 2 px
+    assert constant.value.grad is not None and torch.isfinite(constant.value.grad)
+    assert constant.value.grad > 0  # 3 px is too far from the true 2 px
+
+
+def test_a_registered_term_needs_its_weight_field(pair, monkeypatch):
+    from evstereo.losses import terms
+
+    monkeypatch.setattr(terms, "LOSS_TERMS", terms.Registry("loss term"))
+    monkeypatch.setattr(
+        "evstereo.losses.self_supervised.LOSS_TERMS", terms.LOSS_TERMS, raising=True
+    )
+    terms.register_term("tv", lambda inputs: inputs.disparity_left.abs().mean())
+    with pytest.raises(ConfigError, match="'weight_tv' field"):
+        SelfSupervisedLoss().term_weights(0)

@@ -27,7 +27,7 @@ def test_names() -> None:
 
 def test_unknown_name_lists_known() -> None:
     with pytest.raises(
-        ValueError, match="unknown reconstructor 'e2v'; known: e2vid, filter, firenet"
+        ConfigError, match=r"unknown reconstructor 'e2v'; known: \['e2vid', 'filter', 'firenet'\]"
     ):
         build("e2v")
 
@@ -69,7 +69,7 @@ def test_config_from_dict_dispatches_on_arch() -> None:
     assert config_from_dict({"arch": "e2vid", "base_channels": 8}) == E2VIDConfig(base_channels=8)
     with pytest.raises(ConfigError, match="'arch' key"):
         config_from_dict({"base_channels": 8})
-    with pytest.raises(ValueError, match="known: e2vid"):
+    with pytest.raises(ConfigError, match="known: \\['e2vid'"):
         config_from_dict({"arch": "unet"})
 
 

@@ -44,7 +44,9 @@ def test_registry() -> None:
     assert isinstance(build_from_name("deeppruner", size="cpu"), DeepPruner)
     with pytest.raises(ValueError, match=r"unknown stereo net 'gcnet'.*\['aanet', 'deeppruner'\]"):
         build_from_name("gcnet")
-    with pytest.raises(ValueError, match=r"known nets are \['aanet', 'deeppruner'\]"):
+    with pytest.raises(
+        ConfigError, match=r"unknown stereo net 'psmnet'; known: \['aanet', 'deeppruner'\]"
+    ):
         build(dataclasses.replace(preset("aanet"), name="psmnet"))
     with pytest.raises(ConfigError, match=r"unknown size 'huge'.*\['cpu', 'paper'\]"):
         build_from_name("aanet", size="huge")

@@ -8,16 +8,25 @@ from evstereo.losses.cross_consistency import (
     CrossConsistencyLoss,
     CrossPairs,
     cross_consistency,
+    cross_consistency_term,
     make_cross_pairs,
 )
 from evstereo.losses.gradient_consistency import (
+    GD_SCALES,
     GradientConsistencyLoss,
     downsample_pair,
     gradient_consistency,
     gradient_consistency_multiscale,
+    gradient_consistency_term,
 )
 from evstereo.losses.gradients import gradient_magnitude, image_gradients
-from evstereo.losses.internal import InternalLoss, InternalPairs, internal_loss, make_internal_pairs
+from evstereo.losses.internal import (
+    InternalLoss,
+    InternalPairs,
+    internal_loss,
+    internal_term,
+    make_internal_pairs,
+)
 from evstereo.losses.occlusion import occlusion_mask
 from evstereo.losses.self_supervised import (
     LossConfig,
@@ -25,12 +34,24 @@ from evstereo.losses.self_supervised import (
     SelfSupervisedLoss,
     loss_weights_at,
 )
-from evstereo.losses.smoothness import SmoothnessLoss, edge_aware_smoothness
+from evstereo.losses.smoothness import SmoothnessLoss, edge_aware_smoothness, smoothness_term
 from evstereo.losses.ssim import SSIM, gaussian_window, ssim
 from evstereo.losses.supervised import SupervisedLoss, supervised_loss, valid_disparity_mask
+from evstereo.losses.terms import LOSS_TERMS, LossTerm, TermInputs, register_term
+
+# the terms of SelfSupervisedLoss, in the order of its weighted sum; a new term registers here
+register_term("gd", gradient_consistency_term, always=True)
+register_term("sm", smoothness_term, always=True)
+register_term("cc", cross_consistency_term, ramped=True, passes=2)
+register_term("itn", internal_term, ramped=True, passes=2)
 
 __all__ = [
+    "GD_SCALES",
+    "LOSS_TERMS",
     "SSIM",
+    "LossTerm",
+    "TermInputs",
+    "register_term",
     "CrossConsistencyLoss",
     "CrossPairs",
     "GradientConsistencyLoss",

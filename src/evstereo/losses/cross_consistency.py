@@ -12,6 +12,7 @@ one feature branch per modality can run on the pair unchanged.
 from __future__ import annotations
 
 import dataclasses
+from typing import TYPE_CHECKING
 
 import torch
 from torch import nn
@@ -25,6 +26,9 @@ from evstereo.losses._checks import (
     masked_mean,
 )
 from evstereo.losses.occlusion import occlusion_mask
+
+if TYPE_CHECKING:
+    from evstereo.losses.terms import TermInputs
 
 
 @dataclasses.dataclass(frozen=True)
@@ -203,3 +207,31 @@ class CrossConsistencyLoss(nn.Module):
             mirrored=pairs.mirrored,
             detach_original=self.detach_original,
         )
+
+
+def cross_consistency_term(inputs: TermInputs) -> torch.Tensor:
+    """L_cc of the self-supervised objective: two net passes on :func:`make_cross_pairs`
+    (the intensity image first when mirrored, the event modality first otherwise) and
+    :func:`cross_consistency` of their outputs with ``D^l, D^r``."""
+    cfg = inputs.config
+    pairs = make_cross_pairs(
+        inputs.left,
+        inputs.right,
+        inputs.disparity_left,
+        inputs.disparity_right,
+        threshold_px=cfg.threshold_px,
+        mirror=cfg.mirror_cross_pairs,
+        use_occlusion_mask=cfg.use_occlusion_mask,
+    )
+    kinds = (inputs.left_kind, inputs.right_kind)
+    first_kind, second_kind = kinds if pairs.mirrored else kinds[::-1]
+    first, second = inputs.net("both", pairs.left_input, pairs.right_input, first_kind, second_kind)
+    return cross_consistency(
+        inputs.disparity_left,
+        inputs.disparity_right,
+        first,
+        second,
+        mask_left=pairs.mask_left,
+        mask_right=pairs.mask_right,
+        mirrored=pairs.mirrored,
+    )

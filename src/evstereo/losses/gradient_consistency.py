@@ -9,7 +9,7 @@ correlation) rather than at raw values.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import torch
 import torch.nn.functional as F
@@ -28,8 +28,16 @@ from evstereo.losses.gradients import gradient_magnitude, image_gradients
 from evstereo.losses.occlusion import occlusion_mask
 from evstereo.losses.ssim import ssim
 
+if TYPE_CHECKING:
+    from evstereo.losses.terms import TermInputs
+
 GradientForm = Literal["magnitude", "direction"]
 _FORMS = ("magnitude", "direction")
+
+
+GD_SCALES: tuple[int, ...] = (1,)
+"""The default scales of L_gd (the paper's single scale), shared by the function, the module and
+:class:`~evstereo.losses.LossConfig`."""
 
 
 def _gradient_maps(image: torch.Tensor, form: str) -> list[torch.Tensor]:
@@ -170,7 +178,7 @@ def gradient_consistency_multiscale(
     disparity_left: torch.Tensor,
     disparity_right: torch.Tensor | None = None,
     *,
-    scales: Sequence[int] = (1, 2, 4),
+    scales: Sequence[int] = GD_SCALES,
     scale_weights: Sequence[float] | None = None,
     rho: float = 1.0,
     threshold_px: float = 2.0,
@@ -258,7 +266,7 @@ class GradientConsistencyLoss(nn.Module):
         *,
         rho: float = 1.0,
         threshold_px: float = 2.0,
-        scales: Sequence[int] = (1,),
+        scales: Sequence[int] = GD_SCALES,
         scale_weights: Sequence[float] | None = None,
         gradient_form: GradientForm = "magnitude",
         use_occlusion_mask: bool = True,
@@ -297,3 +305,22 @@ class GradientConsistencyLoss(nn.Module):
             sigma=self.sigma,
             padding=self.padding,
         )
+
+
+def gradient_consistency_term(inputs: TermInputs) -> torch.Tensor:
+    """L_gd of the self-supervised objective: :func:`gradient_consistency_multiscale` of both
+    views with the loss config's scales, rho, threshold, form, mask and SSIM window."""
+    cfg = inputs.config
+    return gradient_consistency_multiscale(
+        inputs.left,
+        inputs.right,
+        inputs.disparity_left,
+        inputs.disparity_right,
+        scales=cfg.scales,
+        rho=cfg.rho,
+        threshold_px=cfg.threshold_px,
+        gradient_form=cfg.gradient_form,
+        use_occlusion_mask=cfg.use_occlusion_mask,
+        window=cfg.ssim_window,
+        sigma=cfg.ssim_sigma,
+    )

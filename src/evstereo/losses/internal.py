@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import torch
 from torch import nn
@@ -18,6 +19,9 @@ from evstereo.losses._checks import (
     masked_mean,
 )
 from evstereo.losses.occlusion import occlusion_mask
+
+if TYPE_CHECKING:
+    from evstereo.losses.terms import TermInputs
 
 
 @dataclasses.dataclass(frozen=True)
@@ -146,3 +150,21 @@ class InternalLoss(nn.Module):
         else:
             masks = [pairs.mask_left] * len(left_outputs) + [pairs.mask_right] * len(right_outputs)
         return internal_loss(left_outputs + right_outputs, masks)
+
+
+def internal_term(inputs: TermInputs) -> torch.Tensor:
+    """L_itn of the self-supervised objective: one net pass on each same-view pair of
+    :func:`make_internal_pairs` (its finest output) and :func:`internal_loss` of the two
+    under their masks."""
+    cfg = inputs.config
+    pairs = make_internal_pairs(
+        inputs.left,
+        inputs.right,
+        inputs.disparity_left,
+        inputs.disparity_right,
+        threshold_px=cfg.threshold_px,
+        use_occlusion_mask=cfg.use_occlusion_mask,
+    )
+    on_left = inputs.net("pyramid", pairs.left_intensity, pairs.left_other)[-1]
+    on_right = inputs.net("pyramid", pairs.right_intensity, pairs.right_other)[-1]
+    return internal_loss([on_left, on_right], [pairs.mask_left, pairs.mask_right])

@@ -10,17 +10,14 @@ The paper's weights are the defaults (1, 0.1, 0.025, 0.005; rho 1; t 2). ``l_cc`
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
 from typing import Literal
 
 import torch
 from torch import nn
 
-from evstereo.errors import ConfigError, TrainingError
-from evstereo.losses.cross_consistency import CrossPairs, cross_consistency
-from evstereo.losses.gradient_consistency import gradient_consistency_multiscale
-from evstereo.losses.internal import InternalPairs, internal_loss
-from evstereo.losses.smoothness import edge_aware_smoothness
+from evstereo.errors import ConfigError
+from evstereo.losses.gradient_consistency import GD_SCALES
+from evstereo.losses.terms import LOSS_TERMS, StereoPasses, TermInputs, registered_terms
 
 
 @dataclasses.dataclass(frozen=True)
@@ -49,7 +46,7 @@ class LossConfig:
     weight_itn: float = 0.005
     rho: float = 1.0
     threshold_px: float = 2.0
-    scales: tuple[int, ...] = (1,)
+    scales: tuple[int, ...] = GD_SCALES
     gradient_form: Literal["magnitude", "direction"] = "magnitude"
     smoothness_normalisation: Literal["mean", "raw"] = "mean"
     use_occlusion_mask: bool = True
@@ -114,13 +111,7 @@ def loss_weights_at(step: int, config: LossConfig) -> LossWeights:
         >>> [loss_weights_at(s, cfg).cc for s in (0, 100, 200, 300, 1000)]
         [0.0, 0.0, 0.0125, 0.025, 0.025]
     """
-    if step < 0:
-        raise ConfigError(f"step must be >= 0, got {step}")
-    start, length = config.ramp_start_step, config.ramp_steps
-    if length == 0:
-        ramp = 1.0 if step >= start else 0.0
-    else:
-        ramp = min(1.0, max(0.0, (step - start) / length))
+    ramp = _ramp(step, config)
     return LossWeights(
         gd=config.weight_gd,
         sm=config.weight_sm,
@@ -132,25 +123,28 @@ def loss_weights_at(step: int, config: LossConfig) -> LossWeights:
 class SelfSupervisedLoss(nn.Module):
     """L = l_gd L_gd + l_sm L_sm + l_cc L_cc + l_itn L_itn; stores a :class:`LossConfig`.
 
-    ``L_gd`` is :func:`gradient_consistency_multiscale` at ``config.scales`` over both views;
-    ``L_sm`` the mean over both views of :func:`edge_aware_smoothness` (``D^l`` against
-    ``I^l``, ``D^r`` against ``I^r``); ``L_cc`` :func:`cross_consistency` on the net's
-    outputs for :func:`make_cross_pairs`; ``L_itn`` :func:`internal_loss` on its outputs for
-    :func:`make_internal_pairs`. A term whose weight is 0 at ``step`` may be left out (its
-    value is reported as 0); :meth:`needs_cross` and :meth:`needs_internal` tell the
-    trainer whether to spend the extra forward passes.
+    The loss is given the net (:class:`~evstereo.losses.terms.StereoPasses`) and runs every
+    pass it needs: ``(D^l, D^r) = net("both", I^l, I^r)``, then each registered term
+    (:data:`~evstereo.losses.terms.LOSS_TERMS`, in registration order) on them: ``L_gd``
+    (:func:`gradient_consistency_multiscale` at ``config.scales`` over both views), ``L_sm``
+    (the mean over both views of :func:`edge_aware_smoothness`), ``L_cc`` (two passes on
+    :func:`make_cross_pairs`, :func:`cross_consistency`) and ``L_itn`` (two passes on
+    :func:`make_internal_pairs`, :func:`internal_loss`). A term with extra passes is left out
+    (reported as 0) while its weight at ``step`` is 0.
 
-    ``forward`` returns a dict of scalar tensors: ``gd``, ``sm``, ``cc``, ``itn`` (the
-    unweighted terms) and ``total`` (the weighted sum, the one to back-propagate).
-
-    Raises:
-        TrainingError: a term with a non-zero weight at ``step`` whose inputs are missing.
+    ``forward`` returns a dict of scalar tensors: one per term (``gd``, ``sm``, ``cc``,
+    ``itn``: unweighted) and ``total`` (the weighted sum, the one to back-propagate).
 
     Examples:
+        >>> def net(what, left, right, *kinds):
+        ...     d = torch.ones(1, 1, 16, 16)
+        ...     return (d, d) if what == "both" else (d,)
         >>> loss = SelfSupervisedLoss(LossConfig(weight_cc=0.0, weight_itn=0.0))
-        >>> img, d = torch.rand(1, 1, 16, 16), torch.ones(1, 1, 16, 16)
-        >>> sorted(loss(img, img, d, d))
+        >>> img = torch.rand(1, 1, 16, 16)
+        >>> sorted(loss(net, img, img))
         ['cc', 'gd', 'itn', 'sm', 'total']
+        >>> loss.passes(0)
+        2
     """
 
     def __init__(self, config: LossConfig | None = None) -> None:
@@ -160,95 +154,96 @@ class SelfSupervisedLoss(nn.Module):
     def weights_at(self, step: int) -> LossWeights:
         return loss_weights_at(step, self.config)
 
+    def term_weights(self, step: int) -> dict[str, float]:
+        """Each registered term's weight at ``step``: ``config.weight_<name>``, times the ramp
+        of :func:`loss_weights_at` for a ramped term.
+
+        Raises:
+            ConfigError: a registered term without its ``weight_<name>`` config field.
+        """
+        ramp = _ramp(step, self.config)
+        weights = {}
+        for term in registered_terms():
+            field = f"weight_{term.name}"
+            if not hasattr(self.config, field):
+                raise ConfigError(
+                    f"the loss term '{term.name}' needs a '{field}' field in LossConfig"
+                )
+            weight = getattr(self.config, field)
+            weights[term.name] = weight * ramp if term.ramped else weight
+        return weights
+
+    def active(self, name: str, step: int) -> bool:
+        """Whether the term ``name`` is computed at ``step``."""
+        term = LOSS_TERMS.get(name)
+        return term.always or self.term_weights(step)[name] > 0
+
     def needs_cross(self, step: int) -> bool:
-        return self.weights_at(step).cc > 0
+        """Whether ``L_cc`` (and its two passes) runs at ``step``."""
+        return self.active("cc", step)
 
     def needs_internal(self, step: int) -> bool:
-        return self.weights_at(step).itn > 0
+        """Whether ``L_itn`` (and its two passes) runs at ``step``."""
+        return self.active("itn", step)
+
+    def passes(self, step: int) -> int:
+        """Net passes one call makes at ``step``: 2 for ``(D^l, D^r)`` plus each active term's."""
+        return 2 + sum(t.passes for t in registered_terms() if self.active(t.name, step))
 
     def forward(
         self,
+        net: StereoPasses,
         left: torch.Tensor,
         right: torch.Tensor,
-        disparity_left: torch.Tensor,
-        disparity_right: torch.Tensor,
         *,
         step: int = 0,
-        cross_pairs: CrossPairs | None = None,
-        cross_disparities: Sequence[torch.Tensor] | None = None,
-        internal_pairs: InternalPairs | None = None,
-        internal_left: Sequence[torch.Tensor] | None = None,
-        internal_right: Sequence[torch.Tensor] | None = None,
+        left_kind: str = "image",
+        right_kind: str = "recon",
     ) -> dict[str, torch.Tensor]:
-        """Evaluate the objective.
+        """Run the net and evaluate the objective.
 
         Args:
-            left: ``(N, C, H, W)`` I^l; right: ``(N, C', H, W)`` I^r.
-            disparity_left, disparity_right: ``(N, 1, H, W)`` ``net(I^l, I^r)`` in pixels.
-            step: training step, for the weight schedule.
-            cross_pairs: the :class:`CrossPairs` built from these disparities.
-            cross_disparities: ``(D'_1, D'_2) = net(cross_pairs.left_input,
-                cross_pairs.right_input)``.
-            internal_pairs: the :class:`InternalPairs` (for the masks; optional).
-            internal_left: net outputs on ``(left_intensity, left_other)``.
-            internal_right: net outputs on ``(right_intensity, right_other)``.
+            net: the stereo net as :class:`~evstereo.losses.terms.StereoPasses`.
+            left: ``(N, C, H, W)`` I^l; right: ``(N, C', H, W)`` the right modality.
+            step: training step (0-based), for the weight schedule.
+            left_kind, right_kind: the modality kinds of ``left`` and ``right``.
 
         Returns:
-            ``{"gd", "sm", "cc", "itn", "total"}`` scalar tensors.
+            ``{<term>..., "total"}`` scalar tensors.
         """
-        cfg = self.config
-        w = self.weights_at(step)
-        zero = disparity_left.new_zeros(())
-        gd = gradient_consistency_multiscale(
-            left,
-            right,
-            disparity_left,
-            disparity_right,
-            scales=cfg.scales,
-            rho=cfg.rho,
-            threshold_px=cfg.threshold_px,
-            gradient_form=cfg.gradient_form,
-            use_occlusion_mask=cfg.use_occlusion_mask,
-            window=cfg.ssim_window,
-            sigma=cfg.ssim_sigma,
+        disparity_left, disparity_right = net("both", left, right)
+        inputs = TermInputs(
+            net=net,
+            left=left,
+            right=right,
+            disparity_left=disparity_left,
+            disparity_right=disparity_right,
+            config=self.config,
+            left_kind=left_kind,
+            right_kind=right_kind,
         )
-        norm = cfg.smoothness_normalisation
-        sm = 0.5 * (
-            edge_aware_smoothness(disparity_left, left, normalisation=norm)
-            + edge_aware_smoothness(disparity_right, right, normalisation=norm)
-        )
-        cc = zero
-        if cross_disparities is not None:
-            if cross_pairs is None:
-                raise TrainingError("cross_disparities were given without their cross_pairs")
-            first, second = cross_disparities
-            cc = cross_consistency(
-                disparity_left,
-                disparity_right,
-                first,
-                second,
-                mask_left=cross_pairs.mask_left,
-                mask_right=cross_pairs.mask_right,
-                mirrored=cross_pairs.mirrored,
-            )
-        elif w.cc > 0:
-            raise TrainingError(
-                f"lambda_cc is {w.cc:g} at step {step} but no cross_disparities were given: run "
-                "the net on make_cross_pairs(...) or set weight_cc to 0"
-            )
-        itn = zero
-        outputs = list(internal_left or []) + list(internal_right or [])
-        if outputs:
-            masks = None
-            if internal_pairs is not None:
-                masks = [internal_pairs.mask_left] * len(internal_left or []) + [
-                    internal_pairs.mask_right
-                ] * len(internal_right or [])
-            itn = internal_loss(outputs, masks)
-        elif w.itn > 0:
-            raise TrainingError(
-                f"lambda_itn is {w.itn:g} at step {step} but no internal disparities were "
-                "given: run the net on make_internal_pairs(...) or set weight_itn to 0"
-            )
-        total = w.gd * gd + w.sm * sm + w.cc * cc + w.itn * itn
-        return {"gd": gd, "sm": sm, "cc": cc, "itn": itn, "total": total}
+        return self.terms(inputs, step=step)
+
+    def terms(self, inputs: TermInputs, *, step: int = 0) -> dict[str, torch.Tensor]:
+        """The terms and their weighted sum for given ``(D^l, D^r)`` (in ``inputs``)."""
+        weights = self.term_weights(step)
+        zero = inputs.disparity_left.new_zeros(())
+        out: dict[str, torch.Tensor] = {}
+        total: torch.Tensor | None = None
+        for term in registered_terms():
+            weight = weights[term.name]
+            value = term.compute(inputs) if term.always or weight > 0 else zero
+            out[term.name] = value
+            total = weight * value if total is None else total + weight * value
+        out["total"] = total if total is not None else zero
+        return out
+
+
+def _ramp(step: int, config: LossConfig) -> float:
+    """The ramp factor of :func:`loss_weights_at` at ``step``."""
+    if step < 0:
+        raise ConfigError(f"step must be >= 0, got {step}")
+    start, length = config.ramp_start_step, config.ramp_steps
+    if length == 0:
+        return 1.0 if step >= start else 0.0
+    return min(1.0, max(0.0, (step - start) / length))

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import torch
 from torch import nn
 
 from evstereo.errors import ConfigError
 from evstereo.losses._checks import check_disparity, check_image, check_same_grid
+
+if TYPE_CHECKING:
+    from evstereo.losses.terms import TermInputs
 
 Normalisation = Literal["mean", "raw"]
 _NORMALISATIONS = ("mean", "raw")
@@ -89,3 +92,13 @@ class SmoothnessLoss(nn.Module):
         return edge_aware_smoothness(
             disparity, image, normalisation=self.normalisation, eps=self.eps
         )
+
+
+def smoothness_term(inputs: TermInputs) -> torch.Tensor:
+    """L_sm of the self-supervised objective: the mean over both views of
+    :func:`edge_aware_smoothness` (``D^l`` against ``I^l``, ``D^r`` against ``I^r``)."""
+    norm = inputs.config.smoothness_normalisation
+    return 0.5 * (
+        edge_aware_smoothness(inputs.disparity_left, inputs.left, normalisation=norm)
+        + edge_aware_smoothness(inputs.disparity_right, inputs.right, normalisation=norm)
+    )

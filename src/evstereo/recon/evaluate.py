@@ -32,6 +32,8 @@ from evstereo.errors import ConfigError, ShapeError
 from evstereo.events.representations import voxel_windows
 from evstereo.recon.base import Reconstructor
 from evstereo.recon.data import ReconSequence, load_sequences, window_voxel
+from evstereo.recon.registry import build, from_config, known_reconstructors
+from evstereo.recon.weights import load_weights
 
 METRIC_KEYS = ("ssim", "mse", "ssim_affine", "mse_affine")
 
@@ -178,17 +180,14 @@ def resolve_reconstructor(
 ) -> Reconstructor:
     """A reconstructor from a registry name (shipped weights) or a ``.safetensors`` path, run
     in ``precision`` (``"float32"`` or ``"bfloat16"``; the filter ignores it)."""
-    from evstereo.recon.registry import NAMES, build, from_config
-    from evstereo.recon.weights import load_weights
-
-    if model in NAMES:
+    if model in known_reconstructors():
         return build(model, pretrained=True, device=device, precision=precision)
     path = Path(model)
     if path.suffix == ".safetensors" or path.is_file():
         net = load_weights(path)
         return from_config(net.config, weights=path, device=device, precision=precision)
     raise ConfigError(
-        f"unknown model {model!r}: give one of {', '.join(NAMES)} or a .safetensors file"
+        f"unknown model {model!r}: give one of {', '.join(known_reconstructors())} or a .safetensors file"
     )
 
 

@@ -70,7 +70,7 @@ def load_weights(path: str | Path) -> ReconNet:
         WeightsError: a missing file, a card that names no known architecture, a checksum
             that differs, or tensors that do not fit the architecture.
     """
-    from evstereo.recon.registry import build_net, config_from_dict
+    from evstereo.recon.registry import build_net, config_from_dict  # it imports this module
 
     tensors, card = read_tensors(path)
     try:

@@ -1,25 +1,41 @@
-"""The registry of stereo nets: :func:`build` from a config, :func:`build_from_name` from a preset."""
+"""The registry of stereo nets: :func:`build` from a config, :func:`build_from_name` from a preset.
+
+A new net is one file (a :class:`StereoNet` subclass built from a :class:`StereoConfig`) plus one
+``register("<name>", presets={...})(Net)`` call in ``evstereo/stereo/__init__.py``.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from evstereo.config import from_dict, to_dict
 from evstereo.errors import ConfigError
+from evstereo.registry import Registry
 from evstereo.stereo.base import StereoNet
-from evstereo.stereo.config import StereoConfig, preset
+from evstereo.stereo.config import PRESETS, StereoConfig, preset
 
-_REGISTRY: dict[str, Callable[[StereoConfig], StereoNet]] = {}
+NETS: Registry[Callable[[StereoConfig], StereoNet]] = Registry("stereo net")
+"""Registry name -> :class:`StereoNet` subclass (called with its config)."""
 
 
-def register(name: str) -> Callable[[type[StereoNet]], type[StereoNet]]:
-    """Class decorator adding a :class:`StereoNet` subclass under ``name``."""
+def register(
+    name: str, *, presets: Mapping[str, StereoConfig] | None = None
+) -> Callable[[type[StereoNet]], type[StereoNet]]:
+    """Class decorator adding a :class:`StereoNet` subclass under ``name``, with its preset
+    configs by size (``{"cpu": StereoConfig(name=name, ...)}``) for :func:`config_from_name`.
+
+    Raises:
+        ConfigError: the name is taken, or a preset names another net.
+    """
+    for size, config in (presets or {}).items():
+        if config.name != name:
+            raise ConfigError(f"the '{size}' preset of '{name}' is a config of '{config.name}'")
 
     def add(cls: type[StereoNet]) -> type[StereoNet]:
-        if name in _REGISTRY:
-            raise ValueError(f"stereo net '{name}' is already registered")
-        _REGISTRY[name] = cls
+        NETS.register(name, cls)
+        for size, config in (presets or {}).items():
+            PRESETS[(name, size)] = config
         return cls
 
     return add
@@ -27,7 +43,7 @@ def register(name: str) -> Callable[[type[StereoNet]], type[StereoNet]]:
 
 def known_nets() -> list[str]:
     """Registered net names, sorted."""
-    return sorted(_REGISTRY)
+    return NETS.names()
 
 
 def build(config: StereoConfig) -> StereoNet:
@@ -39,9 +55,7 @@ def build(config: StereoConfig) -> StereoNet:
     """
     if not isinstance(config, StereoConfig):
         raise TypeError(f"build expects a StereoConfig, got {type(config).__name__}")
-    if config.name not in _REGISTRY:
-        raise ConfigError(f"unknown stereo net '{config.name}'; known nets are {known_nets()}")
-    return _REGISTRY[config.name](config)
+    return NETS.get(config.name)(config)
 
 
 def config_from_name(name: str, size: str = "cpu", **overrides: Any) -> StereoConfig:
@@ -53,8 +67,7 @@ def config_from_name(name: str, size: str = "cpu", **overrides: Any) -> StereoCo
     Raises:
         ConfigError: unknown name, size or field, or a value of the wrong type.
     """
-    if name not in _REGISTRY:
-        raise ConfigError(f"unknown stereo net '{name}'; known nets are {known_nets()}")
+    NETS.get(name)
     data = to_dict(preset(name, size))
     for key, value in overrides.items():
         value = to_dict(value)

@@ -20,12 +20,7 @@ import torch
 from torch import nn
 
 from evstereo.errors import TrainingError
-from evstereo.losses import (
-    SelfSupervisedLoss,
-    make_cross_pairs,
-    make_internal_pairs,
-    supervised_loss,
-)
+from evstereo.losses import SelfSupervisedLoss, supervised_loss
 from evstereo.stereo import StereoNet
 from evstereo.train.config import SupervisedConfig
 from evstereo.train.data import check_no_ground_truth
@@ -104,8 +99,8 @@ def self_supervised_step(
 ) -> dict[str, torch.Tensor]:
     """Loss terms of one self-supervised step: ``{"gd", "sm", "cc", "itn", "total"}``.
 
-    Forward passes: 2 (``predict_both``) + 2 when ``lambda_cc(step) > 0`` + 2 when
-    ``lambda_itn(step) > 0``.
+    The loss runs the passes (:meth:`SelfSupervisedLoss.forward`, given the net): 2
+    (``predict_both``) + 2 when ``lambda_cc(step) > 0`` + 2 when ``lambda_itn(step) > 0``.
 
     Args:
         net: a :class:`StereoCaller` (or DDP around one).
@@ -119,38 +114,9 @@ def self_supervised_step(
         TrainingError: the batch holds a ground-truth key.
     """
     check_no_ground_truth(batch)
-    cfg = loss.config
-    d_left, d_right = net("both", left, right)
-    extra: dict[str, Any] = {}
-    if loss.needs_cross(step):
-        pairs = make_cross_pairs(
-            left,
-            right,
-            d_left,
-            d_right,
-            threshold_px=cfg.threshold_px,
-            mirror=cfg.mirror_cross_pairs,
-            use_occlusion_mask=cfg.use_occlusion_mask,
-        )
-        # mirrored: the intensity image comes first; otherwise the event modality does
-        first, second = (left_kind, right_kind) if pairs.mirrored else (right_kind, left_kind)
-        extra["cross_pairs"] = pairs
-        extra["cross_disparities"] = net("both", pairs.left_input, pairs.right_input, first, second)
-    if loss.needs_internal(step):
-        pairs = make_internal_pairs(
-            left,
-            right,
-            d_left,
-            d_right,
-            threshold_px=cfg.threshold_px,
-            use_occlusion_mask=cfg.use_occlusion_mask,
-        )
-        extra["internal_pairs"] = pairs
-        extra["internal_left"] = [net("pyramid", pairs.left_intensity, pairs.left_other)[-1]]
-        extra["internal_right"] = [net("pyramid", pairs.right_intensity, pairs.right_other)[-1]]
-    return loss(left, right, d_left, d_right, step=step, **extra)
+    return loss(net, left, right, step=step, left_kind=left_kind, right_kind=right_kind)
 
 
 def forward_passes(loss: SelfSupervisedLoss, step: int) -> int:
     """How many net passes :func:`self_supervised_step` makes at ``step``."""
-    return 2 + 2 * loss.needs_cross(step) + 2 * loss.needs_internal(step)
+    return loss.passes(step)
