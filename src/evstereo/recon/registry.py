@@ -16,11 +16,11 @@ import torch
 
 from evstereo.config import from_dict, load_config, read_yaml, to_dict
 from evstereo.errors import ConfigError, WeightsError
+from evstereo.recon import weights as recon_weights
 from evstereo.recon.base import NetReconstructor, ReconNet, Reconstructor
 from evstereo.recon.e2vid import E2VIDConfig
 from evstereo.recon.filter import FilterConfig
 from evstereo.recon.firenet import FireNetConfig
-from evstereo.recon import weights as recon_weights
 from evstereo.recon.weights import TRAIN_HINT, load_weights
 from evstereo.registry import Registry
 
