@@ -16,6 +16,7 @@ from typing import Any, TypeVar
 import yaml
 
 from evstereo.errors import ConfigError
+from evstereo.fileio import write_text_atomic
 
 C = TypeVar("C")
 
@@ -200,6 +201,4 @@ def load_config(cls: type[C], path: str | Path | None, overrides: Sequence[str] 
 
 def save_config(config: Any, path: str | Path) -> Path:
     """Write the resolved config as YAML (atomically)."""
-    from evstereo.fileio import write_text_atomic
-
     return write_text_atomic(path, yaml.safe_dump(to_dict(config), sort_keys=False))

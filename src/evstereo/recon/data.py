@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from evstereo.errors import ConfigError, FormatError
+from evstereo.events import read, to_voxel_grid
 from evstereo.events.container import Events
 
 
@@ -80,8 +81,6 @@ def read_sequence(path: str | Path) -> ReconSequence:
     Raises:
         FormatError: the file is missing or lacks ``frame_t_us`` / ``right/gray``.
     """
-    from evstereo.events import read
-
     path = Path(path)
     if not path.is_file():
         raise FormatError(f"sequence file {path} does not exist")
@@ -121,8 +120,6 @@ def window_voxel(events: Events, t_start_us: int, t_end_us: int, num_bins: int) 
     The same grid :meth:`evstereo.recon.Reconstructor.voxel_for` builds (zeros for an empty
     window).
     """
-    from evstereo.events import to_voxel_grid
-
     window = events.window(int(t_start_us), int(t_end_us))
     if len(window) == 0 or t_end_us <= t_start_us:
         return np.zeros((num_bins, events.height, events.width), np.float32)

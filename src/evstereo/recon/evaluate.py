@@ -30,6 +30,8 @@ import torch
 
 from evstereo.errors import ConfigError, ShapeError
 from evstereo.events.representations import voxel_windows
+from evstereo.losses.ssim import ssim
+from evstereo.progress import track
 from evstereo.recon.base import Reconstructor
 from evstereo.recon.data import ReconSequence, load_sequences, window_voxel
 from evstereo.recon.registry import build, from_config, known_reconstructors
@@ -76,8 +78,6 @@ def frame_metrics(pred: np.ndarray, target: np.ndarray) -> dict[str, np.ndarray]
     Returns:
         ``{"ssim", "mse", "ssim_affine", "mse_affine"}``, each ``(T,)`` float64.
     """
-    from evstereo.losses.ssim import ssim
-
     if pred.shape != target.shape or pred.ndim != 3:
         raise ShapeError(
             f"frame_metrics needs two (T, H, W) arrays of one shape, got {pred.shape} and "
@@ -147,8 +147,6 @@ def evaluate_sequences(
         ``"frames"`` (count), ``"sequences"`` (count), ``"mode"`` and ``"per_sequence"``
         (a list of ``{"name", "frames", <metrics>}``).
     """
-    from evstereo.progress import track
-
     items = track(sequences, f"evaluating {reconstructor.name}") if progress else sequences
     per_sequence, all_frames = [], {k: [] for k in METRIC_KEYS}
     for seq in items:

@@ -6,8 +6,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from evstereo.errors import ConfigError, EmptyWindowError
+from evstereo.events import read
+from evstereo.progress import track
+from evstereo.recon.evaluate import resolve_reconstructor
+from evstereo.viz import contact_sheet, save_png
 
 
 @dataclass(frozen=True)
@@ -67,13 +72,6 @@ def reconstruct_file(
         ConfigError: both ``fps`` and ``window_ms``, or a non-positive one.
         EmptyWindowError: the file holds no events.
     """
-    import torch
-
-    from evstereo.events import read
-    from evstereo.progress import track
-    from evstereo.recon.evaluate import resolve_reconstructor
-    from evstereo.viz import contact_sheet, save_png
-
     if fps is not None and window_ms is not None:
         raise ConfigError("give --fps or --window-ms, not both")
     interval_ms = window_ms if window_ms is not None else 1e3 / (fps if fps is not None else 50.0)

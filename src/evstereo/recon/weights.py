@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import evstereo.weights
 from evstereo.errors import ConfigError, WeightsError
 from evstereo.modelcard import CARD_KEYS, card_path, read_card, read_tensors, save_with_card
 from evstereo.recon.base import ReconNet
@@ -28,8 +29,6 @@ TRAIN_HINT = (
 
 def shipped_weights_path(name: str) -> Path:
     """Where the shipped weights of the reconstruction net ``name`` live (they may not)."""
-    import evstereo.weights
-
     return Path(evstereo.weights.__file__).resolve().parent / f"recon-{name}.safetensors"
 
 

@@ -7,6 +7,7 @@ nothing up.
 
 from __future__ import annotations
 
+import inspect
 import os
 from dataclasses import dataclass
 from typing import Any
@@ -14,6 +15,7 @@ from typing import Any
 import torch
 import torch.distributed as dist
 from torch import nn
+from torch.nn.parallel import DistributedDataParallel
 
 from evstereo.errors import ConfigError, TrainingError
 
@@ -139,10 +141,6 @@ def broadcast_object(obj: Any, ctx: DistContext) -> Any:
 def wrap_ddp(model: nn.Module, device: torch.device, find_unused: bool) -> nn.Module:
     """DistributedDataParallel around ``model``; BatchNorm statistics stay per rank (rank 0's
     are saved), as the buffers are synchronised at start only."""
-    import inspect
-
-    from torch.nn.parallel import DistributedDataParallel
-
     params = inspect.signature(DistributedDataParallel.__init__).parameters
     no_sync = (
         {"forward_sync_buffers": False}
