@@ -14,7 +14,22 @@ from pathlib import Path
 
 import numpy as np
 
-from evstereo.events import Events
+from evstereo.apps import (
+    align_events,
+    consistent_right_disparity,
+    deblur,
+    refine_right_disparity,
+)
+from evstereo.errors import WeightsError
+from evstereo.eval.image_metrics import image_quality
+from evstereo.eval.metrics import stereo_metrics
+from evstereo.events import Events, read, to_voxel_grid, write
+from evstereo.pipeline import StereoPipeline
+from evstereo.progress import make_progress
+from evstereo.recon import build
+from evstereo.sim.dataset import SimConfig, simulate_sequence
+from evstereo.viz import colorize_disparity, read_png, render_events, save_png, voxel_to_image
+from evstereo.viz.report import Figure, write_report
 
 WINDOW_MS = 50.0
 """The events window before the left frame that the stereo model and the pictures use."""
@@ -69,8 +84,6 @@ def synthetic_inputs(seed: int = 0) -> DemoInputs:
     The left exposure (150 ms) is long enough for visible blur; a second frame makes the
     events outlast it. The pair used is the first frame.
     """
-    from evstereo.sim.dataset import SimConfig, simulate_sequence
-
     config = SimConfig(
         name="demo",
         family="target",
@@ -115,9 +128,6 @@ def user_inputs(
         t_us: the frame's time on the event clock; default just after the last event.
         exposure_us: the image's exposure; given, the image is also deblurred with EDI.
     """
-    from evstereo.events import read
-    from evstereo.viz import read_png
-
     image = read_png(left_path)
     left = image.astype(np.float32) / (65535.0 if image.dtype == np.uint16 else 255.0)
     if left.ndim == 2:
@@ -136,9 +146,6 @@ def user_inputs(
 
 def _reconstruction(events: Events, t_us: int) -> tuple[np.ndarray, str]:
     """The right view rebuilt from the window's events: the shipped FireNet, or the filter."""
-    from evstereo.errors import WeightsError
-    from evstereo.recon import build
-
     try:
         recon, name = build("firenet"), "FireNet (shipped weights)"
     except WeightsError:
@@ -164,20 +171,6 @@ def run_demo(
         WeightsError: the stereo ``model`` is not shipped and is not a path.
         ShapeError: the image and the event sensor differ in size.
     """
-    from evstereo.apps import (
-        align_events,
-        consistent_right_disparity,
-        deblur,
-        refine_right_disparity,
-    )
-    from evstereo.eval.image_metrics import image_quality
-    from evstereo.eval.metrics import stereo_metrics
-    from evstereo.events import to_voxel_grid, write
-    from evstereo.pipeline import StereoPipeline
-    from evstereo.progress import make_progress
-    from evstereo.viz import colorize_disparity, render_events, save_png, voxel_to_image
-    from evstereo.viz.report import Figure, write_report
-
     start = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -75,8 +75,8 @@ def align(
         str | None,
         typer.Option(
             "--model",
-            help="Predict D^r with this stereo model: a shipped name, a run folder or a "
-            ".safetensors file (its voxel window should be --window-ms).",
+            help="Predict D^r with this matcher: a shipped model name, a run folder or a "
+            ".safetensors file (its voxel window should be --window-ms), or 'sgbm'.",
         ),
     ] = None,
     t_end_us: Annotated[
