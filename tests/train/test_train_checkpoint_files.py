@@ -8,8 +8,8 @@ import time
 import pytest
 import torch
 
-from evstereo.train.checkpoint import load_checkpoint, save_checkpoint
-from evstereo.train.logging import MetricsLogger
+from evstereo.runs.checkpoint import load_checkpoint, save_checkpoint
+from evstereo.runs.logging import MetricsLogger
 
 STATE = {
     "step": 3,

@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+import evstereo.weights
 from evstereo.errors import ConfigError, WeightsError
 from evstereo.modelcard import CARD_KEYS, card_path, read_card, read_tensors, save_with_card
 from evstereo.recon.base import ReconNet
@@ -28,8 +29,6 @@ TRAIN_HINT = (
 
 def shipped_weights_path(name: str) -> Path:
     """Where the shipped weights of the reconstruction net ``name`` live (they may not)."""
-    import evstereo.weights
-
     return Path(evstereo.weights.__file__).resolve().parent / f"recon-{name}.safetensors"
 
 
@@ -70,7 +69,7 @@ def load_weights(path: str | Path) -> ReconNet:
         WeightsError: a missing file, a card that names no known architecture, a checksum
             that differs, or tensors that do not fit the architecture.
     """
-    from evstereo.recon.registry import build_net, config_from_dict
+    from evstereo.recon.registry import build_net, config_from_dict  # it imports this module
 
     tensors, card = read_tensors(path)
     try:
