@@ -188,3 +188,28 @@ def test_real_dsec_calibration(shared_data):
     direct = event_forward_map(rect, "right")
     inside = np.all(np.abs(direct.xy) < 2000, axis=-1)
     assert np.abs(geometry.event_map.xy - direct.xy)[inside].max() < 0.05
+
+
+def test_rectified_voxel_keeps_sub_pixel_positions(root):
+    """The loader's voxel is the splat of the rectified events (no rounding to whole pixels);
+    its ``right_events`` are the same events rounded."""
+    from evstereo.events.io.dsec import DsecEventsFile
+    from evstereo.rig.rectify import rectify_events
+
+    from evstereo.rig.rectify import ForwardMap
+
+    path, _ = root
+    ds = DSEC(path, "train", num_bins=5, normalize_voxel=False)
+    seq = ds.sequences[0]
+    m = seq.right_map  # the written map is whole pixels: move it by a third of a pixel
+    seq.right_map = ForwardMap(m.xy + np.float32(1 / 3), m.height, m.width)
+    sample = ds[0]
+    t1 = int(sample["t_us"])
+    t0 = t1 - ds.window_us
+    size = {"height": seq.right_map.raw_size[0], "width": seq.right_map.raw_size[1]}
+    with DsecEventsFile(path / "zurich_city_00_a" / "events" / "right" / "events.h5", **size) as f:
+        rectified = rectify_events(f.read(t0, t1), seq.right_map, subpixel=True)
+    expected = rectified.to_voxel_grid(5, False, t0, t1, allow_empty=True)
+    np.testing.assert_allclose(sample["right_voxel"].numpy(), expected, atol=1e-6)
+    assert not np.allclose(rectified.x, np.rint(rectified.x))  # positions really are fractional
+    np.testing.assert_array_equal(sample["right_events"].x, np.rint(rectified.x).astype(np.uint16))

@@ -51,6 +51,7 @@ from evstereo.events import Events
 from evstereo.rig.calibration import CameraModel, StereoPair, make_transform
 from evstereo.rig.rectify import (
     ForwardMap,
+    RectifiedEvents,
     StereoRectification,
     image_backward_map,
     read_dsec_rectify_map,
@@ -445,7 +446,7 @@ class DSEC(Dataset):
     def __len__(self) -> int:
         return len(self.samples)
 
-    def _events(self, seq: _Seq, side: str, t0: int, t1: int) -> Events:
+    def _events(self, seq: _Seq, side: str, t0: int, t1: int) -> Events | RectifiedEvents:
         from evstereo.events.io.dsec import DsecEventsFile
 
         mapping = seq.right_map if side == "right" else seq.left_map
@@ -456,20 +457,23 @@ class DSEC(Dataset):
             events = f.read(t0, t1)
         if mapping is None:
             return events
-        return rectify_events(events, mapping).to_events()
+        return rectify_events(events, mapping, subpixel=True)
 
-    def _voxel(self, events: Events, t0: int, t1: int) -> torch.Tensor:
+    def _voxel(self, events: Events | RectifiedEvents, t0: int, t1: int) -> torch.Tensor:
+        """The window's voxel grid; rectified events are splatted at their sub-pixel
+        positions, so a magnifying rectification leaves no empty lines."""
         from evstereo.events.representations import to_voxel_grid
 
-        voxel = to_voxel_grid(
-            events,
-            self.num_bins,
-            normalize=self.normalize_voxel,
-            t_start_us=t0,
-            t_end_us=t1,
-            allow_empty=True,
-        )
+        options = {"normalize": self.normalize_voxel, "t_start_us": t0, "t_end_us": t1}
+        if isinstance(events, RectifiedEvents):
+            voxel = events.to_voxel_grid(self.num_bins, allow_empty=True, **options)
+        else:
+            voxel = to_voxel_grid(events, self.num_bins, allow_empty=True, **options)
         return torch.from_numpy(np.ascontiguousarray(voxel, np.float32))
+
+    @staticmethod
+    def _whole_pixels(events: Events | RectifiedEvents) -> Events:
+        return events.to_events() if isinstance(events, RectifiedEvents) else events
 
     def __getitem__(self, item: int) -> dict[str, Any]:
         from evstereo.viz.images import read_disparity_png
@@ -483,10 +487,11 @@ class DSEC(Dataset):
             left = self._left_image(seq, i)
             sample["left"], sample["left_blurred"] = left, left.clone()
         else:
-            sample["left_events"] = self._events(seq, "left", t0, t_us)
-            sample["left_voxel"] = self._voxel(sample["left_events"], t0, t_us)
+            left_events = self._events(seq, "left", t0, t_us)
+            sample["left_events"] = self._whole_pixels(left_events)
+            sample["left_voxel"] = self._voxel(left_events, t0, t_us)
         right = self._events(seq, "right", t0, t_us)
-        sample["right_events"] = right
+        sample["right_events"] = self._whole_pixels(right)
         sample["right_voxel"] = self._voxel(right, t0, t_us)
         if self.with_ground_truth:
             disparity = read_disparity_png(seq.disparity_files[k])

@@ -271,15 +271,24 @@ class MVSEC(Dataset):
             x=rows[:, 0], y=rows[:, 1], t=seq.event_t[lo:hi], p=rows[:, 3], height=HEIGHT,
             width=WIDTH,
         )  # fmt: skip
+        rectified = None
         if seq.event_map is not None:
-            events = rectify_events(events, seq.event_map).to_events()
+            rectified = rectify_events(events, seq.event_map, subpixel=True)
+            events = rectified.to_events()
         if seq.image_map is not None:
             m = np.nan_to_num(seq.image_map, nan=-1.0)
             image = cv2.remap(image, m[..., 0], m[..., 1], cv2.INTER_LINEAR, borderValue=0)
         left = torch.from_numpy(np.repeat(image[None], 3, axis=0))
-        voxel = to_voxel_grid(
-            events, self.num_bins, self.normalize_voxel, t0, t_us, allow_empty=True
-        )
+        if (
+            rectified is not None
+        ):  # sub-pixel positions: no empty lines where rectification magnifies
+            voxel = rectified.to_voxel_grid(
+                self.num_bins, self.normalize_voxel, t0, t_us, allow_empty=True
+            )
+        else:
+            voxel = to_voxel_grid(
+                events, self.num_bins, self.normalize_voxel, t0, t_us, allow_empty=True
+            )
         sample: dict[str, Any] = {
             "left": left,
             "left_blurred": left.clone(),
