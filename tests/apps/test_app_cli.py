@@ -126,3 +126,47 @@ def test_align_with_model_and_lr_check(files):
     assert checked["events_in"] == all_events["events_in"]
     assert checked["events_aligned"] <= all_events["events_aligned"]
     assert len(read(out)) == checked["events_aligned"]
+
+
+@pytest.mark.parametrize("extra", [[], ["--lr-check", "1"], ["--method", "pull"]])
+def test_align_then_deblur_and_interpolate_on_the_same_window(files, extra, capsys):
+    """The chain of the docs: align the window [T - W, T), then deblur its exposure and
+    interpolate inside it (half open everywhere; the window's last event is before T)."""
+    out = files / "chain" / "aligned.h5"
+    assert main(["align", "--left", str(files / "blurred.png"), "--events",
+                 str(files / "events.h5"), "--model", "default", "--t-end-us", "80000",
+                 "--window-ms", "60", *extra, "--out", str(out)]) == 0  # fmt: skip
+    summary = json.loads(out.with_suffix(".json").read_text())
+    assert summary["window_us"] == [20_000, 80_000]
+    aligned = read(out)
+    assert len(aligned) and aligned.t.min() >= 20_000 and aligned.t.max() < 80_000
+    db = files / "chain" / "db"
+    code = main(["deblur", "--image", str(files / "blurred.png"), "--events", str(out),
+                 "--t-start-us", "20000", "--t-end-us", "80000", "--c", "0.2",
+                 "--out", str(db)])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    assert json.loads((db / "deblur.json").read_text())["times_us"] == [50_000]
+    ip = files / "chain" / "ip"
+    code = main(["interpolate", "--frame0", str(files / "f0.png"), "--frame1",
+                 str(files / "blurred.png"), "--t0-us", "20000", "--t1-us", "80000", "--events",
+                 str(out), "--num", "1", "--c", "0.2", "--out", str(ip)])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    # one microsecond past the aligned window is not covered
+    code = main(["deblur", "--image", str(files / "blurred.png"), "--events", str(out),
+                 "--t-start-us", "20000", "--t-end-us", "80001", "--out", str(db)])  # fmt: skip
+    assert code == 2
+    assert "span only [20000, 80000) us" in capsys.readouterr().err
+
+
+def test_align_pull_needs_a_left_disparity(files, capsys):
+    base = ["align", "--left", str(files / "blurred.png"), "--events", str(files / "events.h5"),
+            "--disparity", str(files / "d.npy"), "--method", "pull", "--out",
+            str(files / "p" / "a.h5")]  # fmt: skip
+    assert main(base) == 2
+    assert "--method pull needs a left-view disparity" in capsys.readouterr().err
+    assert main([*base, "--disparity-view", "left"]) == 0
+    aligned, raw = read(files / "p" / "a.h5"), read(files / "events.h5")
+    # D^l = 2 everywhere: left column x takes right column x - 2, columns 0 and 1 get nothing
+    keep = raw.x < 62
+    np.testing.assert_array_equal(aligned.x, raw.x[keep] + 2)
+    np.testing.assert_array_equal(aligned.t, raw.t[keep])

@@ -5,10 +5,12 @@ from evstereo.apps.align import (
     align_events,
     align_events_from_left_disparity,
     consistent_right_disparity,
+    gather_events_to_left,
     left_to_right_disparity,
     load_disparity,
+    visible_in_right,
 )
-from evstereo.apps.edi import deblur, event_sums, exposure_mean_exp, frame_times
+from evstereo.apps.edi import deblur, event_sums, events_span, exposure_mean_exp, frame_times
 from evstereo.apps.interpolate import fit_contrast, interpolate
 from evstereo.apps.refine import refine_right_disparity
 
@@ -18,11 +20,14 @@ __all__ = [
     "consistent_right_disparity",
     "deblur",
     "event_sums",
+    "events_span",
     "exposure_mean_exp",
     "fit_contrast",
     "frame_times",
+    "gather_events_to_left",
     "interpolate",
     "left_to_right_disparity",
     "load_disparity",
     "refine_right_disparity",
+    "visible_in_right",
 ]

@@ -164,6 +164,111 @@ def align_events_from_left_disparity(
     return align_events(events, left_to_right_disparity(d, fill=fill), rounding=rounding)
 
 
+def visible_in_right(
+    disparity_left: np.ndarray,
+    disparity_right: np.ndarray | None = None,
+    *,
+    threshold_px: float = 1.0,
+) -> np.ndarray:
+    """``(H, W)`` bool: the left pixels whose scene point the right camera sees.
+
+    A left pixel ``(y, x_l)`` with disparity ``d`` is visible when its partner
+    ``x_r = round(x_l - d)`` lies on the right sensor and the right view's disparity there
+    agrees, ``|D^r(y, x_r) - d| < threshold_px`` (else a nearer surface hides the point from
+    the right camera). Without ``disparity_right``, ``D^r`` is splatted from ``D^l``
+    (:func:`left_to_right_disparity`, holes left NaN).
+
+    Raises:
+        ShapeError: the maps are not real ``(H, W)`` arrays of one shape.
+    """
+    d_l = np.asarray(disparity_left, dtype=np.float64)
+    if d_l.ndim != 2:
+        raise ShapeError(f"disparity_left must be (H, W), got shape {d_l.shape}")
+    if disparity_right is None:
+        d_r = left_to_right_disparity(d_l, fill="none").astype(np.float64)
+    else:
+        d_r = np.asarray(disparity_right, dtype=np.float64)
+        if d_r.shape != d_l.shape:
+            raise ShapeError(
+                f"disparity_right must have disparity_left's shape {d_l.shape}, got {d_r.shape}"
+            )
+    height, width = d_l.shape
+    x_r = np.floor(np.arange(width)[None, :] - d_l + 0.5)  # NaN where D^l is
+    inside = np.isfinite(x_r) & (x_r >= 0) & (x_r < width)
+    cols = np.where(inside, x_r, 0).astype(np.int64)
+    partner = d_r[np.arange(height)[:, None], cols]
+    return inside & (np.abs(partner - d_l) < threshold_px)
+
+
+def gather_events_to_left(
+    events: Events,
+    disparity_left: np.ndarray,
+    *,
+    visible: np.ndarray | None = None,
+) -> Events:
+    """Align right-view events by **pulling**: every left pixel ``(y, x_l)`` takes the events
+    of its partner ``(y, round(x_l - D^l))`` on the right sensor.
+
+    Unlike moving each event by ``D^r`` (:func:`align_events`), every left pixel gets exactly
+    one pixel's event stream: none are doubled where a surface is compressed in the left view
+    or lost where it is stretched (a right pixel's events are copied to every left pixel that
+    pulls them). Left pixels the right camera does not see (``visible`` False: occluded by a
+    nearer surface, outside the right sensor) get no events, so EDI leaves them as they are
+    rather than writing the occluder's edges into them (``docs/applications.md``).
+
+    Args:
+        events: right-view events, sensor ``H`` x ``W``.
+        disparity_left: ``(H, W)`` float ``D^l`` on the left grid, pixels, NaN = invalid.
+        visible: ``(H, W)`` bool, the left pixels to fill (e.g. :func:`visible_in_right`);
+            default every pixel whose partner lies on the sensor.
+
+    Returns:
+        Events on the left grid, sorted by time (stable), ``y``, ``t``, ``p`` of their source.
+
+    Raises:
+        ShapeError: the maps are not ``(H, W)`` of the events' sensor.
+
+    Examples:
+        >>> ev = Events(x=[0, 1], y=[0, 0], t=[0, 5], p=[1, -1], height=1, width=4)
+        >>> gather_events_to_left(ev, np.array([[0.0, 1.0, 2.0, 9.0]])).x.tolist()
+        [0, 1, 2]
+    """
+    d = np.asarray(disparity_left, dtype=np.float64)
+    H, W = events.sensor_size
+    if d.shape != (H, W):
+        raise ShapeError(
+            f"disparity_left must have the events' sensor shape (H, W) = {(H, W)}, got {d.shape}"
+        )
+    x_r = np.floor(np.arange(W)[None, :] - d + 0.5)
+    use = np.isfinite(x_r) & (x_r >= 0) & (x_r < W)
+    if visible is not None:
+        visible = np.asarray(visible, dtype=bool)
+        if visible.shape != (H, W):
+            raise ShapeError(f"visible must be (H, W) = {(H, W)}, got {visible.shape}")
+        use &= visible
+    left_pixels = np.flatnonzero(use)  # (P,) flat left pixels that pull
+    sources = (left_pixels // W) * W + x_r.ravel()[left_pixels].astype(np.int64)  # (P,)
+    order = np.argsort(sources, kind="stable")
+    sources, left_pixels = sources[order], left_pixels[order]
+    first = np.searchsorted(sources, np.arange(H * W), side="left")  # (H W,)
+    count = np.searchsorted(sources, np.arange(H * W), side="right") - first
+    pixel = events.y.astype(np.int64) * W + events.x.astype(np.int64)  # (E,)
+    copies = count[pixel]  # (E,) left pixels each event goes to
+    event_index = np.repeat(np.arange(len(events)), copies)
+    rank = np.arange(event_index.size) - np.repeat(np.cumsum(copies) - copies, copies)
+    target = left_pixels[first[pixel][event_index] + rank]
+    keep = np.argsort(event_index, kind="stable")  # already time-ordered: events are sorted
+    target, event_index = target[keep], event_index[keep]
+    return Events(
+        x=(target % W).astype(np.uint16),
+        y=(target // W).astype(np.uint16),
+        t=events.t[event_index],
+        p=events.p[event_index],
+        height=H,
+        width=W,
+    )
+
+
 def consistent_right_disparity(
     disparity_right: np.ndarray,
     disparity_left: np.ndarray,

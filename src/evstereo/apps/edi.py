@@ -245,14 +245,32 @@ def _check_times(t_start_us: int, t_end_us: int, t_ref_us: int | None) -> tuple[
 
 
 def check_coverage(span_us: tuple[int, int], t_start_us: int, t_end_us: int) -> None:
-    """Raise :class:`EventsError` unless the recording ``span_us`` covers ``[t_start, t_end]``."""
+    """Raise :class:`EventsError` unless the recording ``span_us = [lo, hi)`` covers the
+    exposure ``[t_start, t_end)`` (both half open: ``lo <= t_start`` and ``t_end <= hi``).
+
+    A recording's span is the window it was read or aligned over (``evstereo align`` writes it
+    beside its output); without one, :func:`events_span` of the events."""
     lo, hi = int(span_us[0]), int(span_us[1])
     if t_start_us < lo or t_end_us > hi:
         raise EventsError(
-            f"the events must cover the exposure [{t_start_us}, {t_end_us}] us, but they span "
-            f"only [{lo}, {hi}] us: use events recorded over the whole exposure (check the "
+            f"the events must cover the exposure [{t_start_us}, {t_end_us}) us, but they span "
+            f"only [{lo}, {hi}) us: use events recorded over the whole exposure (check the "
             "frame times and the clock offset)"
         )
+
+
+def events_span(events: Events) -> tuple[int, int]:
+    """The half-open span ``[first event, last event + 1)`` of events, microseconds.
+
+    Raises:
+        EventsError: no events (pass the recording's span instead).
+    """
+    if len(events) == 0:
+        raise EventsError(
+            "no events, so their time span is unknown: pass span_us (the window they were "
+            "recorded over) if the scene is static"
+        )
+    return int(events.t[0]), int(events.t[-1]) + 1
 
 
 def exposure_mean_exp(
@@ -428,7 +446,7 @@ def deblur(
 
     Args:
         blurred: ``(H, W)`` gray or ``(H, W, 3)`` RGB blurred image, float in ``[0, 1]`` (or
-            uint8/uint16), exposed over ``[t_start_us, t_end_us]``.
+            uint8/uint16), exposed over ``[t_start_us, t_end_us)``.
         events: events **on the image grid** (aligned, :func:`evstereo.apps.align_events`),
             sensor ``H`` x ``W``, covering the exposure.
         t_start_us, t_end_us: the exposure, microseconds on the event clock.
@@ -438,8 +456,8 @@ def deblur(
         c_range: the search bracket when ``c`` is None.
         energy: ``"tv"``, ``"edge"`` or ``"tv+edge"``; ``edge_weight`` weighs the edge term.
         integration: ``"exact"`` or ``"discrete"`` with ``num_steps`` sub-intervals.
-        span_us: the time span the events were recorded over; default the first and last
-            event's times. The exposure must lie inside it.
+        span_us: the half-open span ``[lo, hi)`` the events were recorded over; default
+            :func:`events_span` (first event, last event + 1). The exposure lies inside it.
 
     Returns:
         ``frames`` ``(N, H, W)`` or ``(N, H, W, 3)`` float32 in ``[0, 1]``, and ``c``.
@@ -455,14 +473,7 @@ def deblur(
         raise ValueError(f"energy must be one of {list(ENERGIES)}, got {energy!r}")
     if integration not in INTEGRATIONS:
         raise ValueError(f"integration must be one of {list(INTEGRATIONS)}, got {integration!r}")
-    if span_us is None:
-        if len(events) == 0:
-            raise EventsError(
-                f"no events to deblur the exposure [{t_s}, {t_e}] us with (pass span_us if the "
-                "scene is static)"
-            )
-        span_us = (int(events.t[0]), int(events.t[-1]))
-    check_coverage(span_us, t_s, t_e)
+    check_coverage(events_span(events) if span_us is None else span_us, t_s, t_e)
     times = frame_times(t_s, t_e, num_frames)
     linear = linearize(image, gamma)
     exposure = prepare_exposure(events, t_s, t_e, f)

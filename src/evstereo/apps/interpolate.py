@@ -29,6 +29,7 @@ from evstereo.apps.edi import (
     check_image,
     encode,
     event_sums,
+    events_span,
     linearize,
     to_gray,
 )
@@ -86,8 +87,8 @@ def interpolate(
         times_us: ``(N,)`` times in ``[t0, t1]``.
         c: contrast (log change per event); None fits it to the two frames (:func:`fit_contrast`).
         gamma: the camera's response exponent (1 for linear frames).
-        span_us: the time span the events were recorded over (default: the first and last
-            event's times); it must cover ``[t0, t1]``.
+        span_us: the half-open span ``[lo, hi)`` the events were recorded over (default:
+            first event, last event + 1); it must cover ``[t0, t1)``.
 
     Returns:
         ``frames`` ``(N, H, W)`` or ``(N, H, W, 3)`` float32 in ``[0, 1]``, and ``c``.
@@ -108,12 +109,8 @@ def interpolate(
         raise EventsError(
             f"interpolation times must lie in [{t0}, {t1}] us, got [{times.min()}, {times.max()}]"
         )
-    if span_us is None:
-        if len(events) == 0:
-            raise EventsError(f"no events between the frames [{t0}, {t1}] us")
-        span_us = (int(events.t[0]), int(events.t[-1]))
-    check_coverage(span_us, t0, t1)
-    between = events.window(t0, t1 + 1)
+    check_coverage(events_span(events) if span_us is None else span_us, t0, t1)
+    between = events.window(t0, t1)  # half open, [t0, t1)
     lin0, lin1 = linearize(f0, gamma), linearize(f1, gamma)
     if c is None:
         c = fit_contrast(lin0, lin1, between)

@@ -94,6 +94,15 @@ def align(
             "place; 1.0 is a good start for deblurring.",
         ),
     ] = None,
+    method: Annotated[
+        str,
+        typer.Option(
+            "--method",
+            help="push: move each event by D^r; pull: every left pixel takes the events of its "
+            "partner x - D^l, none where the right camera does not see it (needs --model or "
+            "--disparity-view left; the better input for deblur and interpolate).",
+        ),
+    ] = "push",
     refine: Annotated[
         bool,
         typer.Option(
@@ -112,8 +121,10 @@ def align(
     from evstereo.apps.align import (
         align_events,
         consistent_right_disparity,
+        gather_events_to_left,
         left_to_right_disparity,
         load_disparity,
+        visible_in_right,
     )
     from evstereo.apps.refine import refine_right_disparity
     from evstereo.events.io import read as read_events
@@ -121,6 +132,13 @@ def align(
     from evstereo.fileio import write_text_atomic
     from evstereo.viz import render_events, save_png
 
+    if method not in ("push", "pull"):
+        raise ConfigError(f"--method must be push or pull, got {method!r}")
+    if method == "pull" and (refine or (model is None and disparity_view != "left")):
+        raise ConfigError(
+            "--method pull needs a left-view disparity (--model, or --disparity with "
+            "--disparity-view left) and does not take --refine"
+        )
     if disparity_view not in ("right", "left"):
         raise ConfigError(f"--disparity-view must be right or left, got {disparity_view!r}")
     if (disparity is None) == (model is None):
@@ -142,7 +160,19 @@ def align(
         raise ConfigError(
             "--refine needs a right-view disparity: --model or --disparity-view right"
         )
-    if model is not None:
+    if method == "pull":
+        if model is not None:
+            d_left, d_right = model_disparity(model, image, raw, t_end_us, window_ms)
+        else:
+            d_left, d_right = load_disparity(disparity), None
+            if tuple(d_left.shape) != raw.sensor_size:
+                raise ShapeError(
+                    f"the disparity {disparity} is {d_left.shape[0]}x{d_left.shape[1]} but the "
+                    f"events are on a {raw.height}x{raw.width} sensor"
+                )
+        visible = visible_in_right(d_left, d_right, threshold_px=lr_check or 1.0)
+        aligned = gather_events_to_left(raw, d_left, visible=visible)
+    elif model is not None:
         d_left, d = model_disparity(model, image, raw, t_end_us, window_ms)
         if refine:  # before the check, which then judges the disparities the events will use
             d = refine_right_disparity(d, raw, image)
@@ -159,17 +189,24 @@ def align(
             d = left_to_right_disparity(d)
         elif refine:
             d = refine_right_disparity(d, raw, image)
-    aligned = align_events(raw, d, rounding=rounding)
+    if method == "push":
+        aligned = align_events(raw, d, rounding=rounding)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_events(aligned, out, format="dsec")
     save_png(out.parent / "aligned_before.png", render_events(raw, background=image))
     save_png(out.parent / "aligned_after.png", render_events(aligned, background=image))
+    if t_end_us is not None:
+        window_us = [t_end_us - round(window_ms * 1e3), t_end_us]
+    else:
+        window_us = [int(raw.t[0]), int(raw.t[-1]) + 1] if len(raw) else [0, 0]
     summary = {
+        "window_us": window_us,  # half open [start, end): what evstereo deblur checks
         "events_in": len(raw),
         "events_aligned": len(aligned),
         "disparity_view": disparity_view,
         "lr_check_px": lr_check,
         "refined": refine,
+        "method": method,
     }
     write_text_atomic(out.with_suffix(".json"), json.dumps(summary, indent=2) + "\n")
     typer.echo(

@@ -14,20 +14,38 @@ from evstereo.cli.app import app
 from evstereo.errors import ConfigError
 
 
+def recorded_span(path: Path) -> tuple[int, int] | None:
+    """The half-open window ``[t_start, t_end)`` that ``evstereo align`` recorded for the
+    events file ``path`` (in ``<path stem>.json`` beside it), or None."""
+    sidecar = path.with_suffix(".json")
+    if not sidecar.is_file():
+        return None
+    try:
+        summary = json.loads(sidecar.read_text())
+        return int(summary["window_us"][0]), int(summary["window_us"][1])
+    except (ValueError, KeyError, TypeError, IndexError):
+        return None
+
+
 def read_events_covering(path: Path, t_start_us: int, t_end_us: int):
-    """The events of ``[t_start, t_end]`` of a file and the span the file was recorded over."""
+    """The events of ``[t_start, t_end)`` of a file and the half-open span ``[lo, hi)`` it was
+    recorded over: the window ``evstereo align`` wrote beside it, else first event to last
+    event + 1."""
     from evstereo.events.io import detect_format
     from evstereo.events.io import read as read_events
 
+    span = recorded_span(path)
     if detect_format(path) == "dsec":
         from evstereo.events.io.dsec import DsecEventsFile
 
         with DsecEventsFile(path) as f:
-            span = (f.t_start_us, f.t_end_us)
-            return f.read(t_start_us, t_end_us + 1), span
+            if span is None:
+                span = (f.t_start_us, f.t_end_us + 1) if len(f) else (0, 0)
+            return f.read(t_start_us, t_end_us), span
     events = read_events(path)
-    span = (int(events.t[0]), int(events.t[-1])) if len(events) else (0, 0)
-    return events.window(t_start_us, t_end_us + 1), span
+    if span is None:
+        span = (int(events.t[0]), int(events.t[-1]) + 1) if len(events) else (0, 0)
+    return events.window(t_start_us, t_end_us), span
 
 
 def write_frames(out: Path, frames, times, summary: dict) -> None:
@@ -51,8 +69,10 @@ def deblur(
     events: Annotated[
         Path, typer.Option("--events", help="Events aligned to the image (evstereo align).")
     ],
-    t_start_us: Annotated[int, typer.Option("--t-start-us", help="Exposure start, us.")],
-    t_end_us: Annotated[int, typer.Option("--t-end-us", help="Exposure end, us.")],
+    t_start_us: Annotated[
+        int, typer.Option("--t-start-us", help="Exposure start, us (inclusive).")
+    ],
+    t_end_us: Annotated[int, typer.Option("--t-end-us", help="Exposure end, us (exclusive).")],
     out: Annotated[Path, typer.Option("--out", help="Output folder.")],
     c: Annotated[
         float | None, typer.Option("--c", help="Contrast per event (default: searched).")
