@@ -1,16 +1,28 @@
-"""EDI deblurring with unaligned, predicted and ground-truth-aligned events on synthetic data.
+"""EDI deblurring and event interpolation with unaligned, predicted and ground-truth-aligned
+events, on blur-heavy synthetic data and on real stereo pairs.
 
-Generates a small test set with ``evstereo.sim`` (the ``synth-target-test`` config with a longer
-exposure, so that the left frames are visibly blurred), deblurs each covered left frame with EDI
-(:func:`evstereo.apps.deblur`) using the right events (a) as they are, (b) aligned by a
-"predicted" disparity (``--disparity-source``; also refined on the events,
-:func:`evstereo.apps.refine_right_disparity`, and left-right-checked when the source gives
-``D^l``), (c) aligned by the ground-truth ``D^r``, and
-scores PSNR / SSIM against the sharp left frame at the exposure's middle. Writes
-``docs/results/alignment.json`` and ``docs/results/alignment.md``; ``--images`` also writes the
-pictures of ``docs/applications.md``.
+* Synthetic deblurring: ``configs/sim/synth-blur-test.yaml`` (300 ms exposure, 8-20 px of motion
+  during it); each covered left frame is deblurred (:func:`evstereo.apps.deblur`) with the right
+  events as they are (``unaligned``), aligned by the ground truth (``ground_truth``) and by the
+  shipped model's disparity (``predicted``, ``predicted_*``), scored against the sharp left
+  frame at the exposure's middle.
+* Real deblurring (``--data``, a folder of Middlebury scenes): the real left image blurred along
+  a 16 px pan, the right events simulated from the real right image along the same pan
+  (:mod:`evstereo.eval.real_blur`).
+* Interpolation: the middle of three frames rebuilt from the outer two and the events between
+  (:func:`evstereo.apps.interpolate`), against linear blending of the two; synthetic
+  (``configs/sim/synth-interp-test.yaml``) and real.
+* Ablation (``causes``): what each fix of the alignment is worth with ground-truth disparity.
 
-    uv run python scripts/results_alignment.py --disparity-source sgbm --images docs/images/apps
+Alignment (``docs/applications.md``): ``ground_truth`` and ``predicted`` pull the events to the
+left grid (:func:`evstereo.apps.gather_events_to_left`) and leave out the left pixels the right
+camera does not see (:func:`evstereo.apps.visible_in_right`); ``predicted_push`` moves each
+event by the predicted ``D^r`` (:func:`evstereo.apps.align_events`).
+
+Writes ``docs/results/alignment.json`` and ``docs/results/alignment.md``; ``--images`` also
+writes the pictures of ``docs/applications.md``.
+
+    uv run python scripts/results_alignment.py --data ../shared/data/stereo --images docs/images/apps
 """
 
 from __future__ import annotations
@@ -26,10 +38,15 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT / "configs" / "sim" / "synth-target-test.yaml"
-OVERRIDES = {"fps": 5.0, "exposure_ms": 150.0, "lead_ms": 100.0, "frames": 3, "preview": False}
+CONFIG = ROOT / "configs" / "sim" / "synth-blur-test.yaml"
+INTERP_CONFIG = ROOT / "configs" / "sim" / "synth-interp-test.yaml"
+OVERRIDES: dict = {}
 THRESHOLD = 0.2  # the simulator's nominal contrast threshold (event preset "clean")
-LR_CHECK_PX = 1.0  # the left-right check of row (b'): |D^r - D^l(x + D^r)| < 1 px
+LR_CHECK_PX = 1.0
+MAX_LOG_CORRECTION = 0.6  # EDI's per-pixel correction bound, |log(L(f) / B)| <= 3 thresholds
+REAL_SCALES = {"middlebury2003-cones": 160 / 450, "middlebury2003-teddy": 160 / 450,
+               "middlebury-tsukuba": 192 / 384}  # fmt: skip
+WINDOW_MS = 50.0
 
 
 def sgbm_right_disparity(left_gray: np.ndarray, right_gray: np.ndarray, max_disp: int = 32):
@@ -50,31 +67,27 @@ def sgbm_right_disparity(left_gray: np.ndarray, right_gray: np.ndarray, max_disp
     return d
 
 
-def predicted_disparity(source, left, right_gray, events, t_us, window_ms=50.0):
-    """``(D^r, D^l or None, label)`` of the ``--disparity-source``."""
+_PIPELINES: dict = {}
+
+
+def predicted_disparity(source, left, right_gray, events, t_us, window_ms=WINDOW_MS):
+    """``(D^r, D^l or None, label)`` of a disparity source: ``model:<name>`` (the stereo
+    pipeline on the events of ``[t - window, t)``) or ``sgbm`` (needs the right gray frame)."""
     from evstereo.apps.edi import to_gray
 
     if source == "sgbm":
-        gray_left = to_gray(left)
-        gray_right = np.power(np.clip(right_gray / 0.8, 0, 1), 1 / 2.2)  # to the left's response
-        return (
-            sgbm_right_disparity(gray_left, gray_right),
-            None,
-            (
-                "OpenCV StereoSGBM, blurred left gray vs the right sensor's gray frame (simulator "
-                "ground truth; a real event camera gives no such frame), right view as reference"
-            ),
-        )
+        gray_right = np.power(np.clip(right_gray / 0.8, 0, 1), 1 / 2.2)
+        return sgbm_right_disparity(to_gray(left), gray_right), None, "OpenCV StereoSGBM"
     if source.startswith("model:"):
         from evstereo.pipeline import StereoPipeline
 
         name = source.removeprefix("model:")
-        pipe = StereoPipeline.load(name)
+        if name not in _PIPELINES:
+            _PIPELINES[name] = StereoPipeline.load(name)
+        pipe = _PIPELINES[name]
         window = events.window(t_us - round(window_ms * 1e3), t_us)
         d_left, d_right = pipe.predict(left, window, t_end_us=t_us, window_ms=window_ms)
         return d_right, d_left, f"stereo model {name} ({pipe.describe()})"
-    if source == "ground_truth":
-        raise ValueError("ground_truth is row (c) already; pick sgbm or model:<name>")
     raise ValueError(f"--disparity-source must be sgbm or model:<name>, got {source!r}")
 
 
@@ -89,8 +102,10 @@ class CoveredFrame:
     right_gray: np.ndarray  # the right sensor's gray frame (simulator ground truth)
     t_us: int  # the frame time
     t_start: int  # exposure start, us
-    t_end: int  # exposure end, us
-    span: tuple[int, int]  # the span the events were recorded over
+    t_end: int  # exposure end, us (exclusive)
+    span: tuple[int, int]  # the half-open span the events were recorded over
+    d_true_left: np.ndarray | None = None  # (H, W) ground-truth D^l
+    motion_px: float = float("nan")  # the fastest image motion during the exposure
 
 
 def covered_frames(data: Path):
@@ -106,6 +121,7 @@ def covered_frames(data: Path):
             frame_t = f["frame_t_us"][:]
             t_start, t_end = f["left/exposure_start_us"][:], f["left/exposure_end_us"][:]
             last_t = int(f["right/subframe_t_us"][-1])
+            speed = float(f.attrs.get("max_speed_px_s", np.nan))
             for k in range(len(frame_t)):
                 if t_start[k] < 0 or t_end[k] > last_t:
                     continue
@@ -118,11 +134,14 @@ def covered_frames(data: Path):
                     t_us=int(frame_t[k]),
                     t_start=int(t_start[k]),
                     t_end=int(t_end[k]),
-                    span=(0, last_t),
+                    span=(0, last_t + 1),
+                    d_true_left=f["disparity/left"][k],
+                    motion_px=speed * (int(t_end[k]) - int(t_start[k])) * 1e-6,
                 )
 
 
 def metrics(sharp, image):
+    """``(psnr, ssim)`` of an image against the sharp frame (both ``(H, W, 3)`` in [0, 1])."""
     from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
     return (
@@ -131,125 +150,242 @@ def metrics(sharp, image):
     )
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--sequences", type=int, default=8)
-    parser.add_argument("--seed", type=int, default=None, help="default: the config's")
-    parser.add_argument("--disparity-source", default="sgbm", help="sgbm or model:<name>")
-    parser.add_argument("--out-dir", type=Path, default=ROOT / "docs" / "results")
-    parser.add_argument("--images", type=Path, default=None, help="write docs pictures here")
-    parser.add_argument("--data", type=Path, default=None, help="keep the generated data here")
-    parser.add_argument(
-        "--from-data",
-        type=Path,
-        default=None,
-        help="use a folder already written by `evstereo simulate` instead of generating one",
-    )
-    args = parser.parse_args(argv)
-
+def alignments(events, d_left_true, d_right_true, d_left_pred, d_right_pred):
+    """The event sets of the rows (name -> events on the left grid) and of the ablation."""
     from evstereo.apps import (
         align_events,
+        align_events_from_left_disparity,
         consistent_right_disparity,
-        deblur,
-        refine_right_disparity,
+        gather_events_to_left,
+        visible_in_right,
     )
+
+    rows = {
+        "unaligned": events,
+        "ground_truth": gather_events_to_left(
+            events, d_left_true, visible=visible_in_right(d_left_true, d_right_true)
+        ),
+        "predicted": gather_events_to_left(
+            events, d_left_pred, visible=visible_in_right(d_left_pred, d_right_pred)
+        ),
+        "predicted_all_pixels": gather_events_to_left(events, d_left_pred),
+        "predicted_push": align_events(events, d_right_pred),
+        "predicted_push_lr_checked": align_events(
+            events, consistent_right_disparity(d_right_pred, d_left_pred, threshold_px=LR_CHECK_PX)
+        ),
+    }
+    d_r = d_right_true
+    pushed = (
+        align_events(events, d_r)
+        if d_r is not None
+        else align_events_from_left_disparity(events, d_left_true)
+    )
+    causes = {
+        "push by D^r (before)": (pushed, None),
+        "pull by D^l, every pixel": (gather_events_to_left(events, d_left_true), None),
+        "pull by D^l, pixels the right camera sees": (rows["ground_truth"], None),
+        "the same, correction bounded to 0.6 (now)": (rows["ground_truth"], MAX_LOG_CORRECTION),
+    }
+    return rows, causes
+
+
+def score(scores, key, sharp, image, c_used=np.nan):
+    scores.setdefault(key, []).append((*metrics(sharp, image), c_used))
+
+
+def deblur_all(scores, causes, data_name, sharp, blurred, rows, cause_sets, t_s, t_e, span):
+    from evstereo.apps import deblur
+
+    score(scores, (data_name, "blurred_input", "-"), sharp, blurred)
+    for name, ev in rows.items():
+        for mode, c in (("searched", None), ("threshold", THRESHOLD)):
+            out, c_used = deblur(blurred, ev, t_s, t_e, c=c, span_us=span,
+                                 max_log_correction=MAX_LOG_CORRECTION)  # fmt: skip
+            score(scores, (data_name, name, mode), sharp, out[0], c_used)
+    for name, (ev, bound) in cause_sets.items():
+        out, c_used = deblur(blurred, ev, t_s, t_e, c=THRESHOLD, span_us=span,
+                             max_log_correction=bound)  # fmt: skip
+        score(causes, (data_name, name, "threshold"), sharp, out[0], c_used)
+
+
+def synthetic_deblurring(args, scores, causes, tmp, progress):
     from evstereo.config import load_config
     from evstereo.sim.dataset import SimConfig, generate_dataset
 
     config = dataclasses.replace(load_config(SimConfig, CONFIG), **OVERRIDES)
-    start = time.time()
-    with tempfile.TemporaryDirectory() as tmp:
-        if args.from_data is not None:
-            data = args.from_data
-            index = json.loads((data / "index.json").read_text())
-            config = SimConfig(**index["config"]) if "config" in index else config
-            args.sequences = len(index["sequences"])
-            args.seed = index.get("seed", args.seed)
-        else:
-            data = args.data or Path(tmp) / "data"
-            generate_dataset(config, data, sequences=args.sequences, seed=args.seed)
-        gen_seconds = time.time() - start
-        scores: dict[tuple[str, str], list[tuple[float, float, float]]] = {}
-        disparity_errors: list[np.ndarray] = []
-        kept_fraction: list[float] = []
-        label = None
-        example = None
-        for fr in covered_frames(data):
-            events, blurred, d_true = fr.events, fr.blurred, fr.d_true
-            d_pred, d_pred_left, label = predicted_disparity(
-                args.disparity_source, blurred, fr.right_gray, events, fr.t_us
+    data = Path(tmp) / "blur"
+    generate_dataset(config, data, sequences=args.sequences, seed=args.seed)
+    motions, errors, example = [], [], None
+    for fr in covered_frames(data):
+        d_pred, d_pred_left, label = predicted_disparity(
+            args.disparity_source, fr.blurred, fr.right_gray, fr.events, fr.t_us
+        )
+        valid = np.isfinite(fr.d_true_left)
+        errors.append(np.abs(d_pred_left[valid] - fr.d_true_left[valid]))
+        rows, cause_sets = alignments(fr.events, fr.d_true_left, fr.d_true, d_pred_left, d_pred)
+        deblur_all(scores, causes, "synthetic", fr.sharp, fr.blurred, rows, cause_sets,
+                   fr.t_start, fr.t_end, fr.span)  # fmt: skip
+        motions.append(fr.motion_px)
+        if example is None:
+            example = (fr.sharp, fr.blurred, rows, fr.t_start, fr.t_end, fr.span)
+        progress("synthetic frame")
+    return {
+        "name": "synthetic",
+        "data": f"{config.name} (exposure {config.exposure_ms:g} ms, fps {config.fps:g}, lead "
+        f"{config.lead_ms:g} ms), {args.sequences} sequences, seed "
+        f"{args.seed if args.seed is not None else config.seed}",
+        "motion_px": [round(m, 1) for m in motions],
+        "disparity_epe_px": round(float(np.concatenate(errors).mean()), 3) if errors else None,
+        "predicted_source": label if errors else None,
+    }, example
+
+
+def real_deblurring(args, scores, causes, progress):
+    from evstereo.eval.real_blur import build_blur_case
+
+    motions, errors = [], []
+    scenes = [s for s in REAL_SCALES if (args.data / s).is_dir()]
+    for scene in scenes:
+        case = build_blur_case(args.data / scene, REAL_SCALES[scene], blur_px=args.blur_px)
+        f = case.t_ref_us
+        sharp, dl, dr = case.sharp_at(f), case.disparity_at(f), case.disparity_at(f, "right")
+        d_pred, d_pred_left, _ = predicted_disparity(
+            args.disparity_source, case.blurred, None, case.events, f
+        )
+        valid = np.isfinite(dl)
+        errors.append(np.abs(d_pred_left[valid] - dl[valid]))
+        rows, cause_sets = alignments(case.events, dl, dr, d_pred_left, d_pred)
+        deblur_all(scores, causes, "real", sharp, case.blurred, rows, cause_sets,
+                   case.t_start_us, case.t_end_us, (0, case.t_end_us))  # fmt: skip
+        motions.append(case.motion_px)
+        progress(f"real {scene}")
+    return {
+        "name": "real",
+        "data": f"{', '.join(scenes)} at {', '.join(f'{REAL_SCALES[s]:.3f}' for s in scenes)} of "
+        f"full size; left blurred along a {args.blur_px:g} px pan over a 200 ms exposure, right "
+        "events of the real right image along the same pan (event preset clean)",
+        "motion_px": [round(m, 1) for m in motions],
+        "disparity_epe_px": round(float(np.concatenate(errors).mean()), 3) if errors else None,
+    }
+
+
+def interpolation_rows(args, tmp, progress):
+    """PSNR/SSIM of the middle frame rebuilt from its two neighbours (synthetic and real)."""
+    from evstereo.apps import gather_events_to_left, interpolate, visible_in_right
+    from evstereo.config import load_config
+    from evstereo.sim.dataset import SimConfig, generate_dataset
+
+    scores: dict = {}
+
+    def run(name, f0, f1, t0, t1, truth, t_mid, events, dl, dr, d_pred_left, d_pred_right, span):
+        blend = (1 - (t_mid - t0) / (t1 - t0)) * f0 + (t_mid - t0) / (t1 - t0) * f1
+        score(scores, (name, "linear_blend", "-"), truth, blend)
+        sets = {
+            "unaligned": events,
+            "ground_truth": gather_events_to_left(events, dl, visible=visible_in_right(dl, dr)),
+            "predicted": gather_events_to_left(
+                events, d_pred_left, visible=visible_in_right(d_pred_left, d_pred_right)
+            ),
+        }
+        for label, ev in sets.items():
+            for mode, c in (("fitted", None), ("threshold", THRESHOLD)):
+                out, c_used = interpolate(f0, f1, t0, t1, ev, [t_mid], c=c, span_us=span)
+                score(scores, (name, label, mode), truth, out[0], c_used)
+
+    config = load_config(SimConfig, INTERP_CONFIG)
+    data = Path(tmp) / "interp"
+    generate_dataset(config, data, sequences=args.sequences, seed=args.seed)
+    import h5py
+
+    from evstereo.events.io.dsec import read_dsec
+
+    for path in sorted(data.glob("seq_*.h5")):
+        events = read_dsec(path)
+        with h5py.File(path, "r") as f:
+            t = f["frame_t_us"][:]
+            sharp = f["left/sharp"][:] / 255.0
+            dl, dr = f["disparity/left"][0], f["disparity/right"][0]
+            last = int(f["right/subframe_t_us"][-1])
+        d_pred, d_pred_left, _ = predicted_disparity(
+            args.disparity_source, sharp[0].astype(np.float32), None, events, int(t[0])
+        )
+        run("synthetic", sharp[0], sharp[2], int(t[0]), int(t[2]), sharp[1], int(t[1]), events,
+            dl, dr, d_pred_left, d_pred, (0, last + 1))  # fmt: skip
+        progress("interpolation, synthetic")
+    if args.data is not None:
+        from evstereo.eval.real_blur import build_blur_case
+
+        for scene in [s for s in REAL_SCALES if (args.data / s).is_dir()]:
+            case = build_blur_case(args.data / scene, REAL_SCALES[scene], blur_px=args.blur_px)
+            t0, t1 = case.t_start_us, case.t_end_us - 1
+            t_mid = (t0 + t1) // 2
+            dl, dr = case.disparity_at(t0), case.disparity_at(t0, "right")
+            f0 = case.sharp_at(t0)
+            d_pred, d_pred_left, _ = predicted_disparity(
+                args.disparity_source, f0, None, case.events, t0
             )
-            valid = np.isfinite(d_true)
-            disparity_errors.append(np.abs(d_pred[valid] - d_true[valid]))
-            variants = {
-                "unaligned": events,
-                "predicted": align_events(events, d_pred),
-                "ground_truth": align_events(events, d_true),
-            }
-            exposure = events.window(fr.t_start, fr.t_end)
-            refined = refine_right_disparity(d_pred, exposure, blurred)
-            variants["predicted_refined"] = align_events(events, refined)
-            if d_pred_left is not None:
-                checked = consistent_right_disparity(d_pred, d_pred_left, threshold_px=LR_CHECK_PX)
-                variants["predicted_lr_checked"] = align_events(events, checked)
-                kept_fraction.append(float(np.isfinite(checked).mean()))
-                variants["predicted_refined_lr_checked"] = align_events(
-                    events,
-                    consistent_right_disparity(refined, d_pred_left, threshold_px=LR_CHECK_PX),
-                )
-            psnr, ssim = metrics(fr.sharp, blurred)
-            scores.setdefault(("blurred_input", "-"), []).append((psnr, ssim, np.nan))
-            for name, ev in variants.items():
-                for mode, c in (("searched", None), ("threshold", THRESHOLD)):
-                    out, c_used = deblur(blurred, ev, fr.t_start, fr.t_end, c=c, span_us=fr.span)
-                    psnr, ssim = metrics(fr.sharp, out[0])
-                    scores.setdefault((name, mode), []).append((psnr, ssim, c_used))
-            if example is None:
-                example = (fr.sharp, blurred, variants, fr.t_start, fr.t_end, fr.span)
-        seconds = time.time() - start
+            run("real", f0, case.sharp_at(t1), t0, t1, case.sharp_at(t_mid), t_mid, case.events,
+                dl, dr, d_pred_left, d_pred, (0, case.t_end_us))  # fmt: skip
+            progress(f"interpolation, real {scene}")
+    return table(scores)
+
+
+def table(scores) -> list[dict]:
     rows = []
-    for (name, mode), values in scores.items():
+    for (data, name, mode), values in scores.items():
         v = np.array(values, dtype=np.float64)
-        row = {
+        rows.append({
+            "data": data,
             "events": name,
             "c_mode": mode,
             "psnr": round(float(v[:, 0].mean()), 3),
             "ssim": round(float(v[:, 1].mean()), 4),
             "c_mean": None if mode == "-" else round(float(np.nanmean(v[:, 2])), 4),
             "frames": len(values),
-        }
-        if name == "predicted":
-            row["source"] = f"{args.disparity_source}: {label}"
-        elif name == "predicted_refined":
-            row["source"] = (
-                f"{args.disparity_source}, refined by matching the exposure's events to the "
-                "blurred frame's edges (evstereo.apps.refine_right_disparity)"
-            )
-        elif name == "predicted_refined_lr_checked":
-            row["source"] = (
-                f"{args.disparity_source}, refined, then events kept where the refined D^r passes "
-                f"the {LR_CHECK_PX:g} px left-right check"
-            )
-        elif name == "predicted_lr_checked":
-            row["source"] = (
-                f"{args.disparity_source}, events kept where |D^r - D^l(x + D^r)| < "
-                f"{LR_CHECK_PX:g} px ({100 * np.mean(kept_fraction):.0f} % of the pixels)"
-            )
-        elif name == "ground_truth":
-            row["source"] = "simulator D^r"
-        rows.append(row)
+        })  # fmt: skip
+    return rows
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--sequences", type=int, default=8)
+    parser.add_argument("--seed", type=int, default=None, help="default: the config's")
+    parser.add_argument("--disparity-source", default="model:default", help="model:<name>")
+    parser.add_argument("--data", type=Path, default=None,
+                        help="a folder of Middlebury scenes (real pairs); none: synthetic only")  # fmt: skip
+    parser.add_argument("--blur-px", type=float, default=16.0, help="pan during the exposure")
+    parser.add_argument("--out-dir", type=Path, default=ROOT / "docs" / "results")
+    parser.add_argument("--images", type=Path, default=None, help="write docs pictures here")
+    args = parser.parse_args(argv)
+
+    from evstereo.progress import make_progress
+
+    start = time.time()
+    scores: dict = {}
+    causes: dict = {}
+    total = 2 * args.sequences + (2 * len(REAL_SCALES) if args.data is not None else 0)
+    with tempfile.TemporaryDirectory() as tmp, make_progress() as bar:
+        task = bar.add_task("alignment", total=total)
+
+        def progress(label: str) -> None:
+            bar.update(task, advance=1, description=label)
+
+        datasets = []
+        synthetic, example = synthetic_deblurring(args, scores, causes, tmp, progress)
+        datasets.append(synthetic)
+        if args.data is not None:
+            datasets.append(real_deblurring(args, scores, causes, progress))
+        interpolation = interpolation_rows(args, tmp, progress)
     command = "uv run python scripts/results_alignment.py " + " ".join(argv or sys.argv[1:])
     result = {
-        "dataset": f"{config.name} (fps {config.fps}, exposure {config.exposure_ms} ms, lead "
-        f"{config.lead_ms} ms, {config.frames} frames), {args.sequences} sequences, seed "
-        f"{args.seed if args.seed is not None else config.seed}",
         "metric": "mean over frames of PSNR (dB) / SSIM of EDI's frame at the exposure middle "
         "against the sharp left frame",
         "command": command.strip(),
-        "seconds": round(seconds, 1),
-        "generation_seconds": round(gen_seconds, 1),
-        "rows": rows,
-        "predicted_disparity": disparity_accuracy(disparity_errors),
+        "seconds": round(time.time() - start, 1),
+        "datasets": datasets,
+        "rows": table(scores),
+        "causes": table(causes),
+        "interpolation": interpolation,
     }
     write_results(args.out_dir, result)
     if args.images is not None and example is not None:
@@ -258,17 +394,11 @@ def main(argv=None) -> int:
     return 0
 
 
-def disparity_accuracy(errors: list[np.ndarray]) -> dict:
-    """EPE and >1 / >3 px rates (over all valid pixels of all frames) of the predicted D^r."""
-    e = np.concatenate(errors) if errors else np.zeros(0)
-    if e.size == 0:
-        return {}
-    return {
-        "epe": round(float(e.mean()), 3),
-        "bad1": round(float((e > 1).mean()), 4),
-        "bad3": round(float((e > 3).mean()), 4),
-        "n_valid": int(e.size),
-    }
+def gains(rows: list[dict], data: str, mode: str) -> dict[str, float]:
+    """PSNR gain over the blurred input of every row of one data set and c mode."""
+    base = next(r["psnr"] for r in rows if r["data"] == data and r["events"] == "blurred_input")
+    return {r["events"]: r["psnr"] - base for r in rows
+            if r["data"] == data and r["c_mode"] == mode}  # fmt: skip
 
 
 def write_results(out_dir: Path, result: dict) -> None:
@@ -279,51 +409,57 @@ def write_results(out_dir: Path, result: dict) -> None:
     lines = [
         "<!-- written by scripts/results_alignment.py; do not edit by hand -->",
         "",
-        "## Alignment: EDI with unaligned, predicted and ground-truth-aligned events",
+        "## Alignment: EDI and interpolation with unaligned, predicted and true-aligned events",
         "",
-        f"Data: {result['dataset']}. {result['metric']}. Run time {result['seconds']} s "
-        f"(data generation {result['generation_seconds']} s), measured on the shared 2-core "
-        "machine under load.",
+        f"{result['metric']}. Run time {result['seconds']} s on the shared 2-core machine under "
+        "load.",
         "",
         "```bash",
         result["command"],
         "```",
         "",
-        "| events | c | PSNR (dB) | SSIM | mean c | frames | source |",
-        "|---|---|---|---|---|---|---|",
     ]
+    for d in result["datasets"]:
+        lines.append(
+            f"* **{d['name']}**: {d['data']}; motion during the exposure (px): "
+            f"{', '.join(f'{m:g}' for m in d['motion_px'])}; the predicted D^l's EPE "
+            f"{d['disparity_epe_px']} px."
+        )
+    lines += ["", "| data | events | c | PSNR (dB) | gain (dB) | SSIM | mean c | frames |",
+              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in result["rows"]:
+        gain = gains(result["rows"], r["data"], r["c_mode"]).get(r["events"], 0.0)
         c_mean = "-" if r["c_mean"] is None else f"{r['c_mean']:.3f}"
         lines.append(
-            f"| {r['events']} | {r['c_mode']} | {r['psnr']:.2f} | {r['ssim']:.4f} | {c_mean} | "
-            f"{r['frames']} | {r.get('source', '')} |"
+            f"| {r['data']} | {r['events']} | {r['c_mode']} | {r['psnr']:.2f} | "
+            f"{'-' if r['c_mode'] == '-' else f'{gain:+.2f}'} | {r['ssim']:.4f} | {c_mean} | "
+            f"{r['frames']} |"
         )
     lines.append("")
-    acc = result.get("predicted_disparity") or {}
-    if acc:
-        lines += [
-            f"The predicted D^r on these frames (blurred left input) against the simulator's: "
-            f"EPE {acc['epe']:.2f} px, >1 px {100 * acc['bad1']:.1f} %, >3 px "
-            f"{100 * acc['bad3']:.1f} % over {acc['n_valid']} valid pixels.",
-            "",
-        ]
-    for mode in ("searched", "threshold"):
-        by = {r["events"]: r["psnr"] for r in result["rows"] if r["c_mode"] == mode}
-        a, c = by.get("unaligned"), by.get("ground_truth")
-        for name, what in (("predicted", "the predicted disparity"),
-                           ("predicted_refined", "the prediction refined on the events"),
-                           ("predicted_lr_checked", "the left-right-checked prediction"),
-                           ("predicted_refined_lr_checked",
-                            "the refined, then left-right-checked prediction")):  # fmt: skip
-            b = by.get(name)
-            if None not in (a, b, c) and c != a:
+    for d in result["datasets"]:
+        for mode in ("searched", "threshold"):
+            g = gains(result["rows"], d["name"], mode)
+            if g.get("ground_truth", 0) > 0:
                 lines.append(
-                    f"Gap recovered by {what} (c {mode}), (b - a) / (c - a) in PSNR: "
-                    f"{100 * (b - a) / (c - a):.1f} %."
+                    f"{d['name']}, c {mode}: the predicted disparity gains {g['predicted']:+.2f} "
+                    f"dB, {100 * g['predicted'] / g['ground_truth']:.0f} % of the true-aligned "
+                    f"gain ({g['ground_truth']:+.2f} dB)."
                 )
+    lines += ["", "### What each alignment fix is worth (true disparity, c = 0.2)", "",
+              "| data | alignment | PSNR (dB) | SSIM | frames |", "|---|---|---|---|---|"]  # fmt: skip
+    for r in result["causes"]:
+        lines.append(f"| {r['data']} | {r['events']} | {r['psnr']:.2f} | {r['ssim']:.4f} | "
+                     f"{r['frames']} |")  # fmt: skip
+    lines += ["", "### Interpolation: the middle frame from its two neighbours", "",
+              "| data | events | c | PSNR (dB) | SSIM | frames |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for r in result["interpolation"]:
+        lines.append(f"| {r['data']} | {r['events']} | {r['c_mode']} | {r['psnr']:.2f} | "
+                     f"{r['ssim']:.4f} | {r['frames']} |")  # fmt: skip
     lines.append(
         "\n`threshold` uses the simulator's nominal contrast threshold c = 0.2; `searched` "
-        "searches c per frame (energy `tv+edge`)."
+        "searches c per frame (energy `tv+edge`), `fitted` fits it to the two key frames. "
+        "`linear_blend` is the two key frames mixed by time (the floor of interpolation). "
+        f"Every EDI row bounds the per-pixel correction to {MAX_LOG_CORRECTION:g} in log units."
     )
     write_text_atomic(out_dir / "alignment.md", "\n".join(lines) + "\n")
 
@@ -343,13 +479,15 @@ def write_images(folder: Path, example) -> None:
     save_png(folder / "alignment.png", np.concatenate([overlay[0], gap, overlay[1]], axis=1))
     tiles = [blurred]
     for name in ("unaligned", "predicted", "ground_truth"):
-        tiles.append(deblur(blurred, variants[name], t_s, t_e, span_us=span)[0][0])
+        tiles.append(deblur(blurred, variants[name], t_s, t_e, c=THRESHOLD, span_us=span,
+                            max_log_correction=MAX_LOG_CORRECTION)[0][0])  # fmt: skip
     tiles.append(sharp)
     row = []
     for tile in tiles:
         row += [tile, gap]
     save_png(folder / "edi.png", np.concatenate(row[:-1], axis=1))
-    frames, _ = deblur(blurred, variants["ground_truth"], t_s, t_e, num_frames=5, span_us=span)
+    frames, _ = deblur(blurred, variants["ground_truth"], t_s, t_e, c=THRESHOLD, num_frames=5,
+                       span_us=span, max_log_correction=MAX_LOG_CORRECTION)  # fmt: skip
     row = []
     for frame in frames:
         row += [frame, gap]

@@ -41,17 +41,21 @@ def test_demo_writes_the_report_with_every_panel(inputs, model_dir, tmp_path):
     result = run_demo(out, inputs=inputs, model=str(model_dir))
     html = result.report_path.read_text()
     for name in ("left", "events", "reconstruction", "disparity", "disparity_gt",
-                 "events_before", "events_after", "blurred", "deblurred",
-                 "deblurred_checked", "deblurred_refined"):  # fmt: skip
+                 "events_before", "events_after", "blurred", "deblurred", "sharp"):  # fmt: skip
         assert (out / f"{name}.png").is_file()
         assert f'src="{name}.png"' in html
     steps = [row["step"] for row in result.metrics]
     assert steps == [
-        "disparity (left view)", "blurred input", "EDI, unaligned events", "EDI, aligned events",
-        "EDI, left-right-checked events", "EDI, events aligned by the refined disparity",
+        "disparity (left view)", "blurred input", "EDI, unaligned events",
+        "EDI, events moved by the predicted D^r", "EDI, aligned events",
+        "EDI, events aligned by the true disparity",
     ]  # fmt: skip
     assert 0 <= result.metrics[0]["EPE px"] < 64
     assert all(10 < row["PSNR dB"] < 60 for row in result.metrics[1:])
+    psnr = {row["step"]: row["PSNR dB"] for row in result.metrics[1:]}
+    # the blur-heavy default scene: true alignment sharpens it (a tiny untrained model may not)
+    assert psnr["EDI, events aligned by the true disparity"] > psnr["blurred input"] + 1.0
+    assert "PSNR" in html and "dB" in html
     d = np.load(out / "disparity_left.npy")
     assert d.shape == (128, 160) and np.all(d >= 0)
 

@@ -19,7 +19,11 @@ from evstereo.events import Events
 WINDOW_MS = 50.0
 """The events window before the left frame that the stereo model and the pictures use."""
 LR_CHECK_PX = 1.0
-"""The left-right check (pixels) of the events used for the second deblurred frame."""
+"""The left-right check (pixels) of the events used for deblurring."""
+MAX_LOG_CORRECTION = 0.6
+"""EDI's bound on a pixel's correction, log units (:func:`evstereo.apps.deblur`)."""
+SIMULATED_THRESHOLD = 0.2
+"""The contrast threshold of the simulator's ``clean`` preset (the synthetic scene's sensor)."""
 
 
 @dataclass(frozen=True)
@@ -35,6 +39,8 @@ class DemoInputs:
         left_sharp: ``(H, W, 3)`` sharp frame at the exposure middle (ground truth), or None.
         disparity_left, disparity_right: ``(H, W)`` ground truth, NaN invalid, or None.
         right_gray: ``(H, W)`` the right sensor's true gray frame at ``t_us``, or None.
+        contrast: the event sensor's contrast threshold when known (calibrated), used by EDI;
+            None searches it per frame.
         source: what the pair is, for the report.
     """
 
@@ -47,6 +53,7 @@ class DemoInputs:
     disparity_left: np.ndarray | None = None
     disparity_right: np.ndarray | None = None
     right_gray: np.ndarray | None = None
+    contrast: float | None = None
     source: str = ""
 
 
@@ -64,10 +71,9 @@ class DemoResult:
 
 
 def synthetic_inputs(seed: int = 0) -> DemoInputs:
-    """A short photo-textured sequence of the ``target`` family at 128x160, made on the spot.
-
-    The left exposure (150 ms) is long enough for visible blur; a second frame makes the
-    events outlast it. The pair used is the first frame.
+    """A short photo-textured sequence of the ``target`` family at 128x160, made on the spot,
+    blur-heavy as ``configs/sim/synth-blur-test.yaml``: a 300 ms left exposure over which the
+    image moves 8-20 px, events from 300 ms before it. The pair used is the first frame.
     """
     from evstereo.sim.dataset import SimConfig, simulate_sequence
 
@@ -78,16 +84,16 @@ def synthetic_inputs(seed: int = 0) -> DemoInputs:
         sequences=1,
         seed=seed,
         frames=2,
-        fps=5.0,
-        exposure_ms=150.0,
-        lead_ms=100.0,
+        fps=3.0,
+        exposure_ms=300.0,
+        lead_ms=300.0,
         preview=False,
     )
     sequence = simulate_sequence(config, 0)
     t_us = int(sequence.frame_t_us[0])
     start, end = int(sequence.exposure_start_us[0]), int(sequence.exposure_end_us[0])
     return DemoInputs(
-        left=sequence.left_sharp[0],
+        left=sequence.left_blurred[0],
         events=sequence.events,
         t_us=t_us,
         left_blurred=sequence.left_blurred[0],
@@ -96,7 +102,12 @@ def synthetic_inputs(seed: int = 0) -> DemoInputs:
         disparity_left=sequence.disparity_left[0],
         disparity_right=sequence.disparity_right[0],
         right_gray=sequence.right_gray[0],
-        source=f"synthetic 'target' scene made on the spot (seed {seed}), 128x160",
+        contrast=SIMULATED_THRESHOLD,
+        source=(
+            f"synthetic 'target' scene made on the spot (seed {seed}), 128x160, "
+            f"{(end - start) / 1e3:g} ms exposure, up to {sequence.max_speed_px_s * (end - start) * 1e-6:.0f} px "
+            "of motion during it"
+        ),
     )
 
 
@@ -166,9 +177,9 @@ def run_demo(
     """
     from evstereo.apps import (
         align_events,
-        consistent_right_disparity,
         deblur,
-        refine_right_disparity,
+        gather_events_to_left,
+        visible_in_right,
     )
     from evstereo.eval.image_metrics import image_quality
     from evstereo.eval.metrics import stereo_metrics
@@ -257,7 +268,10 @@ def run_demo(
             )
         advance(steps[3])
 
-        aligned = align_events(data.events, d_right)
+        # every left pixel takes its partner's events, none where the right camera does not
+        # see it (apps.align): the alignment that lets EDI sharpen (docs/applications.md)
+        visible = visible_in_right(d_left, d_right, threshold_px=LR_CHECK_PX)
+        aligned = gather_events_to_left(data.events, d_left, visible=visible)
         write(aligned, out / "events_aligned.h5")
         aligned_window = aligned.window(data.t_us - round(WINDOW_MS * 1e3), data.t_us)
         panel(
@@ -269,70 +283,78 @@ def run_demo(
             "events_after",
             "events over the frame, aligned",
             render_events(aligned_window, background=data.left),
-            "moved by the predicted right-view disparity",
+            f"pulled by the predicted left-view disparity; {100 * visible.mean():.0f} % of the "
+            f"left pixels pass the {LR_CHECK_PX:g} px left-right check",
         )
         advance(steps[4])
 
         if data.left_blurred is not None and data.exposure_us is not None:
             t_start, t_end = data.exposure_us
-            span = (int(data.events.t[0]), int(data.events.t[-1]))
-            sharp_aligned, c_aligned = deblur(
-                data.left_blurred, aligned, t_start, t_end, span_us=span
-            )
-            # events kept only where the two predicted views agree (apps.align): misplaced
-            # events draw false edges, missing ones leave blur
-            checked = align_events(
-                data.events,
-                consistent_right_disparity(d_right, d_left, threshold_px=LR_CHECK_PX),
-            )
-            sharp_checked, c_checked = deblur(
-                data.left_blurred, checked, t_start, t_end, span_us=span
-            )
-            # D^r refined where the exposure's events fall on the blurred frame's edges
-            exposure = data.events.window(t_start, t_end)
-            refined = align_events(
-                data.events, refine_right_disparity(d_right, exposure, data.left_blurred)
-            )
-            sharp_refined, c_refined = deblur(
-                data.left_blurred, refined, t_start, t_end, span_us=span
-            )
+            span = (int(data.events.t[0]), int(data.events.t[-1]) + 1)
+            c = data.contrast
+            c_note = "the sensor's threshold" if c is not None else "searched"
+
+            def edi(events: Events) -> tuple[np.ndarray, float]:
+                frames, c_used = deblur(
+                    data.left_blurred,
+                    events,
+                    t_start,
+                    t_end,
+                    c=c,
+                    span_us=span,
+                    max_log_correction=MAX_LOG_CORRECTION,
+                )
+                return frames[0], c_used
+
+            sharp_aligned, c_aligned = edi(aligned)
+            quality = {}
+            if data.left_sharp is not None:
+                quality = {
+                    "blurred": image_quality(data.left_sharp, data.left_blurred),
+                    "aligned": image_quality(data.left_sharp, sharp_aligned),
+                }
             panel(
-                "blurred", "blurred left frame", data.left_blurred, f"exposure {t_end - t_start} us"
+                "blurred",
+                "blurred left frame",
+                data.left_blurred,
+                f"exposure {t_end - t_start} us"
+                + (f"; PSNR {quality['blurred']['psnr']:.2f} dB" if quality else ""),
             )
             panel(
                 "deblurred",
                 "deblurred with aligned events (EDI)",
-                sharp_aligned[0],
-                f"c = {c_aligned:.3f}",
-            )
-            panel(
-                "deblurred_checked",
-                "deblurred, left-right-checked events",
-                sharp_checked[0],
-                f"c = {c_checked:.3f}; {100 * len(checked) / max(len(aligned), 1):.0f} % of the "
-                f"aligned events pass the {LR_CHECK_PX:g} px check",
-            )
-            panel(
-                "deblurred_refined",
-                "deblurred, events aligned by the refined disparity",
-                sharp_refined[0],
-                f"c = {c_refined:.3f}; D^r refined on the exposure's events "
-                "(apps.refine_right_disparity)",
+                sharp_aligned,
+                f"c = {c_aligned:.3f} ({c_note})"
+                + (f"; PSNR {quality['aligned']['psnr']:.2f} dB" if quality else ""),
             )
             if data.left_sharp is not None:
-                sharp_raw, _ = deblur(data.left_blurred, data.events, t_start, t_end, span_us=span)
-                for label, image in (
+                panel("sharp", "sharp left frame, ground truth", data.left_sharp)
+                rows = [
                     ("blurred input", data.left_blurred),
-                    ("EDI, unaligned events", sharp_raw[0]),
-                    ("EDI, aligned events", sharp_aligned[0]),
-                    ("EDI, left-right-checked events", sharp_checked[0]),
-                    ("EDI, events aligned by the refined disparity", sharp_refined[0]),
-                ):
+                    ("EDI, unaligned events", edi(data.events)[0]),
+                    (
+                        "EDI, events moved by the predicted D^r",
+                        edi(align_events(data.events, d_right))[0],
+                    ),
+                    ("EDI, aligned events", sharp_aligned),
+                ]
+                if data.disparity_left is not None:
+                    true_visible = visible_in_right(data.disparity_left, data.disparity_right)
+                    true_aligned = gather_events_to_left(
+                        data.events, data.disparity_left, visible=true_visible
+                    )
+                    rows.append(("EDI, events aligned by the true disparity", edi(true_aligned)[0]))
+                for label, image in rows:
                     q = image_quality(data.left_sharp, image)
                     metrics.append(
                         {"step": label, "EPE px": "", ">1 px %": "", ">3 px %": "",
                          "PSNR dB": q["psnr"], "SSIM": q["ssim"]}
                     )  # fmt: skip
+                gain = quality["aligned"]["psnr"] - quality["blurred"]["psnr"]
+                notes.append(
+                    f"Deblurring with the aligned events changes PSNR by {gain:+.2f} dB against "
+                    "the blurred frame (the floor)."
+                )
         else:
             notes.append("No exposure was given, so the frame was not deblurred.")
         advance(steps[5])

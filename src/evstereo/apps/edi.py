@@ -441,6 +441,7 @@ def deblur(
     integration: str = "exact",
     num_steps: int = 64,
     span_us: tuple[int, int] | None = None,
+    max_log_correction: float | None = None,
 ) -> tuple[np.ndarray, float]:
     """Sharp frames from a blurred frame and the events of its exposure (EDI).
 
@@ -458,6 +459,11 @@ def deblur(
         integration: ``"exact"`` or ``"discrete"`` with ``num_steps`` sub-intervals.
         span_us: the half-open span ``[lo, hi)`` the events were recorded over; default
             :func:`events_span` (first event, last event + 1). The exposure lies inside it.
+        max_log_correction: bound ``m`` on ``|log(L(f) / B)|``, the correction EDI makes at
+            a pixel (the denominator is clipped to ``[e^-m, e^m]``); None: unbounded. Events
+            moved to a wrong pixel (a disparity error, an occlusion) or noise give a pixel a
+            correction far beyond what its blur allows; ``0.6`` (3 thresholds of 0.2) bounds
+            them (``docs/applications.md``).
 
     Returns:
         ``frames`` ``(N, H, W)`` or ``(N, H, W, 3)`` float32 in ``[0, 1]``, and ``c``.
@@ -495,6 +501,10 @@ def deblur(
     else:
         denom = exposure_mean_exp(events, t_s, t_e, c, t_ref_us=f, integration="discrete",
                                   num_steps=num_steps)  # fmt: skip
+    if max_log_correction is not None:
+        if not max_log_correction > 0:
+            raise ValueError(f"max_log_correction must be > 0, got {max_log_correction}")
+        denom = np.clip(denom, np.exp(-max_log_correction), np.exp(max_log_correction))
     latent = linear / (denom[..., None] if linear.ndim == 3 else denom)  # L(f), linear
     gains = np.exp(c * event_sums(events.window(t_s, t_e), f, times))  # (N, H, W)
     if linear.ndim == 3:
