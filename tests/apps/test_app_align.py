@@ -154,3 +154,64 @@ def test_consistent_pair_passes_and_shifted_pair_fails(d, width, seed):
     inside = np.arange(width) + d <= width - 1
     assert np.array_equal(np.isfinite(got), np.broadcast_to(inside, (height, width)))
     assert np.isnan(consistent_right_disparity(d_r, d_r + 2.0)).all()
+
+
+# --- pulling events to the left grid ---------------------------------------------------------
+
+
+def test_gather_copies_a_stretched_pixel_and_skips_invisible_ones():
+    from evstereo.apps import gather_events_to_left
+
+    ev = Events(x=[0, 1, 0], y=[0, 0, 0], t=[0, 5, 7], p=[1, -1, 1], height=1, width=4)
+    d_left = np.array([[0.0, 0.0, 1.0, 1.0]])  # left 1 and 2 both see right 1
+    out = gather_events_to_left(ev, d_left)
+    assert out.x.tolist() == [0, 1, 2, 0] and out.t.tolist() == [0, 5, 5, 7]
+    assert out.p.tolist() == [1, -1, -1, 1]
+    hidden = gather_events_to_left(ev, d_left, visible=np.array([[True, False, True, True]]))
+    assert hidden.x.tolist() == [0, 2, 0]
+    nan = gather_events_to_left(ev, np.array([[np.nan, 0.0, 0.0, 0.0]]))
+    assert nan.x.tolist() == [1]
+
+
+def test_gather_errors():
+    from evstereo.apps import gather_events_to_left
+
+    ev = Events(x=[0], y=[0], t=[0], p=[1], height=2, width=4)
+    with pytest.raises(ShapeError, match=r"sensor shape \(H, W\) = \(2, 4\)"):
+        gather_events_to_left(ev, np.zeros((4, 2)))
+    with pytest.raises(ShapeError, match="visible must be"):
+        gather_events_to_left(ev, np.zeros((2, 4)), visible=np.ones((1, 4), bool))
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    d=st.integers(0, 5),
+    seed=st.integers(0, 2**16),
+)
+def test_gather_with_a_constant_disparity_is_the_push(d, seed):
+    """Where every pixel has one integer disparity, pulling and pushing give the same events."""
+    from evstereo.apps import gather_events_to_left
+
+    rng = np.random.default_rng(seed)
+    n = 40
+    ev = Events(x=rng.integers(0, 12, n), y=rng.integers(0, 3, n), t=np.sort(rng.integers(0, 99, n)),
+                p=rng.choice([-1, 1], n), height=3, width=12)  # fmt: skip
+    pulled = gather_events_to_left(ev, np.full((3, 12), float(d)))
+    pushed = align_events(ev, np.full((3, 12), float(d)))
+    for field in "xytp":
+        np.testing.assert_array_equal(getattr(pulled, field), getattr(pushed, field))
+
+
+def test_visible_in_right_finds_the_occluded_strip():
+    from evstereo.apps import visible_in_right
+
+    # background at 1 px, a near object at 3 px on columns 4-5 of the left view: the right
+    # camera sees the background of left columns 2-3 behind the object (they map to right
+    # columns 1-2, which show the object), and left column 0 falls off the sensor
+    d_left = np.array([[1.0, 1.0, 1.0, 1.0, 3.0, 3.0, 1.0, 1.0]])
+    visible = visible_in_right(d_left)
+    assert visible.tolist() == [[False, True, False, False, True, True, True, True]]
+    d_right = left_to_right_disparity(d_left, fill="none")
+    assert visible_in_right(d_left, d_right).tolist() == visible.tolist()
+    with pytest.raises(ShapeError, match="disparity_left's shape"):
+        visible_in_right(d_left, np.zeros((2, 8)))

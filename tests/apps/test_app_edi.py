@@ -153,3 +153,36 @@ def test_error_bad_arguments(ideal_case):
         edi.deblur(case.blurred, case.events, 0, 100_000, c_range=(0.5, 0.1), span_us=span)
     with pytest.raises(EventsError, match="no events"):
         edi.deblur(case.blurred, Events.empty(16, 64), 0, 100_000)
+
+
+def test_coverage_is_half_open(ideal_case):
+    """Events read over [t_s, t_e) (the last one before t_e) cover the exposure [t_s, t_e)."""
+    from evstereo.apps.edi import check_coverage, events_span
+    from evstereo.errors import EventsError
+
+    window = ideal_case.events.window(20_000, 80_000)
+    lo, hi = events_span(window)
+    assert hi == int(window.t[-1]) + 1 and lo == int(window.t[0])
+    check_coverage((20_000, 80_000), 20_000, 80_000)
+    with pytest.raises(EventsError, match=r"span only \[20000, 80000\) us"):
+        check_coverage((20_000, 80_000), 20_000, 80_001)
+    with pytest.raises(EventsError, match="time span is unknown"):
+        events_span(window.window(0, 0))
+    frames, _ = edi.deblur(
+        ideal_case.blurred, window, 20_000, 80_000, c=0.2, span_us=(20_000, 80_000)
+    )
+    assert frames.shape == (1, 16, 64)
+
+
+def test_max_log_correction_bounds_the_change(ideal_case):
+    from evstereo.apps.edi import encode, linearize
+
+    blurred = encode(ideal_case.blurred * 4, 2.2)
+    args = (blurred, ideal_case.events, 0, ideal_case.t_end)
+    free, _ = edi.deblur(*args, c=0.2, span_us=(0, ideal_case.t_end))
+    bounded, _ = edi.deblur(*args, c=0.2, span_us=(0, ideal_case.t_end), max_log_correction=0.1)
+    ratio = np.log(linearize(bounded[0]) + 1e-9) - np.log(linearize(blurred) + 1e-9)
+    assert np.abs(ratio).max() <= 0.1 + 1e-3
+    assert np.abs(np.log(linearize(free[0]) + 1e-9) - np.log(linearize(blurred) + 1e-9)).max() > 0.2
+    with pytest.raises(ValueError, match="max_log_correction must be > 0"):
+        edi.deblur(*args, c=0.2, span_us=(0, ideal_case.t_end), max_log_correction=0.0)
