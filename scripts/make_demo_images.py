@@ -3,8 +3,8 @@
     uv run python scripts/make_demo_images.py
 
 Writes ``docs/images/demo/panels.png`` (left frame, right events, reconstruction, predicted and
-ground-truth disparity, events before and after alignment, blurred frame, deblurred with all
-aligned events and with the left-right-checked ones) and
+ground-truth disparity, events before and after alignment, blurred frame, deblurred with the
+events aligned by the predicted and by the true disparity, sharp frame) and
 ``docs/images/demo/metrics.md`` (the report's metrics table).
 """
 
@@ -23,8 +23,7 @@ from evstereo.viz import contact_sheet, read_png, save_png  # noqa: E402
 
 PANELS = [
     "left", "events", "reconstruction", "disparity", "disparity_gt",
-    "events_before", "events_after", "blurred", "deblurred", "deblurred_checked",
-    "deblurred_refined",
+    "events_before", "events_after", "blurred", "deblurred", "deblurred_true", "sharp",
 ]  # fmt: skip
 OUT = ROOT / "docs" / "images" / "demo"
 

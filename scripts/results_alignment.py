@@ -22,7 +22,7 @@ event by the predicted ``D^r`` (:func:`evstereo.apps.align_events`).
 Writes ``docs/results/alignment.json`` and ``docs/results/alignment.md``; ``--images`` also
 writes the pictures of ``docs/applications.md``.
 
-    uv run python scripts/results_alignment.py --data ../shared/data/stereo --images docs/images/apps
+    uv run python scripts/results_alignment.py --data MIDDLEBURY_DIR --images docs/images/apps
 """
 
 from __future__ import annotations
@@ -169,11 +169,13 @@ def alignments(events, d_left_true, d_right_true, d_left_pred, d_right_pred):
             events, d_left_pred, visible=visible_in_right(d_left_pred, d_right_pred)
         ),
         "predicted_all_pixels": gather_events_to_left(events, d_left_pred),
+        "predicted_bounded": None,  # the predicted row's events, EDI's correction bounded
         "predicted_push": align_events(events, d_right_pred),
         "predicted_push_lr_checked": align_events(
             events, consistent_right_disparity(d_right_pred, d_left_pred, threshold_px=LR_CHECK_PX)
         ),
     }
+    rows["predicted_bounded"] = rows["predicted"]
     d_r = d_right_true
     pushed = (
         align_events(events, d_r)
@@ -183,8 +185,8 @@ def alignments(events, d_left_true, d_right_true, d_left_pred, d_right_pred):
     causes = {
         "push by D^r (before)": (pushed, None),
         "pull by D^l, every pixel": (gather_events_to_left(events, d_left_true), None),
-        "pull by D^l, pixels the right camera sees": (rows["ground_truth"], None),
-        "the same, correction bounded to 0.6 (now)": (rows["ground_truth"], MAX_LOG_CORRECTION),
+        "pull by D^l, pixels the right camera sees (now)": (rows["ground_truth"], None),
+        "the same, correction bounded to 0.6": (rows["ground_truth"], MAX_LOG_CORRECTION),
     }
     return rows, causes
 
@@ -199,8 +201,9 @@ def deblur_all(scores, causes, data_name, sharp, blurred, rows, cause_sets, t_s,
     score(scores, (data_name, "blurred_input", "-"), sharp, blurred)
     for name, ev in rows.items():
         for mode, c in (("searched", None), ("threshold", THRESHOLD)):
+            bound = MAX_LOG_CORRECTION if name.endswith("_bounded") else None
             out, c_used = deblur(blurred, ev, t_s, t_e, c=c, span_us=span,
-                                 max_log_correction=MAX_LOG_CORRECTION)  # fmt: skip
+                                 max_log_correction=bound)  # fmt: skip
             score(scores, (data_name, name, mode), sharp, out[0], c_used)
     for name, (ev, bound) in cause_sets.items():
         out, c_used = deblur(blurred, ev, t_s, t_e, c=THRESHOLD, span_us=span,
@@ -376,7 +379,10 @@ def main(argv=None) -> int:
         if args.data is not None:
             datasets.append(real_deblurring(args, scores, causes, progress))
         interpolation = interpolation_rows(args, tmp, progress)
-    command = "uv run python scripts/results_alignment.py " + " ".join(argv or sys.argv[1:])
+    command = "uv run python scripts/results_alignment.py " + " ".join(
+        "MIDDLEBURY_DIR" if prev == "--data" else arg
+        for prev, arg in zip(["", *(argv or sys.argv[1:])], argv or sys.argv[1:], strict=False)
+    )  # the real pairs' folder is the user's own
     result = {
         "metric": "mean over frames of PSNR (dB) / SSIM of EDI's frame at the exposure middle "
         "against the sharp left frame",
@@ -459,7 +465,8 @@ def write_results(out_dir: Path, result: dict) -> None:
         "\n`threshold` uses the simulator's nominal contrast threshold c = 0.2; `searched` "
         "searches c per frame (energy `tv+edge`), `fitted` fits it to the two key frames. "
         "`linear_blend` is the two key frames mixed by time (the floor of interpolation). "
-        f"Every EDI row bounds the per-pixel correction to {MAX_LOG_CORRECTION:g} in log units."
+        f"`*_bounded` rows bound EDI's per-pixel correction to {MAX_LOG_CORRECTION:g} in log "
+        "units (`max_log_correction`)."
     )
     write_text_atomic(out_dir / "alignment.md", "\n".join(lines) + "\n")
 
@@ -479,15 +486,14 @@ def write_images(folder: Path, example) -> None:
     save_png(folder / "alignment.png", np.concatenate([overlay[0], gap, overlay[1]], axis=1))
     tiles = [blurred]
     for name in ("unaligned", "predicted", "ground_truth"):
-        tiles.append(deblur(blurred, variants[name], t_s, t_e, c=THRESHOLD, span_us=span,
-                            max_log_correction=MAX_LOG_CORRECTION)[0][0])  # fmt: skip
+        tiles.append(deblur(blurred, variants[name], t_s, t_e, c=THRESHOLD, span_us=span)[0][0])
     tiles.append(sharp)
     row = []
     for tile in tiles:
         row += [tile, gap]
     save_png(folder / "edi.png", np.concatenate(row[:-1], axis=1))
     frames, _ = deblur(blurred, variants["ground_truth"], t_s, t_e, c=THRESHOLD, num_frames=5,
-                       span_us=span, max_log_correction=MAX_LOG_CORRECTION)  # fmt: skip
+                       span_us=span)  # fmt: skip
     row = []
     for frame in frames:
         row += [frame, gap]

@@ -18,7 +18,7 @@ ground truth (pulled, the pixels the right camera sees) and then with one thing 
 
 Writes ``docs/results/edi_causes.json`` and ``.md``.
 
-    uv run python scripts/results_edi_causes.py --data ../shared/data/stereo
+    uv run python scripts/results_edi_causes.py --data MIDDLEBURY_DIR
 """
 
 from __future__ import annotations
@@ -128,7 +128,10 @@ def main(argv=None) -> int:
             bar.update(task, advance=1, description=scene)
     rows = [{"change": k, "per_scene": [round(x, 2) for x in v], "mean": round(float(np.mean(v)), 2)}
             for k, v in gains.items()]  # fmt: skip
-    command = "uv run python scripts/results_edi_causes.py " + " ".join(argv or sys.argv[1:])
+    command = "uv run python scripts/results_edi_causes.py " + " ".join(
+        "MIDDLEBURY_DIR" if prev == "--data" else arg
+        for prev, arg in zip(["", *(argv or sys.argv[1:])], argv or sys.argv[1:], strict=False)
+    )  # the real pairs' folder is the user's own
     result = {"scenes": scenes, "blur_px": args.blur_px, "command": command.strip(),
               "metric": "PSNR gain (dB) of EDI's middle frame over the blurred input",
               "seconds": round(time.time() - start, 1), "rows": rows}  # fmt: skip

@@ -41,7 +41,7 @@ def test_demo_writes_the_report_with_every_panel(inputs, model_dir, tmp_path):
     result = run_demo(out, inputs=inputs, model=str(model_dir))
     html = result.report_path.read_text()
     for name in ("left", "events", "reconstruction", "disparity", "disparity_gt",
-                 "events_before", "events_after", "blurred", "deblurred", "sharp"):  # fmt: skip
+                 "events_before", "events_after", "blurred", "deblurred", "deblurred_true", "sharp"):  # fmt: skip
         assert (out / f"{name}.png").is_file()
         assert f'src="{name}.png"' in html
     steps = [row["step"] for row in result.metrics]

@@ -21,7 +21,8 @@ WINDOW_MS = 50.0
 LR_CHECK_PX = 1.0
 """The left-right check (pixels) of the events used for deblurring."""
 MAX_LOG_CORRECTION = 0.6
-"""EDI's bound on a pixel's correction, log units (:func:`evstereo.apps.deblur`)."""
+"""EDI's bound on a pixel's correction, log units (:func:`evstereo.apps.deblur`): it limits the
+harm of events a wrong disparity misplaced."""
 SIMULATED_THRESHOLD = 0.2
 """The contrast threshold of the simulator's ``clean`` preset (the synthetic scene's sensor)."""
 
@@ -343,7 +344,15 @@ def run_demo(
                     true_aligned = gather_events_to_left(
                         data.events, data.disparity_left, visible=true_visible
                     )
-                    rows.append(("EDI, events aligned by the true disparity", edi(true_aligned)[0]))
+                    sharp_true = edi(true_aligned)[0]
+                    rows.append(("EDI, events aligned by the true disparity", sharp_true))
+                    q_true = image_quality(data.left_sharp, sharp_true)
+                    panel(
+                        "deblurred_true",
+                        "deblurred, events aligned by the true disparity",
+                        sharp_true,
+                        f"what EDI reaches when the alignment is right; PSNR {q_true['psnr']:.2f} dB",
+                    )
                 for label, image in rows:
                     q = image_quality(data.left_sharp, image)
                     metrics.append(

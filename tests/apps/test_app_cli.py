@@ -143,9 +143,10 @@ def test_align_then_deblur_and_interpolate_on_the_same_window(files, extra, caps
     db = files / "chain" / "db"
     code = main(["deblur", "--image", str(files / "blurred.png"), "--events", str(out),
                  "--t-start-us", "20000", "--t-end-us", "80000", "--c", "0.2",
-                 "--out", str(db)])  # fmt: skip
+                 "--max-log-correction", "0.6", "--out", str(db)])  # fmt: skip
     assert code == 0, capsys.readouterr().err
-    assert json.loads((db / "deblur.json").read_text())["times_us"] == [50_000]
+    summary = json.loads((db / "deblur.json").read_text())
+    assert summary["times_us"] == [50_000] and summary["max_log_correction"] == 0.6
     ip = files / "chain" / "ip"
     code = main(["interpolate", "--frame0", str(files / "f0.png"), "--frame1",
                  str(files / "blurred.png"), "--t0-us", "20000", "--t1-us", "80000", "--events",

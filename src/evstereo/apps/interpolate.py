@@ -110,7 +110,7 @@ def interpolate(
             f"interpolation times must lie in [{t0}, {t1}] us, got [{times.min()}, {times.max()}]"
         )
     check_coverage(events_span(events) if span_us is None else span_us, t0, t1)
-    between = events.window(t0, t1)  # half open, [t0, t1)
+    between = events.window(t0, t1 + 1)  # L(t1) includes the events at t1 (right-continuous)
     lin0, lin1 = linearize(f0, gamma), linearize(f1, gamma)
     if c is None:
         c = fit_contrast(lin0, lin1, between)

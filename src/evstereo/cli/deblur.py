@@ -82,6 +82,14 @@ def deblur(
     energy: Annotated[str, typer.Option(help="Contrast search energy: tv, edge, tv+edge.")] = (
         "tv+edge"
     ),
+    max_log_correction: Annotated[
+        float | None,
+        typer.Option(
+            "--max-log-correction",
+            help="Bound on each pixel's correction |log(L/B)| (0.6 limits the harm of events "
+            "a wrong disparity misplaced); default unbounded.",
+        ),
+    ] = None,
 ) -> None:
     """Deblur an image with the events of its exposure (EDI).
 
@@ -105,6 +113,7 @@ def deblur(
         gamma=gamma,
         energy=energy,
         span_us=span,
+        max_log_correction=max_log_correction,
     )
     times = frame_times(t_start_us, t_end_us, frames)
     write_frames(
@@ -112,7 +121,8 @@ def deblur(
         sharp,
         times,
         {"command": "deblur", "c": c_used, "searched": c is None, "energy": energy,
-         "gamma": gamma, "t_start_us": t_start_us, "t_end_us": t_end_us},
+         "gamma": gamma, "t_start_us": t_start_us, "t_end_us": t_end_us,
+         "max_log_correction": max_log_correction},
     )  # fmt: skip
     typer.echo(
         f"deblurred with c = {c_used:.4f} ({len(window)} events); wrote {frames} frames to {out}"
@@ -147,7 +157,8 @@ def interpolate(
     if num < 1:
         raise ConfigError(f"--num must be >= 1, got {num}")
     f0, f1 = load_frame(frame0), load_frame(frame1)
-    window, span = read_events_covering(events, t0_us, t1_us)
+    # the frame at t1 includes the events at t1 (right-continuous, as in EDI)
+    window, span = read_events_covering(events, t0_us, t1_us + 1)
     check_frame_size(f0, window.sensor_size, f"frame0 {frame0}")
     check_frame_size(f1, window.sensor_size, f"frame1 {frame1}")
     times = np.rint(t0_us + np.arange(1, num + 1) * (t1_us - t0_us) / (num + 1)).astype(np.int64)
