@@ -150,15 +150,19 @@ def metrics(sharp, image):
     )
 
 
-def alignments(events, d_left_true, d_right_true, d_left_pred, d_right_pred):
-    """The event sets of the rows (name -> events on the left grid) and of the ablation."""
+def alignments(events, d_left_true, d_right_true, d_left_pred, d_right_pred, exposure, blurred):
+    """The event sets of the rows (name -> events on the left grid) and of the ablation;
+    ``exposure`` (the exposure's events) and ``blurred`` feed the refinement."""
     from evstereo.apps import (
         align_events,
         align_events_from_left_disparity,
         consistent_right_disparity,
         gather_events_to_left,
+        refine_right_disparity,
         visible_in_right,
     )
+
+    refined = refine_right_disparity(d_right_pred, exposure, blurred)
 
     rows = {
         "unaligned": events,
@@ -173,6 +177,9 @@ def alignments(events, d_left_true, d_right_true, d_left_pred, d_right_pred):
         "predicted_push": align_events(events, d_right_pred),
         "predicted_push_lr_checked": align_events(
             events, consistent_right_disparity(d_right_pred, d_left_pred, threshold_px=LR_CHECK_PX)
+        ),
+        "predicted_refined_push_lr_checked": align_events(
+            events, consistent_right_disparity(refined, d_left_pred, threshold_px=LR_CHECK_PX)
         ),
     }
     rows["predicted_bounded"] = rows["predicted"]
@@ -225,7 +232,8 @@ def synthetic_deblurring(args, scores, causes, tmp, progress):
         )
         valid = np.isfinite(fr.d_true_left)
         errors.append(np.abs(d_pred_left[valid] - fr.d_true_left[valid]))
-        rows, cause_sets = alignments(fr.events, fr.d_true_left, fr.d_true, d_pred_left, d_pred)
+        rows, cause_sets = alignments(fr.events, fr.d_true_left, fr.d_true, d_pred_left, d_pred,
+                                      fr.events.window(fr.t_start, fr.t_end), fr.blurred)  # fmt: skip
         deblur_all(scores, causes, "synthetic", fr.sharp, fr.blurred, rows, cause_sets,
                    fr.t_start, fr.t_end, fr.span)  # fmt: skip
         motions.append(fr.motion_px)
@@ -257,7 +265,9 @@ def real_deblurring(args, scores, causes, progress):
         )
         valid = np.isfinite(dl)
         errors.append(np.abs(d_pred_left[valid] - dl[valid]))
-        rows, cause_sets = alignments(case.events, dl, dr, d_pred_left, d_pred)
+        rows, cause_sets = alignments(case.events, dl, dr, d_pred_left, d_pred,
+                                      case.events.window(case.t_start_us, case.t_end_us),
+                                      case.blurred)  # fmt: skip
         deblur_all(scores, causes, "real", sharp, case.blurred, rows, cause_sets,
                    case.t_start_us, case.t_end_us, (0, case.t_end_us))  # fmt: skip
         motions.append(case.motion_px)
