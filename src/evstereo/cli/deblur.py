@@ -14,20 +14,38 @@ from evstereo.cli.app import app
 from evstereo.errors import ConfigError
 
 
+def recorded_span(path: Path) -> tuple[int, int] | None:
+    """The half-open window ``[t_start, t_end)`` that ``evstereo align`` recorded for the
+    events file ``path`` (in ``<path stem>.json`` beside it), or None."""
+    sidecar = path.with_suffix(".json")
+    if not sidecar.is_file():
+        return None
+    try:
+        summary = json.loads(sidecar.read_text())
+        return int(summary["window_us"][0]), int(summary["window_us"][1])
+    except (ValueError, KeyError, TypeError, IndexError):
+        return None
+
+
 def read_events_covering(path: Path, t_start_us: int, t_end_us: int):
-    """The events of ``[t_start, t_end]`` of a file and the span the file was recorded over."""
+    """The events of ``[t_start, t_end)`` of a file and the half-open span ``[lo, hi)`` it was
+    recorded over: the window ``evstereo align`` wrote beside it, else first event to last
+    event + 1."""
     from evstereo.events.io import detect_format
     from evstereo.events.io import read as read_events
 
+    span = recorded_span(path)
     if detect_format(path) == "dsec":
         from evstereo.events.io.dsec import DsecEventsFile
 
         with DsecEventsFile(path) as f:
-            span = (f.t_start_us, f.t_end_us)
-            return f.read(t_start_us, t_end_us + 1), span
+            if span is None:
+                span = (f.t_start_us, f.t_end_us + 1) if len(f) else (0, 0)
+            return f.read(t_start_us, t_end_us), span
     events = read_events(path)
-    span = (int(events.t[0]), int(events.t[-1])) if len(events) else (0, 0)
-    return events.window(t_start_us, t_end_us + 1), span
+    if span is None:
+        span = (int(events.t[0]), int(events.t[-1]) + 1) if len(events) else (0, 0)
+    return events.window(t_start_us, t_end_us), span
 
 
 def write_frames(out: Path, frames, times, summary: dict) -> None:
@@ -51,8 +69,10 @@ def deblur(
     events: Annotated[
         Path, typer.Option("--events", help="Events aligned to the image (evstereo align).")
     ],
-    t_start_us: Annotated[int, typer.Option("--t-start-us", help="Exposure start, us.")],
-    t_end_us: Annotated[int, typer.Option("--t-end-us", help="Exposure end, us.")],
+    t_start_us: Annotated[
+        int, typer.Option("--t-start-us", help="Exposure start, us (inclusive).")
+    ],
+    t_end_us: Annotated[int, typer.Option("--t-end-us", help="Exposure end, us (exclusive).")],
     out: Annotated[Path, typer.Option("--out", help="Output folder.")],
     c: Annotated[
         float | None, typer.Option("--c", help="Contrast per event (default: searched).")
@@ -62,6 +82,14 @@ def deblur(
     energy: Annotated[str, typer.Option(help="Contrast search energy: tv, edge, tv+edge.")] = (
         "tv+edge"
     ),
+    max_log_correction: Annotated[
+        float | None,
+        typer.Option(
+            "--max-log-correction",
+            help="Bound on each pixel's correction |log(L/B)| (0.6 limits the harm of events "
+            "a wrong disparity misplaced); default unbounded.",
+        ),
+    ] = None,
 ) -> None:
     """Deblur an image with the events of its exposure (EDI).
 
@@ -69,9 +97,11 @@ def deblur(
     """
     from evstereo.apps.edi import deblur as edi_deblur
     from evstereo.apps.edi import frame_times
+    from evstereo.fileio import check_output_folder
 
     if frames < 1:
         raise ConfigError(f"--frames must be >= 1, got {frames}")
+    check_output_folder(out)
     blurred = load_frame(image)
     window, span = read_events_covering(events, t_start_us, t_end_us)
     check_frame_size(blurred, window.sensor_size, f"the image {image}")
@@ -85,6 +115,7 @@ def deblur(
         gamma=gamma,
         energy=energy,
         span_us=span,
+        max_log_correction=max_log_correction,
     )
     times = frame_times(t_start_us, t_end_us, frames)
     write_frames(
@@ -92,7 +123,8 @@ def deblur(
         sharp,
         times,
         {"command": "deblur", "c": c_used, "searched": c is None, "energy": energy,
-         "gamma": gamma, "t_start_us": t_start_us, "t_end_us": t_end_us},
+         "gamma": gamma, "t_start_us": t_start_us, "t_end_us": t_end_us,
+         "max_log_correction": max_log_correction},
     )  # fmt: skip
     typer.echo(
         f"deblurred with c = {c_used:.4f} ({len(window)} events); wrote {frames} frames to {out}"
@@ -123,11 +155,14 @@ def interpolate(
     import numpy as np
 
     from evstereo.apps.interpolate import interpolate as ev_interpolate
+    from evstereo.fileio import check_output_folder
 
     if num < 1:
         raise ConfigError(f"--num must be >= 1, got {num}")
+    check_output_folder(out)
     f0, f1 = load_frame(frame0), load_frame(frame1)
-    window, span = read_events_covering(events, t0_us, t1_us)
+    # the frame at t1 includes the events at t1 (right-continuous, as in EDI)
+    window, span = read_events_covering(events, t0_us, t1_us + 1)
     check_frame_size(f0, window.sensor_size, f"frame0 {frame0}")
     check_frame_size(f1, window.sensor_size, f"frame1 {frame1}")
     times = np.rint(t0_us + np.arange(1, num + 1) * (t1_us - t0_us) / (num + 1)).astype(np.int64)

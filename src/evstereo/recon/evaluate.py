@@ -30,8 +30,12 @@ import torch
 
 from evstereo.errors import ConfigError, ShapeError
 from evstereo.events.representations import voxel_windows
+from evstereo.losses.ssim import ssim
+from evstereo.progress import track
 from evstereo.recon.base import Reconstructor
 from evstereo.recon.data import ReconSequence, load_sequences, window_voxel
+from evstereo.recon.registry import build, from_config, known_reconstructors
+from evstereo.recon.weights import load_weights
 
 METRIC_KEYS = ("ssim", "mse", "ssim_affine", "mse_affine")
 
@@ -74,8 +78,6 @@ def frame_metrics(pred: np.ndarray, target: np.ndarray) -> dict[str, np.ndarray]
     Returns:
         ``{"ssim", "mse", "ssim_affine", "mse_affine"}``, each ``(T,)`` float64.
     """
-    from evstereo.losses.ssim import ssim
-
     if pred.shape != target.shape or pred.ndim != 3:
         raise ShapeError(
             f"frame_metrics needs two (T, H, W) arrays of one shape, got {pred.shape} and "
@@ -145,8 +147,6 @@ def evaluate_sequences(
         ``"frames"`` (count), ``"sequences"`` (count), ``"mode"`` and ``"per_sequence"``
         (a list of ``{"name", "frames", <metrics>}``).
     """
-    from evstereo.progress import track
-
     items = track(sequences, f"evaluating {reconstructor.name}") if progress else sequences
     per_sequence, all_frames = [], {k: [] for k in METRIC_KEYS}
     for seq in items:
@@ -178,17 +178,14 @@ def resolve_reconstructor(
 ) -> Reconstructor:
     """A reconstructor from a registry name (shipped weights) or a ``.safetensors`` path, run
     in ``precision`` (``"float32"`` or ``"bfloat16"``; the filter ignores it)."""
-    from evstereo.recon.registry import NAMES, build, from_config
-    from evstereo.recon.weights import load_weights
-
-    if model in NAMES:
+    if model in known_reconstructors():
         return build(model, pretrained=True, device=device, precision=precision)
     path = Path(model)
     if path.suffix == ".safetensors" or path.is_file():
         net = load_weights(path)
         return from_config(net.config, weights=path, device=device, precision=precision)
     raise ConfigError(
-        f"unknown model {model!r}: give one of {', '.join(NAMES)} or a .safetensors file"
+        f"unknown model {model!r}: give one of {', '.join(known_reconstructors())} or a .safetensors file"
     )
 
 
