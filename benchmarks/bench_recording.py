@@ -8,10 +8,10 @@ temporary folder. Rows:
 - recording: :func:`predict_recording` over the whole recording (one process, model loaded once,
   16-bit PNG per frame, a preview), frames/s after the first frame, and the median frame;
 - its parts, per frame, timed on the same frames in interleaved rounds: reading the left PNG,
-  reading the window's events, building the voxel grid, the net's forward pass
-  (``StereoPipeline.predict_batch`` on prepared inputs: ``D^l`` and the mirrored pass for
-  ``D^r``, as ``predict`` does; and ``D^l`` alone, the bound of a left-only prediction), writing
-  the PNG and colouring;
+  reading the window's events, building the voxel grid, the net's forward pass for ``D^l``
+  (``StereoPipeline.left_disparity`` on prepared inputs, what the recording runs), writing the
+  PNG and colouring; beside them, the two passes ``predict`` runs (``D^l`` and the mirrored pass
+  for ``D^r``);
 - peer: ``evstereo predict`` run once per frame as a user would without recordings (a new
   process each time: start-up, model load, one pair), on ``--peer-frames`` frames.
 
@@ -69,15 +69,15 @@ def time_parts(pipe, left: Path, events: Path, t_frames: np.ndarray, out: Path) 
 
     from evstereo.events.io import DsecEventsFile
     from evstereo.events.representations import voxel_windows
-    from evstereo.pipeline import _left_tensor
+    from evstereo.inputs.front_end import image_tensor
     from evstereo.viz import colorize_disparity, read_png, write_disparity_png
 
     window_us = round(pipe.inputs.window_ms * 1e3)
     parts: dict[str, list[float]] = {
-        k: [] for k in ("read left PNG", "read events", "voxel grid", "net forward", "write PNG")
+        k: [] for k in ("read left PNG", "read events", "voxel grid", "net, D^l", "write PNG")
     }
     parts["colour preview"] = []
-    left_only: list[float] = []
+    both_views: list[float] = []
     files = sorted(left.glob("*.png"))
     with DsecEventsFile(events) as source:
         for path, t in zip(files, t_frames, strict=True):
@@ -88,8 +88,8 @@ def time_parts(pipe, left: Path, events: Path, t_frames: np.ndarray, out: Path) 
             marks.append(time.perf_counter())
             grid = voxel_windows(stream, int(t), window_us, 1, pipe.inputs.num_bins)
             marks.append(time.perf_counter())
-            d_left, _ = pipe.predict_batch(
-                _left_tensor(image, pipe.inputs.left_channels), torch.from_numpy(grid)
+            d_left = pipe.left_disparity(
+                image_tensor(image, pipe.inputs.left_channels), torch.from_numpy(grid)
             )
             d = d_left[0, 0].numpy()
             marks.append(time.perf_counter())
@@ -99,12 +99,13 @@ def time_parts(pipe, left: Path, events: Path, t_frames: np.ndarray, out: Path) 
             marks.append(time.perf_counter())
             for name, a, b in zip(parts, marks[:-1], marks[1:], strict=True):
                 parts[name].append(b - a)
-            start = time.perf_counter()
-            with torch.no_grad():  # D^l alone: predict also computes D^r (a mirrored pass)
-                pipe.net(_left_tensor(image, pipe.inputs.left_channels), torch.from_numpy(grid))
-            left_only.append(time.perf_counter() - start)
+            start = time.perf_counter()  # what `predict` runs: D^l and the mirrored pass for D^r
+            pipe.predict_batch(
+                image_tensor(image, pipe.inputs.left_channels), torch.from_numpy(grid)
+            )
+            both_views.append(time.perf_counter() - start)
     medians = {k: float(np.median(v[1:] or v)) for k, v in parts.items()}
-    return medians, float(np.median(left_only[1:] or left_only))
+    return medians, float(np.median(both_views[1:] or both_views))
 
 
 def peer_seconds(model: str, left: Path, events: Path, t_frames, count: int, out: Path) -> list:
@@ -148,13 +149,13 @@ def main(argv: list[str] | None = None) -> int:
         recording = FolderRecording(left, None, events)
         result = predict_recording(pipe, recording, folder / "out", preview="video")
         (folder / "parts").mkdir()
-        parts, left_only_s = time_parts(pipe, left, events, t_frames, folder / "parts")
+        parts, both_views_s = time_parts(pipe, left, events, t_frames, folder / "parts")
         peer = peer_seconds(args.model, left, events, t_frames, args.peer_frames, folder)
         preview = result.preview.name if result.preview is not None else "none"
 
     fps = result.frames_per_s
     median = float(np.median(result.seconds[1:]))
-    net_fps = 1.0 / parts["net forward"]
+    net_fps = 1.0 / parts["net, D^l"]
     peer_fps = 1.0 / float(np.median(peer))
     print(
         f"machine: {platform.machine()}, {os.cpu_count()} CPUs, torch {torch.__version__} on "
@@ -171,8 +172,8 @@ def main(argv: list[str] | None = None) -> int:
     rows = [
         ("predict-recording, after the first frame", fps, 1.0 / fps),
         ("  its median frame", 1.0 / median, median),
-        ("net forward alone, D^l and D^r (median)", net_fps, parts["net forward"]),
-        ("net forward alone, D^l only (median)", 1.0 / left_only_s, left_only_s),
+        ("net forward alone, D^l (median)", net_fps, parts["net, D^l"]),
+        ("net forward, D^l and D^r as predict (median)", 1.0 / both_views_s, both_views_s),
         (f"peer: `evstereo predict` per frame ({len(peer)})", peer_fps, 1.0 / peer_fps),
     ]
     for name, rate, seconds in rows:
@@ -188,7 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"goal >= {GOAL_FPS:g} frames/s after start-up: {verdict} ({fps:.2f}); the largest stage "
         f"is '{limit}' ({100 * parts[limit] / total:.0f} % of a frame): the net's forward alone "
-        f"allows at most {net_fps:.2f} frames/s here ({1.0 / left_only_s:.2f} for D^l alone)"
+        f"allows at most {net_fps:.2f} frames/s here"
     )
     return 0
 

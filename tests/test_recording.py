@@ -90,6 +90,8 @@ def test_folder_recording_equals_single_pair_predict(
     stream = read(events)
     for i, t in enumerate(FRAME_T):
         expected, _ = pipe.predict(read_png(left / f"{i:06d}.png"), stream, t_end_us=t)
+        one_pass = pipe.disparity(read_png(left / f"{i:06d}.png"), stream, t_end_us=t)
+        np.testing.assert_array_equal(one_pass, expected)
         if disparity_format == "png":
             got = read_disparity_png(out / names[i])
             stored = np.maximum(np.round(expected * 256), 1) / 256  # a valid 0 is stored as 1
@@ -188,11 +190,11 @@ def test_a_crash_leaves_no_output_folder(pipe, tmp_path, rng):
     class Failing:
         inputs, max_disp_px = pipe.inputs, pipe.max_disp_px
 
-        def predict(self, *args, **kwargs):
+        def disparity(self, *args, **kwargs):
             calls.append(1)
             if len(calls) == 3:
                 raise RuntimeError("boom")
-            return pipe.predict(*args, **kwargs)
+            return pipe.disparity(*args, **kwargs)
 
     out = tmp_path / "out"
     with pytest.raises(RuntimeError, match="boom"):
@@ -228,6 +230,6 @@ def test_history_model_reads_the_longer_span(tmp_path, rng):
 
     recording.samples = spy  # type: ignore[method-assign]
     pipe.inputs = pipe_inputs(pipe.inputs, recon_history=2)
-    pipe.predict = lambda left, events, **kw: (np.zeros(left.shape[:2], np.float32),) * 2  # type: ignore[method-assign]
+    pipe.disparity = lambda left, events, **kw: np.zeros(left.shape[:2], np.float32)  # type: ignore[method-assign]
     predict_recording(pipe, recording, tmp_path / "out", preview="none")
     assert spans == [3 * 20_000]

@@ -14,7 +14,7 @@ rectified to the frames' grid. Two layouts are read:
   event window lies inside the recording are used.
 
 :func:`predict_recording` streams the frames through a
-:class:`~evstereo.pipeline.StereoPipeline` and writes one disparity file per frame, a
+:class:`~evstereo.pipeline.StereoPipeline` (its one-pass ``disparity``: ``D^l`` only) and writes one disparity file per frame, a
 ``timestamps.txt`` and a colour preview into a staging folder renamed to the output folder at the
 end, so a crash never leaves a folder that looks complete.
 
@@ -389,7 +389,7 @@ def predict_recording(
                 fps = _preview_fps(getattr(recording, "t_us", None))
                 previewer = _Preview(preview, staging, count, fps)
             try:
-                d_left, _ = pipeline.predict(
+                d_left = pipeline.disparity(
                     sample.left, sample.events, t_end_us=sample.t_us, window_ms=window
                 )
             except EmptyWindowError:
