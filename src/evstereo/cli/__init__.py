@@ -12,6 +12,7 @@ from collections.abc import Sequence
 import typer
 
 # Command modules register on `app` when imported; keep this list sorted.
+from evstereo.cli import adapt as _adapt  # noqa: E402, F401
 from evstereo.cli import align as _align  # noqa: E402, F401
 from evstereo.cli import convert as _convert  # noqa: E402, F401
 from evstereo.cli import convert_stereoblur as _convert_stereoblur  # noqa: E402, F401

@@ -83,3 +83,67 @@ def eval_stereo(
         f"EPE {result['epe']:.3f} px, bad1 {100 * result['bad1']:.2f}%, "
         f"bad3 {100 * result['bad3']:.2f}%, bad5 {100 * result['bad5']:.2f}% -> {json_out}"
     )
+
+
+@eval_app.command("real")
+def eval_real(
+    data: Annotated[
+        Path,
+        typer.Option(
+            "--data", help="A folder of Middlebury scene folders (middlebury2003-cones, ...)."
+        ),
+    ],
+    json_out: Annotated[
+        Path | None, typer.Option("--json", help="Where to write the rows (JSON).")
+    ] = None,
+    models: Annotated[
+        str | None,
+        typer.Option(
+            "--models",
+            help="Comma-separated rows: shipped model names or run folders, sgbm-voxel, "
+            "sgbm-recon, edge-sgbm, constant, sgbm-intensity, adapted (default: all).",
+        ),
+    ] = None,
+    quick: Annotated[
+        bool,
+        typer.Option(
+            "--quick", help="The smaller scale, pan and jitter, clean only (6 cases, not 48)."
+        ),
+    ] = False,
+    adapt_model: Annotated[
+        str, typer.Option("--adapt-model", help="The model the 'adapted' row adapts.")
+    ] = "default",
+    adapt_steps: Annotated[
+        int, typer.Option("--adapt-steps", help="Steps of each adaptation (at most).")
+    ] = 60,
+    adapt_minutes: Annotated[
+        float, typer.Option("--adapt-minutes", help="Time budget of each adaptation.")
+    ] = 10.0,
+    device: Annotated[str, typer.Option("--device", help="cpu or cuda.")] = "cpu",
+) -> None:
+    """Score every model on real left images with right events simulated from the real right
+    images (EPE, bad1, bad3, coverage over valid ground truth) and print a summary."""
+    import json
+
+    from evstereo.eval.real_benchmark import BenchmarkGrid, run_real_benchmark, summary
+    from evstereo.fileio import write_text_atomic
+
+    names = None if models is None else [m.strip() for m in models.split(",") if m.strip()]
+    adapter = None
+    if names is None or "adapted" in names:
+        from evstereo.train.adapt import AdaptConfig, case_adapter
+
+        config = AdaptConfig(steps=adapt_steps, minutes=adapt_minutes)
+        adapter = case_adapter(adapt_model, config, device=device)
+    grid = BenchmarkGrid.quick() if quick else BenchmarkGrid.full()
+    result = run_real_benchmark(data, models=names, grid=grid, adapter=adapter, device=device)
+    result = {"command": command_line(), **result}
+    if json_out is not None:
+        write_text_atomic(json_out, json.dumps(result, indent=2, allow_nan=True) + "\n")
+    typer.echo(f"{len(result['cases'])} cases in {result['seconds']:.0f} s; mean over cases:")
+    for row in summary(result["rows"]):
+        typer.echo(
+            f"  {row['model']:<16} EPE {row['epe']:6.3f} px  bad1 {100 * row['bad1']:5.1f}%  "
+            f"bad3 {100 * row['bad3']:5.1f}%  coverage {100 * row['coverage']:5.1f}%  "
+            f"({row['cases']} cases)"
+        )

@@ -1,4 +1,5 @@
-"""``evstereo info FILE``: format, sensor size, count, duration, rate and polarity of a file."""
+"""``evstereo info FILE``: format, sensor size, count, duration, rate and polarity of a file;
+``evstereo info --model M``: a stereo model's card, with its disparity range and trained size."""
 
 from __future__ import annotations
 
@@ -39,18 +40,91 @@ OptionOpt = Annotated[
 ]
 
 
+def model_summary(model: str) -> dict[str, object]:
+    """What ``info --model`` prints: name, source, net, right input, limits, training, metrics.
+
+    Raises:
+        WeightsError: no such model.
+    """
+    from evstereo.model_limits import ModelLimits
+
+    if model == "edge-sgbm":
+        from evstereo.eval.edge_sgbm import EdgeSgbm
+
+        matcher = EdgeSgbm()
+        limits = ModelLimits(max_disp_px=float(matcher.max_disp_px))
+        return {
+            "model": model,
+            "net": matcher.describe(),
+            "max_disp_px": limits.max_disp_px,
+            "trained_size": None,
+            "limits": limits.describe() + ", not trained (a classical matcher)",
+            "params": matcher.params(),
+        }
+    from evstereo.pipeline import StereoPipeline, resolve_weights
+
+    pipe = StereoPipeline.load(model)
+    card = pipe.card
+    limits = ModelLimits.from_card(card, pipe.max_disp_px)
+    val = (card.get("metrics") or {}).get("val") or {}
+    return {
+        "model": model,
+        "weights": str(resolve_weights(model)),
+        "name": card.get("name"),
+        "net": pipe.describe(),
+        "max_disp_px": limits.max_disp_px,
+        "trained_size": None if limits.trained_size is None else list(limits.trained_size),
+        "trained_on": limits.trained_on,
+        "limits": limits.describe(),
+        "mode": card.get("mode"),
+        "steps": card.get("steps"),
+        "command": card.get("command"),
+        "val_epe": val.get("epe"),
+        "adapted_from": card.get("adapted_from"),
+        "parameters": card.get("parameters"),
+    }
+
+
 @app.command("info")
 def info(
-    file: Annotated[Path, typer.Argument(help="An event file in any readable format.")],
+    file: Annotated[
+        Path | None, typer.Argument(help="An event file in any readable format.")
+    ] = None,
+    model: Annotated[
+        str | None,
+        typer.Option(
+            "--model",
+            help="Describe a stereo model instead (a shipped name, a run folder, edge-sgbm): "
+            "its disparity range and trained size.",
+        ),
+    ] = None,
     format: FormatOpt = None,
     height: HeightOpt = None,
     width: WidthOpt = None,
     option: OptionOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
 ) -> None:
-    """Print an event file's format, sensor size, event count, duration, rate and polarity."""
+    """Print an event file's format, sensor size, event count, duration, rate and polarity
+    (or, with --model, a stereo model's limits and card)."""
     from rich.console import Console
     from rich.table import Table
+
+    if (file is None) == (model is None):
+        raise ConfigError("give an event FILE or --model M (one of the two)")
+    if model is not None:
+        summary = model_summary(model)
+        if as_json:
+            typer.echo(json.dumps(summary, indent=2, default=str))
+            return
+        table = Table(title=f"model {model}", show_header=False)
+        table.add_column("field", style="bold")
+        table.add_column("value")
+        for key, value in summary.items():
+            if value is not None:
+                table.add_row(key, json.dumps(value) if isinstance(value, dict) else str(value))
+        Console(soft_wrap=True).print(table)
+        return
+    assert file is not None
 
     from evstereo.events.io import detect_format, read
     from evstereo.events.stats import describe

@@ -26,7 +26,11 @@ def predict(
     ],
     model: Annotated[
         str,
-        typer.Option("--model", help="'default', a shipped model name, a run folder or a path."),
+        typer.Option(
+            "--model",
+            help="'default', a shipped model name, a run folder or a path, or 'edge-sgbm' "
+            "(the classical cross-modal matcher).",
+        ),
     ] = "default",
     t_end_us: Annotated[
         int | None,
@@ -71,8 +75,21 @@ def predict(
             "first with `evstereo rectify` (a file that stores no sensor size takes the "
             "smallest one holding its events: pass --assume-image-size)"
         )
-    pipe = StereoPipeline.load(model, device=device)
+    from evstereo.model_limits import ModelLimits, saturation_warning
+
+    if model == "edge-sgbm":
+        from evstereo.eval.edge_sgbm import EdgeSgbm
+
+        pipe = EdgeSgbm()
+        limits = ModelLimits(max_disp_px=float(pipe.max_disp_px))
+    else:
+        pipe = StereoPipeline.load(model, device=device)
+        limits = ModelLimits.from_card(pipe.card, pipe.max_disp_px)
+    typer.echo(f"model {model}: {limits.describe()}", err=True)
     d_left, _ = pipe.predict(image, stream, t_end_us=t_end_us, window_ms=window_ms)
+    warning = saturation_warning(d_left, limits.max_disp_px)
+    if warning is not None:
+        typer.echo(warning, err=True)
     if suffix == ".npy":
         with atomic_path(out) as tmp, open(tmp, "wb") as f:
             np.save(f, d_left.astype(np.float32))

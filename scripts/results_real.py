@@ -1,0 +1,246 @@
+"""Run the real-image benchmark and write docs/results/real.json and docs/results/real.md.
+
+    uv run python scripts/results_real.py --data DIR            # the committed grid
+    uv run python scripts/results_real.py --data DIR --quick    # 6 cases, minutes
+    uv run python scripts/results_real.py --data DIR --adapt-all  # an adaptation per case group
+
+DIR is a folder of Middlebury scene folders (``middlebury2003-cones``, ``middlebury2003-teddy``,
+``middlebury-tsukuba``). The default grid is the full one (3 scenes x 2 scales x 4 motions x 2
+presets = 48 cases) for every row but ``adapted``; the ``adapted`` row (``default`` adapted on
+the ``pan`` events of a scene, scale and preset, evaluated on the other motions) is run on the
+clean preset at the smaller scale only, because an adaptation takes minutes on a CPU;
+``--adapt-all`` runs it in every group. Every number in the written files comes from this run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import shlex
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from evstereo.eval.real_benchmark import (  # noqa: E402
+    ADAPTED,
+    QUICK_SCALES,
+    BenchmarkGrid,
+    run_real_benchmark,
+    summary,
+)
+from evstereo.fileio import write_text_atomic  # noqa: E402
+from evstereo.train.adapt import AdaptConfig, case_adapter  # noqa: E402
+
+ROW_NOTES = {
+    "default": "shipped model `default` (AANet-style, voxel grid right input), zero-shot",
+    "firenet": "shipped model `firenet` (AANet-style on its own FireNet reconstruction after "
+    "5 earlier windows), zero-shot",
+    "sgbm-voxel": "SGBM, left luminance against the signed voxel sum of the last 50 ms",
+    "sgbm-recon": "SGBM against the shipped FireNet reconstruction after 5 earlier windows",
+    "edge-sgbm": "SGBM of the left log-gradient magnitude against the right event-count image "
+    "of the last 50 ms (`evstereo.eval.edge_sgbm`), holes filled along the row",
+    "constant": "the mean true disparity of the case everywhere: the floor",
+    "sgbm-intensity": "SGBM on the real intensity pair (no events), holes left out: the "
+    "reference; its figures are over the pixels it covered",
+    ADAPTED: "`default` adapted by `evstereo adapt` (self-supervised, no ground truth) on the "
+    "`pan` events of the same scene, scale and preset, evaluated on this motion",
+}
+
+
+def fmt(value: float, digits: int = 3) -> str:
+    return "—" if value is None or (isinstance(value, float) and math.isnan(value)) else (
+        f"{value:.{digits}f}"
+    )
+
+
+def goal_lines(rows: list[dict]) -> list[str]:
+    """The issue's targets, checked case by case."""
+    by_case: dict[str, dict[str, dict]] = defaultdict(dict)
+    for row in rows:
+        by_case[row["case"]][row["model"]] = row
+    lines = []
+    with_edge = [c for c in by_case.values() if "default" in c and "edge-sgbm" in c]
+    if with_edge:
+        ratio_ok = sum(c["default"]["epe"] <= 0.6 * c["edge-sgbm"]["epe"] for c in with_edge)
+        below = sum(c["default"]["epe"] < c["constant"]["epe"] for c in with_edge if "constant" in c)
+        beats_edge = sum(c["default"]["epe"] < c["edge-sgbm"]["epe"] for c in with_edge)
+        lines += [
+            f"- `default` at most 0.6x the EPE of `edge-sgbm`: {ratio_ok} of {len(with_edge)} "
+            "cases (target: all).",
+            f"- `default` below `edge-sgbm` at all: {beats_edge} of {len(with_edge)} cases.",
+            f"- `default` below `constant`: {below} of {len(with_edge)} cases (target: all).",
+        ]
+    adapted = [c for c in by_case.values() if ADAPTED in c and "default" in c]
+    if adapted:
+        ratios = [c[ADAPTED]["epe"] / c["default"]["epe"] for c in adapted]
+        ok = sum(r <= 0.8 for r in ratios)
+        small = [
+            c
+            for c in adapted
+            if c[ADAPTED]["scene"] != "middlebury-tsukuba" and c[ADAPTED]["case"].endswith("x160")
+        ]
+        small_ok = sum(c[ADAPTED]["epe"] <= 1.2 for c in small)
+        lines += [
+            f"- `adapted` at most 0.8x the zero-shot `default` EPE: {ok} of {len(adapted)} cases "
+            f"(ratios {min(ratios):.2f}-{max(ratios):.2f}, mean {sum(ratios) / len(ratios):.2f}).",
+            f"- `adapted` at most 1.2 px on cones and teddy at 133x160: {small_ok} of "
+            f"{len(small)} cases.",
+        ]
+    return lines
+
+
+def page(result: dict, script: str) -> str:
+    rows = result["rows"]
+    grid = result["grid"]
+    lines = [
+        "## Real images",
+        "",
+        f"Written by `{script}` (do not edit). Real left images and real ground truth of the "
+        "Middlebury stereo scenes (Scharstein and Szeliski: cones and teddy of 2003, tsukuba); "
+        "the right view's events are simulated by evstereo's simulator from the real right "
+        "image moving along a 300 ms trajectory that ends at the rectified pose "
+        f"(motions {', '.join(grid['motions'])}; presets {', '.join(grid['presets'])}). "
+        "The models never saw these pairs: nothing trains or tunes on them. EPE in pixels over "
+        "valid ground-truth pixels; bad-k and coverage (the share of valid ground-truth pixels "
+        "a row predicted) in percent.",
+        "",
+        f"{len(result['cases'])} cases; scales (factor of the full size) "
+        + "; ".join(f"{k}: {', '.join(f'{v:.4g}' for v in vs)}" for k, vs in grid["scales"].items())
+        + f". Run time {result['seconds']:.0f} s on {result['machine']} (a loaded, shared "
+        "machine: timings are rough).",
+        "",
+        "Rows:",
+        "",
+    ]
+    for name in result["models"]:
+        if name in ROW_NOTES:
+            lines.append(f"- `{name}`: {ROW_NOTES[name]}.")
+        else:
+            lines.append(f"- `{name}`: stereo model `{name}`, zero-shot.")
+    lines.append(
+        "- `pretrain-gray` (the intensity-intensity pre-trained net on the real intensity pair) "
+        "is not measured here: no such net ships with evstereo and no pre-training run was "
+        "available to this run."
+    )
+    adapt = result.get("adaptation")
+    if adapt:
+        lines += [
+            "",
+            f"Adaptation (`adapted` rows): `{adapt['model']}`, at most {adapt['steps']} steps or "
+            f"{adapt['minutes']:g} minutes each, batch {adapt['batch_size']}, lr "
+            f"{adapt['lr']:g}, losses {adapt['losses']}, windows "
+            f"{', '.join(f'{s:g}' for s in adapt['window_scales'])} x 50 ms ending at the frame; "
+            f"on presets {', '.join(grid['adapt_presets'])}"
+            + (
+                ""
+                if grid.get("adapt_scales") is None
+                else " at the scales "
+                + "; ".join(
+                    f"{k}: {', '.join(f'{v:.4g}' for v in vs)}"
+                    for k, vs in grid["adapt_scales"].items()
+                )
+            )
+            + ". Seconds per adaptation: "
+            + ", ".join(f"{a['source']} {a['seconds']:.0f}" for a in result["adapted"] or [])
+            + ".",
+        ]
+    lines += ["", "### Summary (mean over each row's cases)", ""]
+    lines += ["| model | cases | EPE px | bad1 % | bad3 % | coverage % |", "|---|---|---|---|---|---|"]
+    for row in summary(rows):
+        lines.append(
+            f"| `{row['model']}` | {row['cases']} | {fmt(row['epe'])} | {fmt(100 * row['bad1'], 1)} "
+            f"| {fmt(100 * row['bad3'], 1)} | {fmt(100 * row['coverage'], 1)} |"
+        )
+    if any(r["model"] == ADAPTED for r in rows):
+        cases = {r["case"] for r in rows if r["model"] == ADAPTED}
+        same = [r for r in summary([r for r in rows if r["case"] in cases])]
+        lines += ["", "On the cases with an `adapted` row only:", ""]
+        lines += ["| model | cases | EPE px | bad1 % | bad3 % |", "|---|---|---|---|---|"]
+        for row in same:
+            lines.append(
+                f"| `{row['model']}` | {row['cases']} | {fmt(row['epe'])} "
+                f"| {fmt(100 * row['bad1'], 1)} | {fmt(100 * row['bad3'], 1)} |"
+            )
+    lines += ["", "### Targets of the issue, case by case", "", *goal_lines(rows)]
+    lines += ["", "### Per case (EPE px; `sgbm-intensity` with its coverage)", ""]
+    models = list(dict.fromkeys(r["model"] for r in rows))
+    by_case: dict[str, dict[str, dict]] = defaultdict(dict)
+    for row in rows:
+        by_case[row["case"]][row["model"]] = row
+    lines += [
+        "| case | " + " | ".join(f"`{m}`" for m in models) + " |",
+        "|---|" + "---|" * len(models),
+    ]
+    for case, cells in by_case.items():
+        values = []
+        for m in models:
+            r = cells.get(m)
+            if r is None:
+                values.append("")
+            elif r["coverage"] < 0.9995:
+                values.append(f"{fmt(r['epe'])} ({100 * r['coverage']:.0f} %)")
+            else:
+                values.append(fmt(r["epe"]))
+        lines.append(f"| {case} | " + " | ".join(values) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", required=True, help="a folder of Middlebury scene folders")
+    parser.add_argument("--quick", action="store_true", help="6 cases instead of 48")
+    parser.add_argument("--adapt-all", action="store_true", help="adapt in every case group")
+    parser.add_argument("--adapt-steps", type=int, default=40)
+    parser.add_argument("--adapt-minutes", type=float, default=10.0)
+    parser.add_argument("--adapt-lr", type=float, default=1e-4)
+    parser.add_argument("--models", default=None, help="comma-separated rows (default all)")
+    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results")
+    args = parser.parse_args(argv)
+    if args.quick:
+        grid = BenchmarkGrid.quick()
+    elif args.adapt_all:
+        grid = BenchmarkGrid.full()
+    else:
+        full = BenchmarkGrid.full()
+        grid = BenchmarkGrid(
+            scales=full.scales, adapt_presets=("clean",), adapt_scales=QUICK_SCALES
+        )
+    config = AdaptConfig(
+        steps=args.adapt_steps, minutes=args.adapt_minutes, lr=args.adapt_lr, crop=None
+    )
+    models = None if args.models is None else [m.strip() for m in args.models.split(",")]
+    result = run_real_benchmark(
+        args.data, models=models, grid=grid, adapter=case_adapter("default", config)
+    )
+    given = argv if argv is not None else sys.argv[1:]
+    shown, skip = [], False
+    for arg in given:  # the data folder is the user's own: shown as DIR
+        shown.append("DIR" if skip else arg.split("=")[0] + "=DIR" if arg.startswith("--data=") else arg)
+        skip = arg == "--data"
+    script = "uv run python scripts/results_real.py " + shlex.join(shown)
+    result["script"] = script.strip()
+    result["machine"] = f"Python {platform.python_version()}, {platform.machine()}"
+    result["adaptation"] = {
+        "model": "default",
+        "steps": config.steps,
+        "minutes": config.minutes,
+        "batch_size": config.batch_size,
+        "lr": config.lr,
+        "losses": config.losses,
+        "window_scales": list(config.window_scales),
+    }
+    write_text_atomic(args.out / "real.json", json.dumps(result, indent=2, allow_nan=True) + "\n")
+    write_text_atomic(args.out / "real.md", page(result, result["script"]))
+    for row in summary(result["rows"]):
+        print(f"{row['model']:<16} EPE {row['epe']:.3f} ({row['cases']} cases)")
+    print(f"wrote {args.out / 'real.json'} and {args.out / 'real.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

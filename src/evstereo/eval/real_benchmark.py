@@ -1,0 +1,407 @@
+"""The real-image benchmark: every matcher on real left images, right events simulated from the
+real right images (:mod:`evstereo.eval.real_cases`), scored against real ground truth.
+
+Rows (``model``), one per matcher and case:
+
+* the shipped stereo models by name (``default``, ``firenet``, ...), zero-shot;
+* ``sgbm-voxel``: SGBM of the left luminance against the voxel grid's signed sum;
+* ``sgbm-recon``: SGBM against the shipped FireNet reconstruction after 5 earlier windows;
+* ``edge-sgbm``: :class:`~evstereo.eval.edge_sgbm.EdgeSgbm`, the classical cross-modal floor;
+* ``constant``: the mean true disparity of the case everywhere (an oracle constant: the floor
+  any model must beat);
+* ``sgbm-intensity``: SGBM on the real intensity pair (the reference; no events), holes left
+  as holes;
+* ``adapted``: a model adapted (self-supervised, no ground truth) to the events of one motion
+  of the scene, evaluated on the other motions of the same scene, scale and preset. The
+  adaptation itself lives in training (:mod:`evstereo.train.adapt`), so the caller passes an
+  ``adapter``: a function from the source case to a matcher.
+
+Every figure is over the valid ground-truth pixels of the case where the matcher gave a finite
+value: ``epe`` (pixels), ``bad1``, ``bad3`` (fractions) and ``coverage``, the fraction of valid
+ground-truth pixels the matcher predicted. Every row but ``sgbm-intensity`` is dense (coverage 1).
+
+A matcher is anything with ``predict(left, events, *, t_end_us=None, window_ms=None) ->
+(d_left, d_right or None)``, like :class:`~evstereo.pipeline.StereoPipeline`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from evstereo.errors import ConfigError
+from evstereo.eval.edge_sgbm import EdgeSgbm
+from evstereo.eval.real_cases import DEFAULT_PRESETS, DEFAULT_SCALES, RealCase, build_case
+from evstereo.eval.sgbm import SgbmMatcher, signed_sum_uint8
+from evstereo.events.container import Events
+from evstereo.sim.moving_image import MOTIONS
+
+ROW_KEYS = ("model", "case", "scene", "motion", "preset", "scale", "epe", "bad1", "bad3", "coverage")
+"""The keys of every row of ``real.json``."""
+
+CLASSICAL_ROWS = ("sgbm-voxel", "sgbm-recon", "edge-sgbm", "constant", "sgbm-intensity")
+"""The rows that need no learned stereo weights."""
+
+ADAPTED = "adapted"
+ADAPT_SOURCE_MOTION = "pan"
+QUICK_SCALES: dict[str, tuple[float, ...]] = {k: v[:1] for k, v in DEFAULT_SCALES.items()}
+"""The smaller scale of each scene only."""
+QUICK_MOTIONS = ("pan", "jitter")
+QUICK_PRESETS = ("clean",)
+
+
+class Matcher(Protocol):
+    """What the benchmark calls."""
+
+    def predict(
+        self,
+        left: np.ndarray,
+        events: Events,
+        *,
+        t_end_us: int | None = None,
+        window_ms: float | None = None,
+    ) -> tuple[np.ndarray, np.ndarray | None]: ...
+
+
+Adapter = Callable[[RealCase], Matcher]
+"""A function that adapts a model to a case's events (no ground truth) and returns it."""
+
+
+def case_metrics(prediction: np.ndarray, truth: np.ndarray) -> dict[str, float]:
+    """``{"epe", "bad1", "bad3", "coverage"}`` of one prediction.
+
+    Args:
+        prediction: ``(H, W)`` pixels, NaN (or infinite) where the matcher gave none.
+        truth: ``(H, W)`` pixels, NaN or 0 unknown.
+
+    Returns:
+        EPE and bad-k rates over the valid ground-truth pixels with a finite prediction,
+        ``coverage`` the share of valid ground-truth pixels with one; NaN figures without any.
+
+    Examples:
+        >>> m = case_metrics(np.array([1.0, np.nan, 5.0]), np.array([1.0, 2.0, 3.0]))
+        >>> m["epe"], m["bad1"], round(m["coverage"], 3)
+        (1.0, 0.5, 0.667)
+    """
+    from evstereo.eval.metrics import stereo_metrics
+
+    pred = np.asarray(prediction, np.float64)
+    gt = np.asarray(truth, np.float64)
+    valid = np.isfinite(gt) & (gt > 0)
+    covered = valid & np.isfinite(pred)
+    n_valid = int(valid.sum())
+    figures = stereo_metrics(np.where(covered, pred, 0.0), gt, covered)
+    return {
+        "epe": float(figures["epe"]),
+        "bad1": float(figures["bad1"]),
+        "bad3": float(figures["bad3"]),
+        "coverage": covered.sum() / n_valid if n_valid else math.nan,
+    }
+
+
+@dataclass(frozen=True)
+class ConstantMatcher:
+    """The mean true disparity of the case, everywhere (an oracle constant)."""
+
+    value: float
+
+    def predict(self, left: np.ndarray, events: Events, **_: Any) -> tuple[np.ndarray, None]:
+        return np.full(np.asarray(left).shape[:2], self.value, np.float32), None
+
+
+class VoxelSgbm:
+    """SGBM of the left luminance against the signed sum of the last window's voxel grid
+    (5 bins, 50 ms), invalid pixels filled along the row."""
+
+    name = "sgbm-voxel"
+    window_ms = 50.0
+
+    def __init__(self, max_disp_px: float = 48) -> None:
+        self.max_disp_px = max_disp_px
+        self.matcher = SgbmMatcher(max_disp_px=max_disp_px, equalize=False)
+
+    def right_image(self, events: Events, t_end_us: int) -> np.ndarray:
+        from evstereo.events.representations import voxel_windows
+
+        window_us = round(self.window_ms * 1e3)
+        voxel = voxel_windows(events, int(t_end_us), window_us, 1, 5)[0]
+        return signed_sum_uint8(voxel)
+
+    def predict(
+        self, left: np.ndarray, events: Events, *, t_end_us: int | None = None, **_: Any
+    ) -> tuple[np.ndarray, None]:
+        t_end = int(events.t[-1]) + 1 if t_end_us is None else int(t_end_us)
+        return self.matcher.predict(left, self.right_image(events, t_end)), None
+
+
+class ReconSgbm(VoxelSgbm):
+    """SGBM against a reconstruction of the last window, after ``history`` earlier windows
+    (the shipped FireNet by default), histograms equalised, invalid pixels filled."""
+
+    name = "sgbm-recon"
+
+    def __init__(self, max_disp_px: float = 48, recon: str = "firenet", history: int = 5) -> None:
+        from evstereo.recon import build
+
+        self.max_disp_px = max_disp_px
+        self.matcher = SgbmMatcher(max_disp_px=max_disp_px)
+        self.history = int(history)
+        self.reconstructor = build(recon, pretrained=True)
+
+    def right_image(self, events: Events, t_end_us: int) -> np.ndarray:
+        import torch
+
+        from evstereo.events.representations import voxel_windows
+
+        window_us = round(self.window_ms * 1e3)
+        grids = voxel_windows(events, int(t_end_us), window_us, self.history + 1, 5)
+        windows = torch.from_numpy(grids)[None]  # (1, K + 1, B, H, W)
+        image = self.reconstructor.run_windows(windows, duration_us=float(window_us))
+        return image[0, 0].cpu().numpy()
+
+
+def intensity_sgbm(case: RealCase, max_disp_px: float = 48) -> np.ndarray:
+    """SGBM on the real intensity pair of ``case``: ``(H, W)`` float32, NaN holes."""
+    return SgbmMatcher(max_disp_px=max_disp_px, fill=False).match(case.left, case.pair.right)
+
+
+def build_matchers(models: Sequence[str], *, device: str = "cpu") -> dict[str, Matcher]:
+    """The matchers of ``models`` (row names; a shipped model's name or a run folder), except
+    ``constant``, ``sgbm-intensity`` and ``adapted``, which depend on the case.
+
+    Raises:
+        WeightsError: a model without weights.
+    """
+    from evstereo.pipeline import StereoPipeline
+
+    out: dict[str, Matcher] = {}
+    for name in models:
+        if name in ("constant", "sgbm-intensity", ADAPTED):
+            continue
+        if name == "edge-sgbm":
+            out[name] = EdgeSgbm()
+        elif name == "sgbm-voxel":
+            out[name] = VoxelSgbm()
+        elif name == "sgbm-recon":
+            out[name] = ReconSgbm()
+        else:
+            out[name] = StereoPipeline.load(name, device=device)
+    return out
+
+
+def default_models() -> list[str]:
+    """Every shipped stereo model, then the classical rows and ``adapted`` (``pretrain-gray``
+    is not among them: no intensity-intensity net ships)."""
+    from evstereo.pipeline import shipped_stereo_names
+
+    return [*shipped_stereo_names(), *CLASSICAL_ROWS, ADAPTED]
+
+
+@dataclass(frozen=True)
+class BenchmarkGrid:
+    """Which cases to run.
+
+    Attributes:
+        scales: scene folder name -> scale factors.
+        motions: right-camera motions; presets: simulator presets.
+        adapt_motion: the motion whose events the ``adapted`` row adapts on (that motion's
+            own cases get no ``adapted`` row).
+        adapt_presets: the presets that get an ``adapted`` row (adaptation is slow on a CPU).
+        adapt_scales: per scene, the scales that get one (None: every scale).
+    """
+
+    scales: Mapping[str, Sequence[float]]
+    motions: Sequence[str] = MOTIONS
+    presets: Sequence[str] = DEFAULT_PRESETS
+    adapt_motion: str = ADAPT_SOURCE_MOTION
+    adapt_presets: Sequence[str] = DEFAULT_PRESETS
+    adapt_scales: Mapping[str, Sequence[float]] | None = None
+
+    @classmethod
+    def full(cls) -> BenchmarkGrid:
+        """3 scenes x 2 scales x 4 motions x 2 presets (48 cases)."""
+        return cls(scales=DEFAULT_SCALES)
+
+    @classmethod
+    def quick(cls) -> BenchmarkGrid:
+        """The smaller scale, pan and jitter, the clean preset (6 cases)."""
+        return cls(scales=QUICK_SCALES, motions=QUICK_MOTIONS, presets=QUICK_PRESETS)
+
+    def adapts(self, scene: str, scale: float, preset: str) -> bool:
+        if preset not in self.adapt_presets:
+            return False
+        return self.adapt_scales is None or scale in self.adapt_scales.get(scene, ())
+
+
+def _row(name: str, case: RealCase, figures: Mapping[str, float]) -> dict[str, Any]:
+    return {
+        "model": name,
+        "case": case.name,
+        "scene": case.scene,
+        "motion": case.motion,
+        "preset": case.preset,
+        "scale": round(case.scale, 6),
+        **{k: figures[k] for k in ("epe", "bad1", "bad3", "coverage")},
+    }
+
+
+def evaluate_case(
+    case: RealCase,
+    matchers: Mapping[str, Matcher],
+    models: Iterable[str],
+    seconds: dict[str, float] | None = None,
+) -> list[dict[str, Any]]:
+    """The rows of one case for ``models`` (names of ``matchers``, plus ``constant`` and
+    ``sgbm-intensity``); each model's prediction time is added to ``seconds`` when given."""
+    rows = []
+    truth = case.disparity
+    for name in models:
+        t0 = time.perf_counter()
+        if name == "constant":
+            prediction = ConstantMatcher(float(np.nanmean(truth[truth > 0]))).predict(
+                case.left, case.events
+            )[0]
+        elif name == "sgbm-intensity":
+            prediction = intensity_sgbm(case)
+        elif name in matchers:
+            prediction = matchers[name].predict(case.left, case.events, t_end_us=case.t_end_us)[0]
+        else:
+            continue
+        if seconds is not None:
+            seconds[name] = seconds.get(name, 0.0) + time.perf_counter() - t0
+        rows.append(_row(name, case, case_metrics(prediction, truth)))
+    return rows
+
+
+def run_real_benchmark(
+    data_dir: str | Path,
+    *,
+    models: Sequence[str] | None = None,
+    grid: BenchmarkGrid | None = None,
+    adapter: Adapter | None = None,
+    device: str = "cpu",
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Run the benchmark over ``grid`` (default :meth:`BenchmarkGrid.full`).
+
+    Args:
+        data_dir: a folder of Middlebury scene folders (``middlebury2003-cones``, ...).
+        models: row names (default :func:`default_models`); ``adapted`` needs ``adapter``.
+        grid: the cases.
+        adapter: adapts a model to a source case's events and returns it; without one, the
+            ``adapted`` rows are left out.
+        device: where the nets run.
+        seed: the cases' seed.
+
+    Returns:
+        ``{"rows": [...], "cases": [case names], "models": [...], "seconds", "grid",
+        "adapted": {...} | None}``; rows carry :data:`ROW_KEYS`.
+
+    Raises:
+        ConfigError: no scene folder under ``data_dir``, or an unknown row name.
+        WeightsError: a model without weights.
+    """
+    from evstereo.data.middlebury import read_middlebury
+    from evstereo.progress import make_progress
+
+    start = time.perf_counter()
+    grid = grid or BenchmarkGrid.full()
+    models = list(default_models() if models is None else models)
+    data_dir = Path(data_dir)
+    scenes = [s for s in grid.scales if (data_dir / s).is_dir()]
+    if not scenes:
+        raise ConfigError(
+            f"no Middlebury scene folder ({', '.join(grid.scales)}) under {data_dir}; pass "
+            "--data DIR, a folder holding them"
+        )
+    matchers = build_matchers(models, device=device)
+    use_adapter = ADAPTED in models and adapter is not None
+    total = sum(len(grid.scales[s]) for s in scenes) * len(grid.motions) * len(grid.presets)
+    rows: list[dict[str, Any]] = []
+    cases: list[str] = []
+    adapted_log: list[dict[str, Any]] = []
+    seconds: dict[str, float] = {}
+    with make_progress() as bar:
+        task = bar.add_task("real-image benchmark", total=total)
+        for scene in scenes:
+            full = read_middlebury(data_dir / scene)
+            for scale in grid.scales[scene]:
+                for preset in grid.presets:
+                    adapted = None
+                    if use_adapter and grid.adapts(scene, scale, preset):
+                        source = build_case(
+                            data_dir / scene, grid.adapt_motion, preset, scale, pair=full, seed=seed
+                        )
+                        t0 = time.perf_counter()
+                        assert adapter is not None
+                        adapted = adapter(source)
+                        adapted_log.append(
+                            {"source": source.name, "seconds": round(time.perf_counter() - t0, 1)}
+                        )
+                    for motion in grid.motions:
+                        case = build_case(
+                            data_dir / scene, motion, preset, scale, pair=full, seed=seed
+                        )
+                        cases.append(case.name)
+                        rows.extend(evaluate_case(case, matchers, models, seconds))
+                        if adapted is not None and motion != grid.adapt_motion:
+                            rows.extend(evaluate_case(case, {ADAPTED: adapted}, [ADAPTED], seconds))
+                        bar.advance(task)
+    return {
+        "rows": rows,
+        "cases": cases,
+        "models": models,
+        "seconds": round(time.perf_counter() - start, 1),
+        "predict_seconds": {k: round(v, 2) for k, v in seconds.items()},
+        "grid": {
+            "scales": {k: [round(v, 6) for v in grid.scales[k]] for k in scenes},
+            "motions": list(grid.motions),
+            "presets": list(grid.presets),
+            "adapt_motion": grid.adapt_motion,
+            "adapt_presets": list(grid.adapt_presets),
+            "adapt_scales": None
+            if grid.adapt_scales is None
+            else {k: [round(v, 6) for v in grid.adapt_scales[k]] for k in scenes},
+        },
+        "adapted": adapted_log if use_adapter else None,  # the source case and seconds of each
+    }
+
+
+def summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+    """Per model, the plain means over its cases of ``epe``, ``bad1``, ``bad3``,
+    ``coverage``, with ``cases`` (the count), in the order models first appear."""
+    order: list[str] = []
+    groups: dict[str, list[Mapping[str, Any]]] = {}
+    for row in rows:
+        if row["model"] not in groups:
+            order.append(row["model"])
+        groups.setdefault(row["model"], []).append(row)
+    out = []
+    for name in order:
+        group = groups[name]
+        means = {
+            k: float(np.nanmean([r[k] for r in group])) if group else math.nan
+            for k in ("epe", "bad1", "bad3", "coverage")
+        }
+        out.append({"model": name, "cases": len(group), **means})
+    return out
+
+
+__all__ = [
+    "ADAPTED",
+    "CLASSICAL_ROWS",
+    "ROW_KEYS",
+    "BenchmarkGrid",
+    "build_matchers",
+    "case_metrics",
+    "default_models",
+    "evaluate_case",
+    "run_real_benchmark",
+    "summary",
+]

@@ -1,0 +1,422 @@
+"""Self-supervised adaptation of a trained stereo model to a user's own recording.
+
+:func:`adapt` fine-tunes a model (a shipped name or a run folder, loaded as a
+:class:`~evstereo.pipeline.StereoPipeline`) on the user's unlabeled left frame(s) and right
+events with the paper's self-supervised objective (:class:`~evstereo.losses.SelfSupervisedLoss`
+through :func:`evstereo.train.stereo_steps.self_supervised_step`, the loss config of the source
+model's card). Nothing here reads ground truth: a sample is a left image, an event stream and
+the instant of the image (:class:`AdaptSample`), and every batch goes through
+:func:`~evstereo.train.data.check_no_ground_truth`.
+
+Samples: one left frame gives several training pairs, the event windows that end at the
+frame's instant with lengths ``window_scales`` times the model's window (each a different
+voxel grid of the same geometry), cut by one random crop per step when ``crop`` is set. The
+right input of each window is prepared once through the model's own front end (a frozen
+reconstructor, or the voxel grid itself), so a step costs the stereo net's passes only.
+
+BatchNorm layers keep their trained statistics (evaluation mode) while the weights move: a
+few frames of one scene would otherwise replace the statistics of the whole training set.
+
+:func:`save_adapted` writes a run folder (``model.safetensors`` and a ``model.json`` card that
+names the source model and the adaptation; a model's own reconstructor is copied beside it),
+which ``evstereo predict --model RUN`` loads.
+
+Examples:
+    >>> samples = [AdaptSample(left=image, events=events, t_end_us=300_000)]  # doctest: +SKIP
+    >>> result = adapt("default", samples, AdaptConfig(minutes=2))  # doctest: +SKIP
+    >>> save_adapted(result, "runs/my-rig")  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import torch
+from torch import nn
+
+from evstereo.config import from_dict, to_dict
+from evstereo.errors import ConfigError, EmptyWindowError
+from evstereo.events.container import Events
+from evstereo.losses import LossConfig, SelfSupervisedLoss
+from evstereo.pipeline import StereoPipeline
+from evstereo.train.checkpoint import git_revision
+from evstereo.train.data import to_gray
+from evstereo.train.export import WEIGHTS_NAME, own_recon_weights, save_stereo_weights
+from evstereo.train.logging import TrainProgress
+from evstereo.train.stereo_steps import StereoCaller, self_supervised_step
+
+Losses = Literal["all", "gd+sm"]
+
+
+@dataclass(frozen=True)
+class AdaptConfig:
+    """How long and how an adaptation runs.
+
+    Attributes:
+        steps: the most optimizer steps.
+        minutes: a time budget; the run stops after the step that passes it (None: none).
+        lr: Adam's learning rate.
+        batch_size: training pairs per step.
+        crop: ``(height, width)`` random crop of each step (one region for the whole batch),
+            or None for full frames.
+        window_scales: lengths of the event windows ending at each frame, as multiples of
+            the model's window.
+        losses: ``all`` (the source card's four terms at their full weights) or ``gd+sm``
+            (``L_cc`` and ``L_itn`` off: 2 net passes a step instead of 6).
+        seed: the crops' and the batches' generator.
+        threads: torch threads during the run (None: unchanged).
+    """
+
+    steps: int = 400
+    minutes: float | None = 10.0
+    lr: float = 5e-5
+    batch_size: int = 2
+    crop: tuple[int, int] | None = None
+    window_scales: tuple[float, ...] = (0.6, 0.8, 1.0, 1.2, 1.4)
+    losses: Losses = "gd+sm"
+    seed: int = 0
+    threads: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.steps < 1 or self.batch_size < 1:
+            raise ConfigError(
+                f"steps and batch_size must be >= 1, got {self.steps} and {self.batch_size}"
+            )
+        if self.minutes is not None and not self.minutes > 0:
+            raise ConfigError(f"minutes must be > 0, got {self.minutes}")
+        if not self.lr > 0:
+            raise ConfigError(f"lr must be > 0, got {self.lr}")
+        if not self.window_scales or min(self.window_scales) <= 0:
+            raise ConfigError(f"window_scales must be > 0, got {self.window_scales}")
+        if self.crop is not None and min(self.crop) < 16:
+            raise ConfigError(f"crop must be at least 16x16 pixels, got {self.crop}")
+        if self.losses not in ("all", "gd+sm"):
+            raise ConfigError(f"losses must be 'all' or 'gd+sm', got {self.losses!r}")
+
+
+@dataclass(frozen=True)
+class AdaptSample:
+    """One unlabeled frame of the user's recording.
+
+    Attributes:
+        left: ``(H, W, 3)`` RGB or ``(H, W)`` gray, uint8 or float in [0, 1], rectified.
+        events: the right sensor's events on the same ``H`` x ``W`` grid.
+        t_end_us: the frame's instant: the end (exclusive) of its event windows.
+    """
+
+    left: np.ndarray
+    events: Events
+    t_end_us: int
+
+
+@dataclass(frozen=True)
+class AdaptResult:
+    """What :func:`adapt` returns.
+
+    Attributes:
+        pipeline: the adapted model with the source's front end, in evaluation mode.
+        source: the source model's name or path.
+        source_card: the source model's card.
+        config: the :class:`AdaptConfig` used.
+        steps: the steps run; seconds: their wall time.
+        first_terms, last_terms: the loss terms (floats) of the first and last step.
+        frames, pairs: the left frames given and the training pairs made from them.
+    """
+
+    pipeline: StereoPipeline
+    source: str
+    source_card: dict[str, Any] = field(repr=False)
+    config: AdaptConfig
+    steps: int
+    seconds: float
+    first_terms: dict[str, float]
+    last_terms: dict[str, float]
+    frames: int
+    pairs: int
+
+
+def _left_input(image: np.ndarray, channels: int) -> torch.Tensor:
+    """``(H, W[, 3])`` uint8 or float image -> ``(1, channels, H, W)`` float32 in [0, 1]."""
+    values = np.asarray(image)
+    scale = {np.dtype(np.uint8): 255.0, np.dtype(np.uint16): 65535.0}.get(values.dtype, 1.0)
+    values = np.clip(values.astype(np.float32) / np.float32(scale), 0.0, 1.0)
+    tensor = torch.from_numpy(np.ascontiguousarray(values))
+    tensor = tensor[None] if tensor.ndim == 2 else tensor.permute(2, 0, 1)  # (C, H, W)
+    if channels == 1 and tensor.shape[0] == 3:
+        tensor = to_gray(tensor)
+    elif channels == 3 and tensor.shape[0] == 1:
+        tensor = tensor.expand(3, -1, -1)
+    return tensor[None].contiguous()
+
+
+def _freeze_batchnorm(net: nn.Module) -> None:
+    for module in net.modules():
+        if isinstance(module, nn.modules.batchnorm._BatchNorm):
+            module.eval()
+
+
+def training_pairs(
+    pipe: StereoPipeline, samples: Sequence[AdaptSample], window_scales: Sequence[float]
+) -> list[tuple[torch.Tensor, torch.Tensor]]:
+    """The ``(left (1, C_l, H, W), right (1, C_r, H, W))`` float32 pairs of every sample and
+    window length (windows without events are skipped).
+
+    Raises:
+        ConfigError: no sample gives a non-empty window.
+        ShapeError: a left image and its events of different sizes.
+    """
+    pairs = []
+    for sample in samples:
+        H, W = np.asarray(sample.left).shape[:2]
+        if (sample.events.height, sample.events.width) != (H, W):
+            from evstereo.errors import ShapeError
+
+            raise ShapeError(
+                f"a left image is {H}x{W} but its event sensor is {sample.events.height}x"
+                f"{sample.events.width}; rectify the pair to one size first (`evstereo rectify`)"
+            )
+        left = _left_input(sample.left, pipe.inputs.left_channels)
+        for scale in window_scales:
+            window_ms = pipe.inputs.window_ms * float(scale)
+            try:
+                windows, window_us = pipe.windows_of(
+                    sample.events, t_end_us=int(sample.t_end_us), window_ms=window_ms
+                )
+            except EmptyWindowError:
+                continue
+            history = windows[None, :-1] if pipe.inputs.recon_history else None
+            with torch.no_grad():
+                right = pipe.right_from_voxel(windows[-1][None], window_us=window_us, history=history)
+            pairs.append((left.to(pipe.device), right.to(pipe.device, torch.float32)))
+    if not pairs:
+        raise ConfigError(
+            "no training pair: every event window before the given instants is empty "
+            "(check --t-end-us against the events' time span)"
+        )
+    return pairs
+
+
+def _loss_config(card: dict[str, Any], losses: Losses) -> LossConfig:
+    trained = (card.get("train_config") or {}).get("loss")
+    config = from_dict(LossConfig, trained, where="model card loss") if trained else LossConfig()
+    config = dataclasses.replace(config, ramp_start_step=0, ramp_steps=0)
+    if losses == "gd+sm":
+        config = dataclasses.replace(config, weight_cc=0.0, weight_itn=0.0)
+    return config
+
+
+def _batch(
+    pairs: list[tuple[torch.Tensor, torch.Tensor]],
+    rng: np.random.Generator,
+    batch_size: int,
+    crop: tuple[int, int] | None,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    chosen = rng.choice(len(pairs), size=batch_size, replace=len(pairs) < batch_size)
+    left = torch.cat([pairs[i][0] for i in chosen])
+    right = torch.cat([pairs[i][1] for i in chosen])
+    if crop is not None:
+        H, W = left.shape[-2:]
+        ch, cw = min(crop[0], H), min(crop[1], W)
+        y, x = int(rng.integers(0, H - ch + 1)), int(rng.integers(0, W - cw + 1))
+        left, right = left[..., y : y + ch, x : x + cw], right[..., y : y + ch, x : x + cw]
+    return left.contiguous(), right.contiguous()
+
+
+def adapt(
+    model: str | Path | StereoPipeline,
+    samples: Sequence[AdaptSample],
+    config: AdaptConfig | None = None,
+    *,
+    device: str | torch.device = "cpu",
+    progress: bool = True,
+) -> AdaptResult:
+    """Fine-tune ``model`` on ``samples`` with the self-supervised losses (no ground truth).
+
+    Args:
+        model: a shipped model's name, a run folder or weights path, or a loaded pipeline
+            (its net is copied; the original is left as it was).
+        samples: the user's frames (:class:`AdaptSample`).
+        config: steps, time budget, learning rate... (:class:`AdaptConfig`).
+        device: where it runs.
+        progress: show a progress bar (on a terminal).
+
+    Returns:
+        An :class:`AdaptResult` holding the adapted pipeline.
+
+    Raises:
+        ConfigError: no samples, or none with events before its instant; a model that takes
+            the right gray frame (intensity-intensity), which has no events to adapt to.
+        TrainingError: a non-finite loss.
+        WeightsError: an unknown model.
+    """
+    import copy
+
+    from evstereo.errors import TrainingError
+
+    config = config or AdaptConfig()
+    if not samples:
+        raise ConfigError("adaptation needs at least one left frame with its events")
+    source = model if isinstance(model, StereoPipeline) else StereoPipeline.load(model, device=device)
+    if source.inputs.right == "gray":
+        raise ConfigError(
+            "this model takes the right gray frame (intensity-intensity); adaptation needs a "
+            "model that takes events"
+        )
+    threads = torch.get_num_threads()
+    if config.threads is not None:
+        torch.set_num_threads(config.threads)
+    try:
+        net = copy.deepcopy(source.net).to(source.device)
+        pipe = StereoPipeline(
+            net,
+            source.inputs,
+            device=source.device,
+            reconstructor=source.reconstructor,
+            card=source.card,
+            source=source.source,
+        )
+        pairs = training_pairs(pipe, samples, config.window_scales)
+        loss = SelfSupervisedLoss(_loss_config(source.card, config.losses))
+        caller = StereoCaller(net)
+        optimizer = torch.optim.Adam(net.parameters(), lr=config.lr)
+        rng = np.random.default_rng(config.seed)
+        torch.manual_seed(config.seed)
+        left_kind = net.config.left_modality.kind
+        right_kind = net.config.right_modality.kind
+        budget_s = None if config.minutes is None else 60.0 * config.minutes
+        first: dict[str, float] = {}
+        last: dict[str, float] = {}
+        start = time.perf_counter()
+        steps = 0
+        net.train()
+        _freeze_batchnorm(net)
+        with TrainProgress(config.steps, 0, description="adapting", enabled=progress) as bar:
+            for step in range(config.steps):
+                left, right = _batch(pairs, rng, config.batch_size, config.crop)
+                batch = {"left": left, "right_voxel": right}
+                terms = self_supervised_step(
+                    caller, left, right, batch, loss, step=step,
+                    left_kind=left_kind, right_kind=right_kind,
+                )  # fmt: skip
+                total = terms["total"]
+                if not bool(torch.isfinite(total.detach())):
+                    raise TrainingError(f"non-finite adaptation loss at step {step + 1}")
+                optimizer.zero_grad(set_to_none=True)
+                total.backward()
+                torch.nn.utils.clip_grad_norm_(net.parameters(), 10.0)
+                optimizer.step()
+                last = {k: float(v.detach()) for k, v in terms.items()}
+                first = first or dict(last)
+                steps = step + 1
+                bar.advance(last["total"])
+                if budget_s is not None and time.perf_counter() - start >= budget_s:
+                    break
+        net.eval()
+    finally:
+        torch.set_num_threads(threads)
+    return AdaptResult(
+        pipeline=pipe,
+        source=str(source.source),
+        source_card=dict(source.card),
+        config=config,
+        steps=steps,
+        seconds=time.perf_counter() - start,
+        first_terms=first,
+        last_terms=last,
+        frames=len(samples),
+        pairs=len(pairs),
+    )
+
+
+def save_adapted(result: AdaptResult, out_dir: str | Path, *, command: str = "") -> Path:
+    """Write the adapted model as a run folder ``out_dir`` (``model.safetensors``,
+    ``model.json``; the source's own reconstructor, if it has one, as ``recon.safetensors``).
+
+    Returns:
+        The weights path.
+    """
+    from evstereo.fileio import write_bytes_atomic, write_text_atomic
+    from evstereo.modelcard import card_path, read_card
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    card = result.source_card
+    data = dict(card.get("data") or {})
+    source_file = card.get("weights_file")
+    own_recon = None
+    if data.get("recon_weights"):
+        from evstereo.pipeline import resolve_weights
+
+        own_recon = own_recon_weights(card, resolve_weights(result.source).parent)
+    if own_recon is not None:
+        target = out / "recon.safetensors"
+        write_bytes_atomic(target, own_recon.read_bytes())
+        recon_card = {**read_card(own_recon), "weights_file": target.name}
+        write_text_atomic(card_path(target), json.dumps(recon_card, indent=2) + "\n")
+        data["recon_weights"] = target.name
+    cfg = result.config
+    new_card = {
+        "name": f"{card.get('name', result.source)}-adapted",
+        "command": command,
+        "mode": "self_supervised_adaptation",
+        "data": data,
+        "seed": cfg.seed,
+        "steps": result.steps,
+        "metrics": {"adapt_first_step": result.first_terms, "adapt_last_step": result.last_terms},
+        "adapted_from": {
+            "model": result.source,
+            "weights_file": source_file,
+            "sha256": card.get("sha256"),
+            "name": card.get("name"),
+        },
+        "adaptation": {
+            **to_dict(cfg),
+            "frames": result.frames,
+            "pairs": result.pairs,
+            "seconds": round(result.seconds, 1),
+            "ground_truth": "none read",
+        },
+        "trained_size": card.get("trained_size") or trained_size(card),
+        "train_config": card.get("train_config"),
+        "git_revision": git_revision(),
+    }
+    return save_stereo_weights(result.pipeline.net, out / WEIGHTS_NAME, new_card)
+
+
+def trained_size(card: dict[str, Any]) -> list[int] | None:
+    """``[height, width]`` of the training crops a card records (``data.crop``), or None."""
+    crop = (card.get("data") or {}).get("crop")
+    return None if crop is None else [int(v) for v in crop]
+
+
+__all__ = [
+    "AdaptConfig",
+    "AdaptResult",
+    "AdaptSample",
+    "adapt",
+    "case_adapter",
+    "save_adapted",
+    "training_pairs",
+]
+
+
+def case_adapter(
+    model: str | Path, config: AdaptConfig, *, device: str | torch.device = "cpu"
+) -> Any:
+    """A function from a benchmark case (:class:`~evstereo.eval.real_cases.RealCase`) to
+    ``model`` adapted on that case's left image and events only (its ground truth is never
+    read), for the real-image benchmark's ``adapted`` row."""
+    source = StereoPipeline.load(model, device=device)
+
+    def adapted(case: Any) -> StereoPipeline:
+        sample = AdaptSample(left=case.left, events=case.events, t_end_us=int(case.t_end_us))
+        return adapt(source, [sample], config, progress=False).pipeline
+
+    return adapted
