@@ -1,20 +1,23 @@
 """Run the real-image benchmark and write docs/results/real.json and docs/results/real.md.
 
-    uv run python scripts/results_real.py --data DIR            # the committed grid
-    uv run python scripts/results_real.py --data DIR --quick    # 6 cases, minutes
-    uv run python scripts/results_real.py --data DIR --adapt-all  # an adaptation per case group
+    uv run python scripts/results_real.py --data DIR          # the committed grid, 24 cases
+    uv run python scripts/results_real.py --data DIR --full   # 48 cases
+    uv run python scripts/results_real.py --data DIR --quick  # 6 cases
 
 DIR is a folder of Middlebury scene folders (``middlebury2003-cones``, ``middlebury2003-teddy``,
-``middlebury-tsukuba``). The default grid is the full one (3 scenes x 2 scales x 4 motions x 2
-presets = 48 cases) for every row but ``adapted``; the ``adapted`` row (``default`` adapted on
-the ``pan`` events of a scene, scale and preset, evaluated on the other motions) is run on the
-clean preset at the smaller scale only, because an adaptation takes minutes on a CPU;
-``--adapt-all`` runs it in every group. Every number in the written files comes from this run.
+``middlebury-tsukuba``). The default grid is the smaller scale of each scene x 4 motions x 2
+presets (24 cases; :meth:`BenchmarkGrid.standard`), because a 2-core CPU shared with other work
+needs about an hour for the full one (3 scenes x 2 scales x 4 motions x 2 presets = 48 cases,
+``--full``). The ``adapted`` row (``default`` adapted on the ``pan`` events of a scene, scale
+and preset, evaluated on the other motions) runs on the clean preset only (an adaptation takes
+minutes on a CPU); ``--adapt-all`` adds the noisy one. Every number in the written files comes
+from this run.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import platform
@@ -28,11 +31,11 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from evstereo.eval.real_benchmark import (  # noqa: E402
     ADAPTED,
-    QUICK_SCALES,
     BenchmarkGrid,
     run_real_benchmark,
     summary,
 )
+from evstereo.eval.real_cases import DEFAULT_SCALES  # noqa: E402
 from evstereo.fileio import write_text_atomic  # noqa: E402
 from evstereo.train.adapt import AdaptConfig, case_adapter  # noqa: E402
 
@@ -53,8 +56,10 @@ ROW_NOTES = {
 
 
 def fmt(value: float, digits: int = 3) -> str:
-    return "—" if value is None or (isinstance(value, float) and math.isnan(value)) else (
-        f"{value:.{digits}f}"
+    return (
+        "—"
+        if value is None or (isinstance(value, float) and math.isnan(value))
+        else (f"{value:.{digits}f}")
     )
 
 
@@ -67,7 +72,9 @@ def goal_lines(rows: list[dict]) -> list[str]:
     with_edge = [c for c in by_case.values() if "default" in c and "edge-sgbm" in c]
     if with_edge:
         ratio_ok = sum(c["default"]["epe"] <= 0.6 * c["edge-sgbm"]["epe"] for c in with_edge)
-        below = sum(c["default"]["epe"] < c["constant"]["epe"] for c in with_edge if "constant" in c)
+        below = sum(
+            c["default"]["epe"] < c["constant"]["epe"] for c in with_edge if "constant" in c
+        )
         beats_edge = sum(c["default"]["epe"] < c["edge-sgbm"]["epe"] for c in with_edge)
         lines += [
             f"- `default` at most 0.6x the EPE of `edge-sgbm`: {ratio_ok} of {len(with_edge)} "
@@ -150,7 +157,10 @@ def page(result: dict, script: str) -> str:
             + ".",
         ]
     lines += ["", "### Summary (mean over each row's cases)", ""]
-    lines += ["| model | cases | EPE px | bad1 % | bad3 % | coverage % |", "|---|---|---|---|---|---|"]
+    lines += [
+        "| model | cases | EPE px | bad1 % | bad3 % | coverage % |",
+        "|---|---|---|---|---|---|",
+    ]
     for row in summary(rows):
         lines.append(
             f"| `{row['model']}` | {row['cases']} | {fmt(row['epe'])} | {fmt(100 * row['bad1'], 1)} "
@@ -193,23 +203,26 @@ def page(result: dict, script: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", required=True, help="a folder of Middlebury scene folders")
-    parser.add_argument("--quick", action="store_true", help="6 cases instead of 48")
-    parser.add_argument("--adapt-all", action="store_true", help="adapt in every case group")
-    parser.add_argument("--adapt-steps", type=int, default=40)
-    parser.add_argument("--adapt-minutes", type=float, default=10.0)
+    parser.add_argument("--quick", action="store_true", help="6 cases instead of 24")
+    parser.add_argument("--full", action="store_true", help="48 cases instead of 24")
+    parser.add_argument("--adapt-all", action="store_true", help="adapt on both presets")
+    parser.add_argument("--adapt-steps", type=int, default=30)
+    parser.add_argument("--adapt-minutes", type=float, default=5.0)
     parser.add_argument("--adapt-lr", type=float, default=1e-4)
     parser.add_argument("--models", default=None, help="comma-separated rows (default all)")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results")
     args = parser.parse_args(argv)
-    if args.quick:
-        grid = BenchmarkGrid.quick()
-    elif args.adapt_all:
-        grid = BenchmarkGrid.full()
-    else:
-        full = BenchmarkGrid.full()
-        grid = BenchmarkGrid(
-            scales=full.scales, adapt_presets=("clean",), adapt_scales=QUICK_SCALES
-        )
+    if args.quick and args.full:
+        parser.error("--quick and --full exclude each other")
+    grid = (
+        BenchmarkGrid.quick()
+        if args.quick
+        else BenchmarkGrid(scales=DEFAULT_SCALES, adapt_presets=("clean",))
+        if args.full
+        else BenchmarkGrid.standard()
+    )
+    if args.adapt_all:
+        grid = dataclasses.replace(grid, adapt_presets=grid.presets)
     config = AdaptConfig(
         steps=args.adapt_steps, minutes=args.adapt_minutes, lr=args.adapt_lr, crop=None
     )
@@ -220,7 +233,9 @@ def main(argv: list[str] | None = None) -> int:
     given = argv if argv is not None else sys.argv[1:]
     shown, skip = [], False
     for arg in given:  # the data folder is the user's own: shown as DIR
-        shown.append("DIR" if skip else arg.split("=")[0] + "=DIR" if arg.startswith("--data=") else arg)
+        shown.append(
+            "DIR" if skip else arg.split("=")[0] + "=DIR" if arg.startswith("--data=") else arg
+        )
         skip = arg == "--data"
     script = "uv run python scripts/results_real.py " + shlex.join(shown)
     result["script"] = script.strip()

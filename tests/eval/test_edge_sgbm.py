@@ -40,7 +40,9 @@ def test_log_gradient_of_a_ramp_and_a_flat_image() -> None:
 
 
 def test_event_images() -> None:
-    ev = Events(x=[0, 0, 1, 2], y=[0, 0, 0, 1], t=[10, 20, 90, 99], p=[1, -1, 1, 1], height=2, width=3)
+    ev = Events(
+        x=[0, 0, 1, 2], y=[0, 0, 0, 1], t=[10, 20, 90, 99], p=[1, -1, 1, 1], height=2, width=3
+    )
     counts = event_image(ev, 100, 100, "count")
     assert counts.tolist() == [[2.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
     window_only = event_image(ev, 100, 20, "count")  # [80, 100): the last two
@@ -79,3 +81,35 @@ def test_edge_sgbm_errors() -> None:
         EdgeSgbm(event_image="frames")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="block_size"):
         EdgeSgbm(block_size=4)
+
+
+@pytest.fixture(scope="module")
+def synthetic_set(tmp_path_factory):
+    from evstereo.sim.dataset import SimConfig, generate_dataset
+
+    config = SimConfig(
+        name="tiny-edge", family="target", height=32, width=48, sequences=1, frames=2,
+        fps=25.0, exposure_ms=6.0, lead_ms=50.0, supersample=1, right_supersample=1,
+        seed=21, preview=False,
+    )  # fmt: skip
+    out = tmp_path_factory.mktemp("synth-edge")
+    generate_dataset(config, out)
+    return out
+
+
+def test_edge_sgbm_in_eval_stereo(synthetic_set, tmp_path) -> None:
+    import json
+
+    from evstereo.cli import main
+    from evstereo.eval.stereo_eval import evaluate_stereo
+
+    result = evaluate_stereo("edge-sgbm", synthetic_set)
+    assert result["model"] == "edge-sgbm" and result["n_frames"] == 2
+    assert 0 <= result["epe"] < 48 and 0 <= result["bad3"] <= result["bad1"] <= 1
+    assert result["edge_sgbm"]["event_image"] == "count"
+    with pytest.raises(ConfigError, match="sgbm only"):
+        evaluate_stereo("edge-sgbm", synthetic_set, right="voxel")
+    out = tmp_path / "edge.json"
+    argv = ["eval", "stereo", "--model", "edge-sgbm", "--data", str(synthetic_set)]
+    assert main([*argv, "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["epe"] == pytest.approx(result["epe"])

@@ -67,7 +67,7 @@ def adapt_command(
         float, typer.Option("--minutes", help="Time budget; stops after the step past it.")
     ] = 10.0,
     steps: Annotated[int, typer.Option("--steps", help="The most optimizer steps.")] = 400,
-    lr: Annotated[float, typer.Option("--lr", help="Adam's learning rate.")] = 5e-5,
+    lr: Annotated[float, typer.Option("--lr", help="Adam's learning rate.")] = 1e-4,
     crop: Annotated[
         str | None, typer.Option("--crop", help="Random crop HEIGHTxWIDTH per step (e.g. 96x128).")
     ] = None,

@@ -18,7 +18,8 @@ def eval_stereo(
         str,
         typer.Option(
             "--model",
-            help="'default', a shipped model name, a run folder or .safetensors path, or 'sgbm'.",
+            help="'default', a shipped model name, a run folder or .safetensors path, 'sgbm' "
+            "or 'edge-sgbm'.",
         ),
     ] = "default",
     right: Annotated[
@@ -106,8 +107,12 @@ def eval_real(
     ] = None,
     quick: Annotated[
         bool,
+        typer.Option("--quick", help="The smaller scale, pan and jitter, clean only (6 cases)."),
+    ] = False,
+    full: Annotated[
+        bool,
         typer.Option(
-            "--quick", help="The smaller scale, pan and jitter, clean only (6 cases, not 48)."
+            "--full", help="Both scales of each scene (48 cases; default 24: the smaller one)."
         ),
     ] = False,
     adapt_model: Annotated[
@@ -115,16 +120,17 @@ def eval_real(
     ] = "default",
     adapt_steps: Annotated[
         int, typer.Option("--adapt-steps", help="Steps of each adaptation (at most).")
-    ] = 60,
+    ] = 30,
     adapt_minutes: Annotated[
         float, typer.Option("--adapt-minutes", help="Time budget of each adaptation.")
-    ] = 10.0,
+    ] = 5.0,
     device: Annotated[str, typer.Option("--device", help="cpu or cuda.")] = "cpu",
 ) -> None:
     """Score every model on real left images with right events simulated from the real right
     images (EPE, bad1, bad3, coverage over valid ground truth) and print a summary."""
     import json
 
+    from evstereo.errors import ConfigError
     from evstereo.eval.real_benchmark import BenchmarkGrid, run_real_benchmark, summary
     from evstereo.fileio import write_text_atomic
 
@@ -133,9 +139,13 @@ def eval_real(
     if names is None or "adapted" in names:
         from evstereo.train.adapt import AdaptConfig, case_adapter
 
-        config = AdaptConfig(steps=adapt_steps, minutes=adapt_minutes)
+        config = AdaptConfig(steps=adapt_steps, minutes=adapt_minutes, lr=1e-4)
         adapter = case_adapter(adapt_model, config, device=device)
-    grid = BenchmarkGrid.quick() if quick else BenchmarkGrid.full()
+    if quick and full:
+        raise ConfigError("--quick and --full exclude each other")
+    grid = BenchmarkGrid.quick() if quick else BenchmarkGrid.standard()
+    if full:
+        grid = BenchmarkGrid(scales=BenchmarkGrid.full().scales, adapt_presets=("clean",))
     result = run_real_benchmark(data, models=names, grid=grid, adapter=adapter, device=device)
     result = {"command": command_line(), **result}
     if json_out is not None:

@@ -16,9 +16,10 @@ therefore turned into one representation and matched by OpenCV's semi-global mat
 
   scaled by its own ``quantile`` to 255.
 
-The default right image is ``count``: it was chosen over the time surface on the synthetic
-validation split (``configs/sim/synth-target-val.yaml``; ``scripts/results_sgbm.py`` prints
-both), never on the test split or the real pairs.
+The defaults (``count``, SGBM block 11) were chosen over the time surface and blocks 5-11 on the
+synthetic validation split (``configs/sim/synth-target-val.yaml``) by
+``scripts/tune_edge_sgbm.py``, which also reports both event images on the test split; never
+on the test split or the real pairs.
 
 Holes (SGBM's unmatched pixels, left-right check failures, speckles) are filled along the row
 with the background (:func:`~evstereo.eval.sgbm.fill_invalid_horizontal`) by default, so the
@@ -34,14 +35,15 @@ Examples:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from pathlib import Path
+from typing import Any, Literal
 
 import cv2
 import numpy as np
 
 from evstereo.errors import ConfigError, EmptyWindowError, ShapeError
-from evstereo.events.container import Events
 from evstereo.eval.sgbm import SGBM_DEFAULT_MAX_DISP_PX, SgbmMatcher, fill_invalid_horizontal
+from evstereo.events.container import Events
 
 EventImage = Literal["count", "time-surface"]
 EVENT_IMAGES: tuple[str, ...] = ("count", "time-surface")
@@ -144,7 +146,7 @@ class EdgeSgbm:
     window_ms: float = EDGE_SGBM_WINDOW_MS
     sigma_px: float = 1.0
     quantile: float = 0.98
-    block_size: int = 9
+    block_size: int = 11
     fill: bool = True
     name: str = "edge-sgbm"
 
@@ -191,7 +193,9 @@ class EdgeSgbm:
     ) -> tuple[np.ndarray, np.ndarray]:
         """The two ``(H, W)`` uint8 images SGBM matches."""
         edges = log_gradient_magnitude(left, sigma_px=self.sigma_px)
-        activity = _smooth(event_image(events, t_end_us, window_us, self.event_image), self.sigma_px)
+        activity = _smooth(
+            event_image(events, t_end_us, window_us, self.event_image), self.sigma_px
+        )
         return _scaled_uint8(edges, self.quantile), _scaled_uint8(activity, self.quantile)
 
     def predict(
@@ -246,4 +250,78 @@ class EdgeSgbm:
         return disparity.astype(np.float32), None
 
 
-__all__ = ["EVENT_IMAGES", "EdgeSgbm", "event_image", "log_gradient_magnitude"]
+def evaluate_on_synthetic(
+    matcher: EdgeSgbm,
+    data_dir: str | Path,
+    *,
+    max_disp: float | None = None,
+    limit: int | None = None,
+) -> dict[str, Any]:
+    """``matcher`` on the frames of a synthetic set (``evstereo simulate``), figures over valid
+    ground truth as in :func:`evstereo.eval.stereo_eval.evaluate_stereo` (which calls this
+    for ``--model edge-sgbm``).
+
+    Args:
+        matcher: the matcher; its window is the one each frame's events are cut to.
+        data_dir: the set's folder.
+        max_disp: ground truth at or above this is left out.
+        limit: this many frames spread evenly over the set (default all).
+
+    Returns:
+        ``{"model", "data_dir", "right_input", "right_input_note", "max_disp", "limit",
+        "n_frames", "epe", "bad1", "bad3", "bad5", "d1", "n_valid", "n_nonfinite",
+        "per_sequence", "sequence_mean", "frame_mean", "edge_sgbm", "seconds"}``.
+
+    Raises:
+        FormatError: not a synthetic set. ConfigError: no frame with a full window.
+    """
+    import time
+
+    from evstereo.data import SyntheticStereo
+    from evstereo.eval.metrics import METRIC_KEYS, MetricsAccumulator
+    from evstereo.progress import track
+
+    start = time.perf_counter()
+    dataset = SyntheticStereo(data_dir, with_ground_truth=True, window_ms=matcher.window_ms)
+    if len(dataset) == 0:
+        raise ConfigError(f"{data_dir} holds no frame with a full {matcher.window_ms} ms window")
+    if limit is not None and limit < 1:
+        raise ConfigError(f"limit must be >= 1, got {limit}")
+    n = len(dataset)
+    picked = (
+        range(n)
+        if limit is None or limit >= n
+        else sorted({int(round(k)) for k in np.linspace(0, n - 1, limit)})
+    )
+    acc = MetricsAccumulator(max_disp_px=max_disp)
+    for index in track(list(picked), f"evaluating {matcher.name}"):
+        sample = dataset[index]
+        left = sample["left"].permute(1, 2, 0).numpy()
+        prediction, _ = matcher.predict(left, sample["right_events"], t_end_us=int(sample["t_us"]))
+        acc.update(prediction, sample["disparity_left"][0].numpy(), sequence=sample["sequence"])
+    result = acc.result()
+    overall = result["overall"]
+    return {
+        "model": matcher.name,
+        "data_dir": str(data_dir),
+        "right_input": f"events ({matcher.event_image})",
+        "right_input_note": "the right window's event image against the left log-gradient",
+        "max_disp": max_disp,
+        "limit": limit,
+        "n_frames": result["n_frames"],
+        **{k: overall[k] for k in (*METRIC_KEYS, "n_valid", "n_nonfinite")},
+        "per_sequence": result["per_sequence"],
+        "sequence_mean": result["sequence_mean"],
+        "frame_mean": result["frame_mean"],
+        "edge_sgbm": matcher.params(),
+        "seconds": round(time.perf_counter() - start, 3),
+    }
+
+
+__all__ = [
+    "EVENT_IMAGES",
+    "EdgeSgbm",
+    "evaluate_on_synthetic",
+    "event_image",
+    "log_gradient_magnitude",
+]

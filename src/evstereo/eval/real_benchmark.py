@@ -42,7 +42,18 @@ from evstereo.eval.sgbm import SgbmMatcher, signed_sum_uint8
 from evstereo.events.container import Events
 from evstereo.sim.moving_image import MOTIONS
 
-ROW_KEYS = ("model", "case", "scene", "motion", "preset", "scale", "epe", "bad1", "bad3", "coverage")
+ROW_KEYS = (
+    "model",
+    "case",
+    "scene",
+    "motion",
+    "preset",
+    "scale",
+    "epe",
+    "bad1",
+    "bad3",
+    "coverage",
+)
 """The keys of every row of ``real.json``."""
 
 CLASSICAL_ROWS = ("sgbm-voxel", "sgbm-recon", "edge-sgbm", "constant", "sgbm-intensity")
@@ -229,6 +240,12 @@ class BenchmarkGrid:
         return cls(scales=DEFAULT_SCALES)
 
     @classmethod
+    def standard(cls) -> BenchmarkGrid:
+        """The smaller scale of each scene x 4 motions x 2 presets (24 cases), adaptation on
+        the clean preset: what a 2-core CPU runs in well under an hour."""
+        return cls(scales=QUICK_SCALES, adapt_presets=("clean",))
+
+    @classmethod
     def quick(cls) -> BenchmarkGrid:
         """The smaller scale, pan and jitter, the clean preset (6 cases)."""
         return cls(scales=QUICK_SCALES, motions=QUICK_MOTIONS, presets=QUICK_PRESETS)
@@ -293,7 +310,7 @@ def run_real_benchmark(
     Args:
         data_dir: a folder of Middlebury scene folders (``middlebury2003-cones``, ...).
         models: row names (default :func:`default_models`); ``adapted`` needs ``adapter``.
-        grid: the cases.
+        grid: the cases (default :meth:`BenchmarkGrid.full`).
         adapter: adapts a model to a source case's events and returns it; without one, the
             ``adapted`` rows are left out.
         device: where the nets run.

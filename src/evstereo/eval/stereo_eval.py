@@ -157,7 +157,8 @@ def evaluate_stereo(
     """Evaluate ``model`` on every frame of a synthetic data set with ground truth.
 
     Args:
-        model: a :class:`~evstereo.pipeline.StereoPipeline`, ``"sgbm"``, or a name or path
+        model: a :class:`~evstereo.pipeline.StereoPipeline`, ``"sgbm"``, ``"edge-sgbm"`` (or an
+            :class:`~evstereo.eval.edge_sgbm.EdgeSgbm`), or a name or path
             for :meth:`StereoPipeline.load`.
         data_dir: a folder written by ``evstereo simulate``.
         max_disp: ground truth at or above this disparity is left out, and SGBM searches this
@@ -187,9 +188,15 @@ def evaluate_stereo(
     from torch.utils.data import DataLoader, Subset
 
     from evstereo.data import SyntheticStereo, collate
+    from evstereo.eval.edge_sgbm import EdgeSgbm, evaluate_on_synthetic
     from evstereo.pipeline import StereoPipeline, recon_weights_tag, right_input_label
     from evstereo.progress import track
 
+    if isinstance(model, EdgeSgbm) or model == "edge-sgbm":
+        if right is not None or recon_history or recon_weights is not None:
+            raise ConfigError("--right, --recon-history and --recon-weights apply to sgbm only")
+        matcher = model if isinstance(model, EdgeSgbm) else EdgeSgbm(max_disp_px=max_disp or 48)
+        return evaluate_on_synthetic(matcher, data_dir, max_disp=max_disp, limit=limit)
     start = time.perf_counter()
     is_sgbm = isinstance(model, str) and model == "sgbm"
     report: dict[str, Any] = {}

@@ -76,7 +76,7 @@ class AdaptConfig:
 
     steps: int = 400
     minutes: float | None = 10.0
-    lr: float = 5e-5
+    lr: float = 1e-4
     batch_size: int = 2
     crop: tuple[int, int] | None = None
     window_scales: tuple[float, ...] = (0.6, 0.8, 1.0, 1.2, 1.4)
@@ -193,7 +193,9 @@ def training_pairs(
                 continue
             history = windows[None, :-1] if pipe.inputs.recon_history else None
             with torch.no_grad():
-                right = pipe.right_from_voxel(windows[-1][None], window_us=window_us, history=history)
+                right = pipe.right_from_voxel(
+                    windows[-1][None], window_us=window_us, history=history
+                )
             pairs.append((left.to(pipe.device), right.to(pipe.device, torch.float32)))
     if not pairs:
         raise ConfigError(
@@ -263,7 +265,9 @@ def adapt(
     config = config or AdaptConfig()
     if not samples:
         raise ConfigError("adaptation needs at least one left frame with its events")
-    source = model if isinstance(model, StereoPipeline) else StereoPipeline.load(model, device=device)
+    source = (
+        model if isinstance(model, StereoPipeline) else StereoPipeline.load(model, device=device)
+    )
     if source.inputs.right == "gray":
         raise ConfigError(
             "this model takes the right gray frame (intensity-intensity); adaptation needs a "
