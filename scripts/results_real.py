@@ -152,8 +152,16 @@ def page(result: dict, script: str) -> str:
                     for k, vs in grid["adapt_scales"].items()
                 )
             )
-            + ". Seconds per adaptation: "
-            + ", ".join(f"{a['source']} {a['seconds']:.0f}" for a in result["adapted"] or [])
+            + ". Each adaptation (source case: steps run, seconds, loss first -> last step): "
+            + "; ".join(
+                f"{a['source']}: {a.get('steps', '?')} steps, {a['seconds']:.0f} s"
+                + (
+                    f", loss {a['loss_first']:.4f} -> {a['loss_last']:.4f}"
+                    if a.get("loss_first") is not None
+                    else ""
+                )
+                for a in result["adapted"] or []
+            )
             + ".",
         ]
     lines += ["", "### Summary (mean over each row's cases)", ""]
@@ -207,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--full", action="store_true", help="48 cases instead of 24")
     parser.add_argument("--adapt-all", action="store_true", help="adapt on both presets")
     parser.add_argument("--adapt-steps", type=int, default=30)
-    parser.add_argument("--adapt-minutes", type=float, default=5.0)
+    parser.add_argument("--adapt-minutes", type=float, default=10.0)
     parser.add_argument("--adapt-lr", type=float, default=1e-4)
     parser.add_argument("--models", default=None, help="comma-separated rows (default all)")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results")

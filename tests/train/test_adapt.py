@@ -62,7 +62,8 @@ def test_case_adapter_reads_only_left_events_and_instant(one_thread: None) -> No
     # a case without any ground-truth attribute: touching one would raise AttributeError
     case = SimpleNamespace(left=left, events=events, t_end_us=t_end)
     adapted = adapter(case)
-    assert adapted.predict(left, events, t_end_us=t_end)[0].shape == left.shape
+    assert adapted.steps == 1
+    assert adapted.pipeline.predict(left, events, t_end_us=t_end)[0].shape == left.shape
 
 
 def test_adapt_cli_reads_no_ground_truth(

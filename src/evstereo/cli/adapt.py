@@ -64,7 +64,7 @@ def adapt_command(
         ),
     ] = None,
     minutes: Annotated[
-        float, typer.Option("--minutes", help="Time budget; stops after the step past it.")
+        float, typer.Option("--minutes", help="Time budget; stops before a step would pass it.")
     ] = 10.0,
     steps: Annotated[int, typer.Option("--steps", help="The most optimizer steps.")] = 400,
     lr: Annotated[float, typer.Option("--lr", help="Adam's learning rate.")] = 1e-4,

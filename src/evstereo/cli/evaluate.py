@@ -123,7 +123,7 @@ def eval_real(
     ] = 30,
     adapt_minutes: Annotated[
         float, typer.Option("--adapt-minutes", help="Time budget of each adaptation.")
-    ] = 5.0,
+    ] = 10.0,
     device: Annotated[str, typer.Option("--device", help="cpu or cuda.")] = "cpu",
 ) -> None:
     """Score every model on real left images with right events simulated from the real right

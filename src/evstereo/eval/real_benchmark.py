@@ -80,8 +80,10 @@ class Matcher(Protocol):
     ) -> tuple[np.ndarray, np.ndarray | None]: ...
 
 
-Adapter = Callable[[RealCase], Matcher]
-"""A function that adapts a model to a case's events (no ground truth) and returns it."""
+Adapter = Callable[[RealCase], Any]
+"""A function that adapts a model to a case's events (no ground truth) and returns it, or
+returns an object with the adapted matcher as ``.pipeline`` and ``.steps``, ``.first_terms``,
+``.last_terms`` (an :class:`~evstereo.train.adapt.AdaptResult`), which the report keeps."""
 
 
 def case_metrics(prediction: np.ndarray, truth: np.ndarray) -> dict[str, float]:
@@ -358,9 +360,14 @@ def run_real_benchmark(
                         t0 = time.perf_counter()
                         assert adapter is not None
                         adapted = adapter(source)
-                        adapted_log.append(
-                            {"source": source.name, "seconds": round(time.perf_counter() - t0, 1)}
-                        )
+                        entry = {"source": source.name, "seconds": 0.0}
+                        if hasattr(adapted, "pipeline"):  # an AdaptResult: keep its record
+                            entry["steps"] = int(adapted.steps)
+                            entry["loss_first"] = adapted.first_terms.get("total")
+                            entry["loss_last"] = adapted.last_terms.get("total")
+                            adapted = adapted.pipeline
+                        entry["seconds"] = round(time.perf_counter() - t0, 1)
+                        adapted_log.append(entry)
                     for motion in grid.motions:
                         case = build_case(
                             data_dir / scene, motion, preset, scale, pair=full, seed=seed

@@ -61,7 +61,9 @@ class AdaptConfig:
 
     Attributes:
         steps: the most optimizer steps.
-        minutes: a time budget; the run stops after the step that passes it (None: none).
+        minutes: a time budget, counted from the call (input preparation included); the run
+            stops before a step that, as long as the mean step so far, would pass it (None:
+            none).
         lr: Adam's learning rate.
         batch_size: training pairs per step.
         crop: ``(height, width)`` random crop of each step (one region for the whole batch),
@@ -262,6 +264,7 @@ def adapt(
 
     from evstereo.errors import TrainingError
 
+    start = time.perf_counter()
     config = config or AdaptConfig()
     if not samples:
         raise ConfigError("adaptation needs at least one left frame with its events")
@@ -297,7 +300,6 @@ def adapt(
         budget_s = None if config.minutes is None else 60.0 * config.minutes
         first: dict[str, float] = {}
         last: dict[str, float] = {}
-        start = time.perf_counter()
         steps = 0
         net.train()
         _freeze_batchnorm(net)
@@ -320,8 +322,9 @@ def adapt(
                 first = first or dict(last)
                 steps = step + 1
                 bar.advance(last["total"])
-                if budget_s is not None and time.perf_counter() - start >= budget_s:
-                    break
+                elapsed = time.perf_counter() - start
+                if budget_s is not None and elapsed + elapsed / steps > budget_s:
+                    break  # the next step (as long as the mean so far) would pass the budget
         net.eval()
     finally:
         torch.set_num_threads(threads)
@@ -414,13 +417,13 @@ __all__ = [
 def case_adapter(
     model: str | Path, config: AdaptConfig, *, device: str | torch.device = "cpu"
 ) -> Any:
-    """A function from a benchmark case (:class:`~evstereo.eval.real_cases.RealCase`) to
-    ``model`` adapted on that case's left image and events only (its ground truth is never
-    read), for the real-image benchmark's ``adapted`` row."""
+    """A function from a benchmark case (:class:`~evstereo.eval.real_cases.RealCase`) to the
+    :class:`AdaptResult` of ``model`` adapted on that case's left image and events only (its
+    ground truth is never read), for the real-image benchmark's ``adapted`` row."""
     source = StereoPipeline.load(model, device=device)
 
-    def adapted(case: Any) -> StereoPipeline:
+    def adapted(case: Any) -> AdaptResult:
         sample = AdaptSample(left=case.left, events=case.events, t_end_us=int(case.t_end_us))
-        return adapt(source, [sample], config, progress=False).pipeline
+        return adapt(source, [sample], config, progress=False)
 
     return adapted
