@@ -10,8 +10,9 @@ presets (24 cases; :meth:`BenchmarkGrid.standard`), because a 2-core CPU shared 
 needs about an hour for the full one (3 scenes x 2 scales x 4 motions x 2 presets = 48 cases,
 ``--full``). The ``adapted`` row (``default`` adapted on the ``pan`` events of a scene, scale
 and preset, evaluated on the other motions) runs on the clean preset only (an adaptation takes
-minutes on a CPU); ``--adapt-all`` adds the noisy one. Every number in the written files comes
-from this run.
+minutes on a CPU) with the defaults of ``evstereo adapt`` (at most 400 steps or 10 minutes,
+batch 2, lr 1e-4, ``gd+sm``); ``--adapt-all`` adds the noisy preset. Every number in the
+written files comes from this run.
 """
 
 from __future__ import annotations
@@ -214,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="6 cases instead of 24")
     parser.add_argument("--full", action="store_true", help="48 cases instead of 24")
     parser.add_argument("--adapt-all", action="store_true", help="adapt on both presets")
-    parser.add_argument("--adapt-steps", type=int, default=30)
+    parser.add_argument("--adapt-steps", type=int, default=400)
     parser.add_argument("--adapt-minutes", type=float, default=10.0)
     parser.add_argument("--adapt-lr", type=float, default=1e-4)
     parser.add_argument("--models", default=None, help="comma-separated rows (default all)")

@@ -120,7 +120,7 @@ def eval_real(
     ] = "default",
     adapt_steps: Annotated[
         int, typer.Option("--adapt-steps", help="Steps of each adaptation (at most).")
-    ] = 30,
+    ] = 400,
     adapt_minutes: Annotated[
         float, typer.Option("--adapt-minutes", help="Time budget of each adaptation.")
     ] = 10.0,
