@@ -114,7 +114,7 @@ def case_metrics(prediction: np.ndarray, truth: np.ndarray) -> dict[str, float]:
         "epe": float(figures["epe"]),
         "bad1": float(figures["bad1"]),
         "bad3": float(figures["bad3"]),
-        "coverage": covered.sum() / n_valid if n_valid else math.nan,
+        "coverage": float(covered.sum() / n_valid) if n_valid else math.nan,
     }
 
 
