@@ -194,9 +194,7 @@ def test_rectified_voxel_keeps_sub_pixel_positions(root):
     """The loader's voxel is the splat of the rectified events (no rounding to whole pixels);
     its ``right_events`` are the same events rounded."""
     from evstereo.events.io.dsec import DsecEventsFile
-    from evstereo.rig.rectify import rectify_events
-
-    from evstereo.rig.rectify import ForwardMap
+    from evstereo.rig.rectify import ForwardMap, rectify_events
 
     path, _ = root
     ds = DSEC(path, "train", num_bins=5, normalize_voxel=False)

@@ -57,11 +57,15 @@ def test_sgbm_gray_takes_the_right_image(pair):
 
 
 def test_build_matcher_names(tmp_path):
-    assert "sgbm" in known_matchers()
+    assert known_matchers() == ["edge-sgbm", "sgbm"]
     assert isinstance(build_matcher("sgbm", right="voxel"), SgbmStereo)
+    edge = build_matcher("edge-sgbm", max_disp_px=32)
+    assert edge.name == "edge-sgbm" and edge.max_disp_px == 32
+    with pytest.raises(ConfigError, match="apply to sgbm only: edge-sgbm"):
+        build_matcher("edge-sgbm", right="voxel")
     sgbm = SgbmStereo("voxel")
     assert build_matcher(sgbm) is sgbm
-    with pytest.raises(ConfigError, match="apply to sgbm only"):
+    with pytest.raises(ConfigError, match="apply to edge-sgbm, sgbm only"):
         build_matcher(str(tmp_path), right="gray")
     with pytest.raises(ConfigError, match="takes its right input as built"):
         build_matcher(sgbm, right="gray")
@@ -97,7 +101,8 @@ def test_predict_frames_counts_what_a_matcher_leaves_invalid():
     np.testing.assert_array_equal(frame.disparity, np.full((2, 4), 2.0, np.float32))
 
 
-def test_predict_command_takes_sgbm(pair, tmp_path):
+@pytest.mark.parametrize("model", ["sgbm", "edge-sgbm"])
+def test_predict_and_align_commands_take_classical_matchers(pair, tmp_path, model):
     from evstereo.cli import main
     from evstereo.events import write
     from evstereo.viz import save_png
@@ -107,9 +112,13 @@ def test_predict_command_takes_sgbm(pair, tmp_path):
     events_path = tmp_path / "events.npz"
     write(events, events_path)
     out = tmp_path / "d.npy"
-    argv = ["predict", "--left", str(left_path), "--events", str(events_path), "--model", "sgbm"]
+    argv = ["predict", "--left", str(left_path), "--events", str(events_path), "--model", model]
     assert main([*argv, "--out", str(out)]) == 0
     disparity = np.load(out)
     assert disparity.shape == (H, W) and disparity.dtype == np.float32
     finite = disparity[np.isfinite(disparity)]
     assert finite.size == 0 or (finite.min() >= 0 and finite.max() <= 48)
+    aligned = tmp_path / "aligned.h5"
+    argv = ["align", "--events", str(events_path), "--model", model, "--left", str(left_path)]
+    assert main([*argv, "--out", str(aligned)]) == 0
+    assert aligned.is_file()

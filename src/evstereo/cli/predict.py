@@ -28,7 +28,8 @@ def predict(
         str,
         typer.Option(
             "--model",
-            help="'default', a shipped model name, a run folder or a path, or 'sgbm'.",
+            help="'default', a shipped model name, a run folder or a path, 'sgbm', or "
+            "'edge-sgbm' (the classical cross-modal matcher).",
         ),
     ] = "default",
     t_end_us: Annotated[
@@ -56,6 +57,7 @@ def predict(
     from evstereo.eval.matcher import build_matcher
     from evstereo.events import read
     from evstereo.fileio import atomic_path, check_output_paths
+    from evstereo.model_limits import ModelLimits, saturation_warning
     from evstereo.viz import colorize_disparity, read_png, save_png, write_disparity_png
 
     suffix = out.suffix.lower()
@@ -78,7 +80,17 @@ def predict(
             "smallest one holding its events: pass --assume-image-size)"
         )
     matcher = build_matcher(model, device=device)
+    card = getattr(matcher, "card", None)
+    limits = (
+        ModelLimits.from_card(card, matcher.max_disp_px)
+        if card is not None
+        else ModelLimits(max_disp_px=float(matcher.max_disp_px))
+    )
+    typer.echo(f"model {model}: {limits.describe()}", err=True)
     d_left = matcher.disparity(image, stream, t_end_us=t_end_us, window_ms=window_ms)
+    warning = saturation_warning(d_left, limits.max_disp_px)
+    if warning is not None:
+        typer.echo(warning, err=True)
     if suffix == ".npy":
         with atomic_path(out) as tmp, open(tmp, "wb") as f:
             np.save(f, d_left.astype(np.float32))

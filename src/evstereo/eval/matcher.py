@@ -6,12 +6,12 @@ windows), and two predict methods (a collated batch, one pair). A learned net wi
 (:class:`~evstereo.pipeline.StereoPipeline`) and SGBM with its right input
 (:class:`~evstereo.eval.sgbm_stereo.SgbmStereo`) are matchers.
 
-:func:`build_matcher` resolves a name: a registered matcher (``"sgbm"``; add one with
+:func:`build_matcher` resolves a name: a registered matcher (``"sgbm"``, ``"edge-sgbm"``; add one with
 :func:`register_matcher`), else a stereo model's name, run folder or weights path.
 
 Examples:
     >>> sorted(known_matchers())
-    ['sgbm']
+    ['edge-sgbm', 'sgbm']
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ import numpy as np
 import torch
 
 from evstereo.errors import ConfigError
+from evstereo.eval.edge_sgbm import EdgeSgbm
 from evstereo.eval.sgbm_stereo import SgbmStereo
 from evstereo.pipeline import StereoPipeline
 from evstereo.registry import Registry
@@ -100,8 +101,25 @@ def _sgbm(
     )
 
 
+def _edge_sgbm(
+    *,
+    device: str | torch.device = "cpu",
+    right: str | None = None,
+    recon_history: int = 0,
+    recon_weights: str | Path | None = None,
+    max_disp_px: float | None = None,
+) -> EdgeSgbm:
+    del device  # OpenCV on the CPU
+    if right is not None or recon_history or recon_weights is not None:
+        raise ConfigError(
+            "--right, --recon-history and --recon-weights apply to sgbm only: edge-sgbm "
+            "always matches the left log-gradient against the right window's event image"
+        )
+    return EdgeSgbm(**({} if max_disp_px is None else {"max_disp_px": float(max_disp_px)}))
+
+
 register_matcher("sgbm", _sgbm)
-# the edge-aware SGBM registers here the same way: register_matcher("edge-sgbm", factory)
+register_matcher("edge-sgbm", _edge_sgbm)
 
 
 def build_matcher(

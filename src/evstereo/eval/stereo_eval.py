@@ -204,7 +204,7 @@ def evaluate_stereo(
     out: dict[str, Any] = {
         "model": str(matcher.name),
         "data_dir": str(data_dir),
-        "right_input": inputs.describe(),
+        "right_input": getattr(matcher, "right_label", None) or inputs.describe(),
         "right_input_note": getattr(matcher, "note", "from the model card"),
         "max_disp": max_disp,
         "limit": limit,
