@@ -18,7 +18,18 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from evstereo.fileio import write_text_atomic  # noqa: E402
 
-ORDER = ["table1", "sgbm", "recon", "alignment", "alignment_tuning", "rig"]
+ORDER = [
+    "real",
+    "table1",
+    "sgbm",
+    "edge_sgbm",
+    "recon",
+    "alignment",
+    "edi_causes",
+    "alignment_tuning",
+    "landscape",
+    "rig",
+]
 
 HEADER = """# Results
 

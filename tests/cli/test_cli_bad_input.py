@@ -160,6 +160,22 @@ def test_predict_preview_path_is_a_folder_nothing_written(tmp_path, predict_args
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".part")]
 
 
+def test_predict_writes_both_files_or_neither(tmp_path, predict_args, monkeypatch):
+    """A failure while writing the preview leaves no OUT behind (the two are staged together)."""
+    import evstereo.viz
+
+    def broken_png(path, image):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(evstereo.viz, "save_png", broken_png)
+    assert main([*predict_args, "--out", str(tmp_path / "d.npy")]) == 2
+    assert not (tmp_path / "d.npy").exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".part")]
+    monkeypatch.undo()
+    assert main([*predict_args, "--out", str(tmp_path / "d.npy")]) == 0
+    assert (tmp_path / "d.npy").is_file() and (tmp_path / "d_color.png").is_file()
+
+
 # --- commands writing folders or several files ---------------------------------------------
 
 

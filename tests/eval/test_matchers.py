@@ -65,7 +65,7 @@ def test_build_matcher_names(tmp_path):
         build_matcher("edge-sgbm", right="voxel")
     sgbm = SgbmStereo("voxel")
     assert build_matcher(sgbm) is sgbm
-    with pytest.raises(ConfigError, match="apply to edge-sgbm, sgbm only"):
+    with pytest.raises(ConfigError, match="apply to sgbm only; a model"):
         build_matcher(str(tmp_path), right="gray")
     with pytest.raises(ConfigError, match="takes its right input as built"):
         build_matcher(sgbm, right="gray")

@@ -56,7 +56,7 @@ def predict(
     from evstereo.errors import ConfigError, FormatError, ShapeError
     from evstereo.eval.matcher import build_matcher
     from evstereo.events import read
-    from evstereo.fileio import atomic_path, check_output_paths
+    from evstereo.fileio import atomic_paths, check_output_paths
     from evstereo.model_limits import ModelLimits, saturation_warning
     from evstereo.viz import colorize_disparity, read_png, save_png, write_disparity_png
 
@@ -91,13 +91,15 @@ def predict(
     warning = saturation_warning(d_left, limits.max_disp_px)
     if warning is not None:
         typer.echo(warning, err=True)
-    if suffix == ".npy":
-        with atomic_path(out) as tmp, open(tmp, "wb") as f:
-            np.save(f, d_left.astype(np.float32))
-    else:
-        write_disparity_png(out, d_left)
     preview = preview_path(out)
-    save_png(preview, colorize_disparity(d_left, max_disp=float(matcher.max_disp_px)))
+    colour = colorize_disparity(d_left, max_disp=float(matcher.max_disp_px))
+    with atomic_paths(out, preview) as (out_tmp, preview_tmp):  # both files, or neither
+        if suffix == ".npy":
+            with open(out_tmp, "wb") as f:
+                np.save(f, d_left.astype(np.float32))
+        else:
+            write_disparity_png(out_tmp, d_left)
+        save_png(preview_tmp, colour)
     finite = d_left[np.isfinite(d_left)]
     typer.echo(
         f"disparity {d_left.shape[0]}x{d_left.shape[1]} in [{finite.min():.2f}, "

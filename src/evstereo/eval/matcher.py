@@ -166,8 +166,8 @@ def build_matcher(
         )
     if options:
         raise ConfigError(
-            f"--right, --recon-history and --recon-weights apply to {', '.join(known_matchers())} only; a "
-            "model's right input is in its card"
+            "--right, --recon-history and --recon-weights apply to sgbm only; a model's right "
+            "input is in its card"
         )
     return StereoPipeline.load(name_or_path, device=device)
 
