@@ -44,7 +44,7 @@ from torch import nn
 from evstereo.config import from_dict, to_dict
 from evstereo.errors import ConfigError, EmptyWindowError
 from evstereo.events.container import Events
-from evstereo.images import to_gray
+from evstereo.inputs import image_tensor
 from evstereo.losses import LossConfig, SelfSupervisedLoss
 from evstereo.pipeline import StereoPipeline
 from evstereo.runs.checkpoint import git_revision
@@ -144,20 +144,6 @@ class AdaptResult:
     pairs: int
 
 
-def _left_input(image: np.ndarray, channels: int) -> torch.Tensor:
-    """``(H, W[, 3])`` uint8 or float image -> ``(1, channels, H, W)`` float32 in [0, 1]."""
-    values = np.asarray(image)
-    scale = {np.dtype(np.uint8): 255.0, np.dtype(np.uint16): 65535.0}.get(values.dtype, 1.0)
-    values = np.clip(values.astype(np.float32) / np.float32(scale), 0.0, 1.0)
-    tensor = torch.from_numpy(np.ascontiguousarray(values))
-    tensor = tensor[None] if tensor.ndim == 2 else tensor.permute(2, 0, 1)  # (C, H, W)
-    if channels == 1 and tensor.shape[0] == 3:
-        tensor = to_gray(tensor)
-    elif channels == 3 and tensor.shape[0] == 1:
-        tensor = tensor.expand(3, -1, -1)
-    return tensor[None].contiguous()
-
-
 def _freeze_batchnorm(net: nn.Module) -> None:
     for module in net.modules():
         if isinstance(module, nn.modules.batchnorm._BatchNorm):
@@ -184,7 +170,7 @@ def training_pairs(
                 f"a left image is {H}x{W} but its event sensor is {sample.events.height}x"
                 f"{sample.events.width}; rectify the pair to one size first (`evstereo rectify`)"
             )
-        left = _left_input(sample.left, pipe.inputs.left_channels)
+        left = image_tensor(sample.left, pipe.inputs.left_channels)
         for scale in window_scales:
             window_ms = pipe.inputs.window_ms * float(scale)
             try:
