@@ -155,13 +155,30 @@ def test_a_training_step_with_all_four_terms_back_propagates(pair):
     assert constant.value.grad > 0  # 3 px is too far from the true 2 px
 
 
-def test_a_registered_term_needs_its_weight_field(pair, monkeypatch):
+def test_a_registered_term_takes_its_weight_from_the_config(pair, monkeypatch):
+    """A new term is one registration: its weight comes from ``LossConfig.weights`` (else its
+    registered default), and it is added to the total like the paper's terms."""
     from evstereo.losses import terms
 
     monkeypatch.setattr(terms, "LOSS_TERMS", terms.Registry("loss term"))
     monkeypatch.setattr(
         "evstereo.losses.self_supervised.LOSS_TERMS", terms.LOSS_TERMS, raising=True
     )
-    terms.register_term("tv", lambda inputs: inputs.disparity_left.abs().mean())
-    with pytest.raises(ConfigError, match="'weight_tv' field"):
-        SelfSupervisedLoss().term_weights(0)
+    terms.register_term("gd", lambda inputs: inputs.disparity_left.mean(), always=True)
+    terms.register_term(
+        "tv", lambda inputs: inputs.disparity_left.abs().mean() * 0 + 4.0, default_weight=0.25
+    )
+    assert SelfSupervisedLoss().term_weights(0) == {"gd": 1.0, "tv": 0.25}
+    loss = SelfSupervisedLoss(LossConfig(weights={"tv": 0.5}))
+    assert loss.term_weights(0) == {"gd": 1.0, "tv": 0.5}
+    left, right = pair
+    d = torch.full((1, 1, H, W), 2.0)
+    out = loss(ScriptedNet((d, d)), left, right, step=0)
+    assert out["tv"].item() == pytest.approx(4.0)
+    assert out["total"].item() == pytest.approx(2.0 + 0.5 * 4.0)
+    with pytest.raises(ConfigError, match=r"unknown terms \['nope'\]; known: \['gd', 'tv'\]"):
+        SelfSupervisedLoss(LossConfig(weights={"nope": 1.0})).term_weights(0)
+    with pytest.raises(ConfigError, match="is the field weight_sm"):
+        LossConfig(weights={"sm": 1.0})
+    with pytest.raises(ConfigError, match=r"weights\['tv'\] must be a number >= 0"):
+        LossConfig(weights={"tv": -1.0})

@@ -38,6 +38,9 @@ class LossConfig:
         ramp_start_step: step at which l_cc and l_itn start to ramp in from 0.
         ramp_steps: steps over which they reach their full value (0: switch on at once).
         ssim_window, ssim_sigma: SSIM Gaussian window size and width (px).
+        weights: lambda of each registered term that has no ``weight_<name>`` field (a term
+            added with :func:`~evstereo.losses.register_term`), by term name; a term missing
+            here takes its registered ``default_weight``.
     """
 
     weight_gd: float = 1.0
@@ -55,11 +58,19 @@ class LossConfig:
     ramp_steps: int = 0
     ssim_window: int = 11
     ssim_sigma: float = 1.5
+    weights: dict[str, float] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name in ("weight_gd", "weight_sm", "weight_cc", "weight_itn"):
             if not getattr(self, name) >= 0:
                 raise ConfigError(f"loss {name} must be >= 0, got {getattr(self, name)}")
+        for name, value in self.weights.items():
+            if hasattr(self, f"weight_{name}"):
+                raise ConfigError(
+                    f"the weight of loss term '{name}' is the field weight_{name}, not weights"
+                )
+            if not (isinstance(value, (int, float)) and value >= 0):
+                raise ConfigError(f"loss weights['{name}'] must be a number >= 0, got {value!r}")
         if not self.rho > 0:
             raise ConfigError(f"loss rho must be > 0, got {self.rho}")
         if not self.threshold_px > 0:
@@ -155,21 +166,24 @@ class SelfSupervisedLoss(nn.Module):
         return loss_weights_at(step, self.config)
 
     def term_weights(self, step: int) -> dict[str, float]:
-        """Each registered term's weight at ``step``: ``config.weight_<name>``, times the ramp
-        of :func:`loss_weights_at` for a ramped term.
+        """Each registered term's weight at ``step``: ``config.weight_<name>`` (the paper's
+        four terms) or ``config.weights[name]`` (else the term's ``default_weight``), times
+        the ramp of :func:`loss_weights_at` for a ramped term.
 
         Raises:
-            ConfigError: a registered term without its ``weight_<name>`` config field.
+            ConfigError: ``config.weights`` names a term that is not registered.
         """
+        unknown = sorted(set(self.config.weights) - set(LOSS_TERMS))
+        if unknown:
+            raise ConfigError(
+                f"loss weights name unknown terms {unknown}; known: {LOSS_TERMS.names()}"
+            )
         ramp = _ramp(step, self.config)
         weights = {}
         for term in registered_terms():
-            field = f"weight_{term.name}"
-            if not hasattr(self.config, field):
-                raise ConfigError(
-                    f"the loss term '{term.name}' needs a '{field}' field in LossConfig"
-                )
-            weight = getattr(self.config, field)
+            weight = getattr(self.config, f"weight_{term.name}", None)
+            if weight is None:
+                weight = float(self.config.weights.get(term.name, term.default_weight))
             weights[term.name] = weight * ramp if term.ramped else weight
         return weights
 

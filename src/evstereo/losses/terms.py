@@ -7,8 +7,9 @@ itself. :class:`~evstereo.losses.SelfSupervisedLoss` runs every registered term 
 registration order and owns the weighted sum.
 
 A new term is one file (its pure function, and the term function calling it) plus one
-:func:`register_term` call in ``evstereo/losses/__init__.py``, and its weight as a
-``weight_<name>`` field of :class:`~evstereo.losses.LossConfig`.
+:func:`register_term` call in ``evstereo/losses/__init__.py``; its weight is
+``losses.weights.<name>`` in a run's config (:class:`~evstereo.losses.LossConfig`), else the
+``default_weight`` it registered with.
 """
 
 from __future__ import annotations
@@ -65,11 +66,14 @@ class LossTerm:
     """One registered term.
 
     Attributes:
-        name: its key in the loss's output (``gd``); its weight is ``config.weight_<name>``.
+        name: its key in the loss's output (``gd``); its weight is ``config.weight_<name>``
+            for the paper's four terms, else ``config.weights[name]``.
         compute: ``compute(inputs) -> ()`` scalar tensor.
         ramped: its weight follows the ramp of :func:`~evstereo.losses.loss_weights_at`.
         passes: net passes it runs itself.
         always: computed (and reported) even when its weight is 0.
+        default_weight: its weight when the config names none (terms without a
+            ``weight_<name>`` field).
     """
 
     name: str
@@ -77,6 +81,7 @@ class LossTerm:
     ramped: bool = False
     passes: int = 0
     always: bool = False
+    default_weight: float = 0.0
 
 
 LOSS_TERMS: Registry[LossTerm] = Registry("loss term")
@@ -90,13 +95,15 @@ def register_term(
     ramped: bool = False,
     passes: int = 0,
     always: bool = False,
+    default_weight: float = 0.0,
 ) -> LossTerm:
     """Add a term (see :class:`LossTerm`).
 
     Raises:
         ConfigError: the name is taken.
     """
-    return LOSS_TERMS.register(name, LossTerm(name, compute, ramped, passes, always))
+    term = LossTerm(name, compute, ramped, passes, always, float(default_weight))
+    return LOSS_TERMS.register(name, term)
 
 
 def registered_terms() -> list[LossTerm]:
