@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import pytest
 import torch
 
@@ -10,7 +12,12 @@ from evstereo.stereo import StereoConfig, build, build_from_name, known_nets, re
 from evstereo.stereo.base import StereoNet
 from evstereo.stereo.config import PRESETS
 from evstereo.stereo.cost import correlation_volume, soft_argmin
-from evstereo.stereo.registry import NETS
+from evstereo.stereo.registry import NET_OPTIONS, NETS
+
+
+@dataclass(frozen=True)
+class TinyOptions:
+    sharpness: float = 1.0
 
 
 class TinyNet(StereoNet):
@@ -18,17 +25,19 @@ class TinyNet(StereoNet):
 
     def _predict(self, left, right):
         scale = self.config.scales[0]
+        sharpness = self.config.net_options(TinyOptions).sharpness
         volume = correlation_volume(
             left.pyramid[0], right.pyramid[0], self.config.max_disp_px // scale
         )
-        return [soft_argmin(volume)], [scale], {}
+        return [soft_argmin(sharpness * volume)], [scale], {}
 
 
 @pytest.fixture
 def tinynet():
-    register("tinynet", presets={"cpu": StereoConfig(name="tinynet")})(TinyNet)
+    register("tinynet", presets={"cpu": StereoConfig(name="tinynet")}, options=TinyOptions)(TinyNet)
     yield
     NETS._entries.pop("tinynet")
+    NET_OPTIONS.pop("tinynet")
     PRESETS.pop(("tinynet", "cpu"))
 
 
@@ -42,6 +51,22 @@ def test_a_registered_net_builds_from_its_name_and_runs(tinynet):
     assert float(out.disparity.min()) >= 0 and float(out.disparity.max()) <= 48
     with pytest.raises(ConfigError, match="already registered"):
         register("tinynet")(TinyNet)
+
+
+def test_a_registered_net_takes_its_own_options_without_a_config_section(tinynet):
+    sharp = build_from_name("tinynet", options={"sharpness": 4.0})
+    assert sharp.config.net_options(TinyOptions) == TinyOptions(sharpness=4.0)
+    assert build_from_name("tinynet").config.net_options(TinyOptions) == TinyOptions()
+    torch.manual_seed(0)
+    left, right = torch.rand(1, 1, 32, 48), torch.rand(1, 1, 32, 48)
+    plain = build_from_name("tinynet")
+    sharp.load_state_dict(plain.state_dict())
+    with torch.no_grad():
+        assert not torch.allclose(sharp(left, right).disparity, plain(left, right).disparity)
+    with pytest.raises(ConfigError, match="'tinynet' options"):
+        build_from_name("tinynet", options={"sharpnes": 2.0})
+    with pytest.raises(ConfigError, match="'aanet' takes no options"):
+        build_from_name("aanet", options={"sharpness": 2.0})
 
 
 def test_a_preset_of_another_net_is_refused():

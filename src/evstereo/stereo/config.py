@@ -8,9 +8,12 @@ under ``configs/stereo/`` hold the same presets (a test keeps them equal to :fun
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal, TypeVar
 
+from evstereo.config import from_dict
 from evstereo.errors import ConfigError
+
+O = TypeVar("O")
 
 ModalityKind = Literal["image", "recon", "voxel"]
 
@@ -97,7 +100,10 @@ class StereoConfig:
         refinement_scales: output scale of each refinement stage, non-increasing, e.g.
             ``(2, 1)``; empty = none.
         refinement_width: channels of the refinement nets.
-        aanet, deeppruner: architecture-specific options.
+        aanet, deeppruner: architecture-specific options of the two shipped nets.
+        options: the options of any other registered net, as a mapping that the options
+            dataclass it registered with checks (:meth:`net_options`); empty for the shipped
+            nets.
     """
 
     name: str = "aanet"
@@ -116,6 +122,16 @@ class StereoConfig:
     refinement_width: int = 16
     aanet: AANetOptions = field(default_factory=AANetOptions)
     deeppruner: DeepPrunerOptions = field(default_factory=DeepPrunerOptions)
+    options: dict[str, Any] = field(default_factory=dict, hash=False)
+
+    def net_options(self, cls: type[O]) -> O:
+        """:attr:`options` as the net's options dataclass ``cls`` (strict: unknown keys and
+        wrong types are errors).
+
+        Raises:
+            ConfigError: an option ``cls`` does not have, or a value of the wrong type.
+        """
+        return from_dict(cls, self.options, where=f"the '{self.name}' options")
 
     def __post_init__(self) -> None:
         if self.max_disp_px < 2:

@@ -1,7 +1,10 @@
 """The registry of stereo nets: :func:`build` from a config, :func:`build_from_name` from a preset.
 
 A new net is one file (a :class:`StereoNet` subclass built from a :class:`StereoConfig`) plus one
-``register("<name>", presets={...})(Net)`` call in ``evstereo/stereo/__init__.py``.
+``register("<name>", presets={...}, options=NetOptions)(Net)`` call in
+``evstereo/stereo/__init__.py``. Its own options (a frozen dataclass, ``options=``) live in the
+config's ``options`` mapping, checked when the net is built and read with
+:meth:`StereoConfig.net_options`; no edit of :class:`StereoConfig` is needed.
 """
 
 from __future__ import annotations
@@ -17,13 +20,19 @@ from evstereo.stereo.config import PRESETS, StereoConfig, preset
 
 NETS: Registry[Callable[[StereoConfig], StereoNet]] = Registry("stereo net")
 """Registry name -> :class:`StereoNet` subclass (called with its config)."""
+NET_OPTIONS: dict[str, type] = {}
+"""Registry name -> the options dataclass of a net registered with ``options=``."""
 
 
 def register(
-    name: str, *, presets: Mapping[str, StereoConfig] | None = None
+    name: str,
+    *,
+    presets: Mapping[str, StereoConfig] | None = None,
+    options: type | None = None,
 ) -> Callable[[type[StereoNet]], type[StereoNet]]:
     """Class decorator adding a :class:`StereoNet` subclass under ``name``, with its preset
-    configs by size (``{"cpu": StereoConfig(name=name, ...)}``) for :func:`config_from_name`.
+    configs by size (``{"cpu": StereoConfig(name=name, ...)}``) for :func:`config_from_name`
+    and the dataclass of its own options (``StereoConfig.options``), if it has any.
 
     Raises:
         ConfigError: the name is taken, or a preset names another net.
@@ -34,6 +43,8 @@ def register(
 
     def add(cls: type[StereoNet]) -> type[StereoNet]:
         NETS.register(name, cls)
+        if options is not None:
+            NET_OPTIONS[name] = options
         for size, config in (presets or {}).items():
             PRESETS[(name, size)] = config
         return cls
@@ -50,12 +61,19 @@ def build(config: StereoConfig) -> StereoNet:
     """The net that ``config`` describes, freshly initialised.
 
     Raises:
-        ConfigError: (a ``ValueError``) ``config.name`` is not registered; the message lists
-            the known names.
+        ConfigError: (a ``ValueError``) ``config.name`` is not registered (the message lists
+            the known names), or ``config.options`` does not fit the net's options.
     """
     if not isinstance(config, StereoConfig):
         raise TypeError(f"build expects a StereoConfig, got {type(config).__name__}")
-    return NETS.get(config.name)(config)
+    net = NETS.get(config.name)
+    if config.name in NET_OPTIONS:
+        config.net_options(NET_OPTIONS[config.name])  # unknown keys, wrong types: errors now
+    elif config.options:
+        raise ConfigError(
+            f"the stereo net '{config.name}' takes no options, got {sorted(config.options)}"
+        )
+    return net(config)
 
 
 def config_from_name(name: str, size: str = "cpu", **overrides: Any) -> StereoConfig:
