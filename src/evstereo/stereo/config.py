@@ -13,7 +13,7 @@ from typing import Any, Literal, TypeVar
 from evstereo.config import from_dict
 from evstereo.errors import ConfigError
 
-O = TypeVar("O")
+OptionsT = TypeVar("OptionsT")
 
 ModalityKind = Literal["image", "recon", "voxel"]
 
@@ -124,7 +124,7 @@ class StereoConfig:
     deeppruner: DeepPrunerOptions = field(default_factory=DeepPrunerOptions)
     options: dict[str, Any] = field(default_factory=dict, hash=False)
 
-    def net_options(self, cls: type[O]) -> O:
+    def net_options(self, cls: type[OptionsT]) -> OptionsT:
         """:attr:`options` as the net's options dataclass ``cls`` (strict: unknown keys and
         wrong types are errors).
 
