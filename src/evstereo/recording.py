@@ -37,7 +37,14 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
+from evstereo.data.dsec import DSEC
 from evstereo.errors import ConfigError, EmptyWindowError, FormatError, ShapeError
+from evstereo.events import detect_format, read
+from evstereo.events.io import DsecEventsFile
+from evstereo.fileio import write_text_atomic
+from evstereo.progress import track
+from evstereo.rig.frames import IMAGE_SUFFIXES, read_timestamps
+from evstereo.viz import colorize_disparity, contact_sheet, read_png, save_png, write_disparity_png
 
 if TYPE_CHECKING:
     from evstereo.events import Events
@@ -67,7 +74,6 @@ class RecordingSample:
 
 
 def _sorted_images(folder: Path) -> list[Path]:
-    from evstereo.rig.frames import IMAGE_SUFFIXES
 
     if not folder.is_dir():
         raise FormatError(f"no folder of left frames at {folder}")
@@ -79,7 +85,6 @@ def _sorted_images(folder: Path) -> list[Path]:
 
 def _frame_times(path: Path, count: int) -> np.ndarray:
     """``(count,)`` int64 us from a timestamps file, checked to be one per frame, increasing."""
-    from evstereo.rig.frames import read_timestamps
 
     t = read_timestamps(path)
     if len(t) != count:
@@ -119,8 +124,6 @@ class FolderRecording:
         *,
         assume_image_size: bool = False,
     ) -> None:
-        from evstereo.events import detect_format
-        from evstereo.viz import read_png
 
         self.left_dir = Path(left)
         self.image_files = _sorted_images(self.left_dir)
@@ -161,9 +164,6 @@ class FolderRecording:
 
     def samples(self, span_us: int) -> Iterator[RecordingSample]:
         """Every frame with the events of ``[t - span_us, t)``, in order."""
-        from evstereo.events import read
-        from evstereo.events.io import DsecEventsFile
-        from evstereo.viz import read_png
 
         height, width = self._size
         if self._format == "dsec":
@@ -212,7 +212,6 @@ class DsecRecording:
         self.t_us = self._dataset.sequences[0].image_t
 
     def _open(self, span_us: int):
-        from evstereo.data.dsec import DSEC
 
         return DSEC(
             self.sequence.parent,
@@ -303,7 +302,6 @@ class _Preview:
         self._index += 1
 
     def close(self) -> Path | None:
-        from evstereo.viz import contact_sheet, save_png
 
         if self.writer is not None:
             self.writer.release()
@@ -356,9 +354,6 @@ def predict_recording(
         ConfigError: a bad option, or ``out_dir`` exists without ``overwrite``.
         FormatError, ShapeError: from the recording.
     """
-    from evstereo.fileio import write_text_atomic
-    from evstereo.progress import track
-    from evstereo.viz import colorize_disparity, write_disparity_png
 
     if disparity_format not in ("png", "npy"):
         raise ConfigError(f"disparity_format must be 'png' or 'npy', got {disparity_format!r}")

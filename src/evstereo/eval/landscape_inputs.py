@@ -19,7 +19,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 import torch
 
-from evstereo.errors import ConfigError, EmptyWindowError
+from evstereo.errors import ConfigError, EmptyWindowError, ShapeError
+from evstereo.eval.landscape import LOSSES, ShiftGrid, compute_landscapes
+from evstereo.events import to_count_image, voxel_windows
+from evstereo.recon import build
 
 if TYPE_CHECKING:
     from evstereo.events import Events
@@ -55,7 +58,6 @@ def event_windows(
         ConfigError: a window length that is not positive or a negative history.
         EmptyWindowError: no event in the last window.
     """
-    from evstereo.events import voxel_windows
 
     window_us = round(float(window_ms) * 1e3)
     if window_us <= 0 or history < 0:
@@ -81,7 +83,6 @@ def count_image(window_events: Events, *, percentile: float = 99.0) -> torch.Ten
     Returns:
         ``(1, 1, H, W)`` float32.
     """
-    from evstereo.events import to_count_image
 
     counts = to_count_image(window_events).sum(axis=0)
     nonzero = counts[counts > 0]
@@ -130,8 +131,6 @@ def right_inputs(
             out[name] = count_image(window_events)
         else:
             if name not in cache:
-                from evstereo.recon import build
-
                 cache[name] = build(name, pretrained=True, device=device)
             image = cache[name].run_windows(windows[None].to(device), duration_us=window_us)
             out[name] = image.float().cpu()
@@ -165,7 +164,6 @@ def left_tensor(image: np.ndarray) -> torch.Tensor:
     Raises:
         ShapeError: another shape or dtype, or non-finite values.
     """
-    from evstereo.errors import ShapeError
 
     a = np.asarray(image)
     if a.ndim not in (2, 3) or (a.ndim == 3 and a.shape[2] != 3):
@@ -226,8 +224,6 @@ def study_recording(
             an unknown input.
         ShapeError: the image, the events and the disparity are not on one grid.
     """
-    from evstereo.errors import ShapeError
-    from evstereo.eval.landscape import LOSSES, ShiftGrid, compute_landscapes
 
     image = np.asarray(left)
     H, W = image.shape[:2]

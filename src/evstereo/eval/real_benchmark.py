@@ -36,12 +36,16 @@ from typing import Any
 
 import numpy as np
 
+from evstereo.data.middlebury import read_middlebury
 from evstereo.errors import ConfigError
 from evstereo.eval.matcher import Matcher, build_matcher
+from evstereo.eval.metrics import stereo_metrics
 from evstereo.eval.real_cases import DEFAULT_PRESETS, DEFAULT_SCALES, RealCase, build_case
 from evstereo.eval.sgbm import SgbmMatcher, fill_invalid_horizontal
 from evstereo.eval.sgbm_stereo import SgbmStereo
 from evstereo.events.container import Events
+from evstereo.pipeline import shipped_stereo_names
+from evstereo.progress import make_progress
 from evstereo.sim.moving_image import MOTIONS
 
 ROW_KEYS = (
@@ -91,7 +95,6 @@ def case_metrics(prediction: np.ndarray, truth: np.ndarray) -> dict[str, float]:
         >>> m["epe"], m["bad1"], round(m["coverage"], 3)
         (1.0, 0.5, 0.667)
     """
-    from evstereo.eval.metrics import stereo_metrics
 
     pred = np.asarray(prediction, np.float64)
     gt = np.asarray(truth, np.float64)
@@ -163,7 +166,6 @@ def build_matchers(models: Sequence[str], *, device: str = "cpu") -> dict[str, M
 def default_models() -> list[str]:
     """Every shipped stereo model, then the classical rows and ``adapted`` (``pretrain-gray``
     is not among them: no intensity-intensity net ships)."""
-    from evstereo.pipeline import shipped_stereo_names
 
     return [*shipped_stereo_names(), *CLASSICAL_ROWS, ADAPTED]
 
@@ -276,8 +278,6 @@ def run_real_benchmark(
         ConfigError: no scene folder under ``data_dir``, or an unknown row name.
         WeightsError: a model without weights.
     """
-    from evstereo.data.middlebury import read_middlebury
-    from evstereo.progress import make_progress
 
     start = time.perf_counter()
     grid = grid or BenchmarkGrid.full()

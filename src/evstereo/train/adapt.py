@@ -42,11 +42,13 @@ import torch
 from torch import nn
 
 from evstereo.config import from_dict, to_dict
-from evstereo.errors import ConfigError, EmptyWindowError
+from evstereo.errors import ConfigError, EmptyWindowError, ShapeError, TrainingError
 from evstereo.events.container import Events
+from evstereo.fileio import write_bytes_atomic, write_text_atomic
 from evstereo.inputs import image_tensor
 from evstereo.losses import LossConfig, SelfSupervisedLoss
-from evstereo.pipeline import StereoPipeline
+from evstereo.modelcard import card_path, read_card
+from evstereo.pipeline import StereoPipeline, resolve_weights
 from evstereo.runs.checkpoint import git_revision
 from evstereo.runs.logging import TrainProgress
 from evstereo.train.export import WEIGHTS_NAME, own_recon_weights, save_stereo_weights
@@ -164,8 +166,6 @@ def training_pairs(
     for sample in samples:
         H, W = np.asarray(sample.left).shape[:2]
         if (sample.events.height, sample.events.width) != (H, W):
-            from evstereo.errors import ShapeError
-
             raise ShapeError(
                 f"a left image is {H}x{W} but its event sensor is {sample.events.height}x"
                 f"{sample.events.width}; rectify the pair to one size first (`evstereo rectify`)"
@@ -247,8 +247,6 @@ def adapt(
         WeightsError: an unknown model.
     """
     import copy
-
-    from evstereo.errors import TrainingError
 
     start = time.perf_counter()
     config = config or AdaptConfig()
@@ -335,8 +333,6 @@ def save_adapted(result: AdaptResult, out_dir: str | Path, *, command: str = "")
     Returns:
         The weights path.
     """
-    from evstereo.fileio import write_bytes_atomic, write_text_atomic
-    from evstereo.modelcard import card_path, read_card
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -345,8 +341,6 @@ def save_adapted(result: AdaptResult, out_dir: str | Path, *, command: str = "")
     source_file = card.get("weights_file")
     own_recon = None
     if data.get("recon_weights"):
-        from evstereo.pipeline import resolve_weights
-
         own_recon = own_recon_weights(card, resolve_weights(result.source).parent)
     if own_recon is not None:
         target = out / "recon.safetensors"
