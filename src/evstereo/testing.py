@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from evstereo.events import Events
@@ -30,3 +32,38 @@ def random_events(
         height=height,
         width=width,
     )
+
+
+def tiny_stereo_run(folder: str | Path, *, seed: int = 0) -> Path:
+    """Write the run folder of a tiny untrained AANet-style net fed the voxel grid (5 bins,
+    16 px range; ``model.safetensors`` and its card) and return ``folder``: a model that every
+    command taking ``--model RUN`` loads in a fraction of a second.
+
+    Examples:
+        >>> import tempfile
+        >>> run = tiny_stereo_run(Path(tempfile.mkdtemp()) / "run")
+        >>> sorted(p.name for p in run.iterdir())
+        ['model.json', 'model.safetensors']
+    """
+    import torch  # heavy: only the callers of this helper pay for it
+
+    from evstereo.stereo import AANetOptions, Modality, StereoConfig, build
+    from evstereo.stereo.weights import WEIGHTS_NAME, save_stereo_weights
+
+    torch.manual_seed(seed)
+    net = build(
+        StereoConfig(
+            max_disp_px=16,
+            right_modality=Modality("voxel", 5),
+            stem_width=4,
+            widths=(4, 4, 4),
+            feature_width=4,
+            refinement_scales=(2,),
+            refinement_width=4,
+            aanet=AANetOptions(num_fusions=1, num_deformable=0),
+        )
+    )
+    run = Path(folder)
+    card = {"command": "pytest", "data": {"right_input": "voxel"}, "seed": seed, "metrics": {}}
+    save_stereo_weights(net, run / WEIGHTS_NAME, card)
+    return run

@@ -11,9 +11,7 @@ import torch
 
 from evstereo.cli import main
 from evstereo.events import write
-from evstereo.stereo import AANetOptions, Modality, StereoConfig, build
-from evstereo.testing import random_events
-from evstereo.train.export import WEIGHTS_NAME, save_stereo_weights
+from evstereo.testing import random_events, tiny_stereo_run
 from evstereo.viz import save_png
 
 H, W = 24, 40
@@ -108,22 +106,7 @@ def test_info_of_a_truncated_stream_warns_on_one_line(tmp_path, shared_data, cap
 @pytest.fixture
 def model_run(tmp_path):
     """A run folder of a tiny untrained voxel model."""
-    torch.manual_seed(0)
-    net = build(
-        StereoConfig(
-            max_disp_px=16,
-            right_modality=Modality("voxel", 5),
-            stem_width=4,
-            widths=(4, 4, 4),
-            feature_width=4,
-            refinement_scales=(2,),
-            refinement_width=4,
-            aanet=AANetOptions(num_fusions=1, num_deformable=0),
-        )
-    )
-    run = tmp_path / "run"
-    card = {"command": "pytest", "data": {"right_input": "voxel"}, "seed": 0, "metrics": {}}
-    save_stereo_weights(net, run / WEIGHTS_NAME, card)
+    run = tiny_stereo_run(tmp_path / "run")
     return run
 
 

@@ -6,13 +6,10 @@ import json
 
 import numpy as np
 import pytest
-import torch
 
 from evstereo.cli import main
 from evstereo.events import write
-from evstereo.stereo import AANetOptions, Modality, StereoConfig, build
-from evstereo.testing import random_events
-from evstereo.train.export import WEIGHTS_NAME, save_stereo_weights
+from evstereo.testing import random_events, tiny_stereo_run
 from evstereo.viz import read_png, save_png
 
 H, W = 24, 40
@@ -55,22 +52,7 @@ def test_writes_json_curves_and_heat_maps(recording, tmp_path):
 
 def test_model_reference_and_its_own_input(recording, tmp_path):
     left, events, _ = recording
-    torch.manual_seed(0)
-    net = build(
-        StereoConfig(
-            max_disp_px=16,
-            right_modality=Modality("voxel", 5),
-            stem_width=4,
-            widths=(4, 4, 4),
-            feature_width=4,
-            refinement_scales=(2,),
-            refinement_width=4,
-            aanet=AANetOptions(num_fusions=1, num_deformable=0),
-        )
-    )
-    run = tmp_path / "run"
-    card = {"command": "pytest", "data": {"right_input": "voxel"}, "seed": 0, "metrics": {}}
-    save_stereo_weights(net, run / WEIGHTS_NAME, card)
+    run = tiny_stereo_run(tmp_path / "run")
     out = tmp_path / "out"
     argv = ["landscape", "--left", str(left), "--events", str(events), "--model", str(run)]
     argv += ["--out", str(out), "--inputs", "count", "--losses", "l1,l1_grad,ssim,ssim_grad"]

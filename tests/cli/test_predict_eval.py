@@ -4,14 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 
 from evstereo.cli import main
 from evstereo.cli import predict as _predict  # noqa: F401  (registers `predict`)
 from evstereo.events import write
-from evstereo.stereo import AANetOptions, Modality, StereoConfig, build
-from evstereo.testing import random_events
-from evstereo.train.export import WEIGHTS_NAME, save_stereo_weights
+from evstereo.testing import random_events, tiny_stereo_run
 from evstereo.viz import read_disparity_png, read_png, save_png
 
 H, W = 24, 40
@@ -23,22 +20,7 @@ pytestmark = pytest.mark.usefixtures("one_thread")
 @pytest.fixture
 def inputs(tmp_path, rng):
     """A run folder of a tiny untrained voxel model, a left PNG and an events file."""
-    torch.manual_seed(0)
-    net = build(
-        StereoConfig(
-            max_disp_px=16,
-            right_modality=Modality("voxel", 5),
-            stem_width=4,
-            widths=(4, 4, 4),
-            feature_width=4,
-            refinement_scales=(2,),
-            refinement_width=4,
-            aanet=AANetOptions(num_fusions=1, num_deformable=0),
-        )
-    )
-    run = tmp_path / "run"
-    card = {"command": "pytest", "data": {"right_input": "voxel"}, "seed": 0, "metrics": {}}
-    save_stereo_weights(net, run / WEIGHTS_NAME, card)
+    run = tiny_stereo_run(tmp_path / "run")
     left = save_png(tmp_path / "left.png", rng.integers(0, 256, (H, W, 3), dtype=np.uint8))
     events = tmp_path / "events.npz"
     write(random_events(rng, 4000, H, W, span_us=60_000), events)
