@@ -11,7 +11,9 @@ folder ``<runs>/<stem>``, evaluates the run's final weights on the test set with
 predicted disparity range against the ground truth's, and reads the training time from the run's
 ``metrics.jsonl``. Baseline rows (no training) evaluate the pre-trained weights with the row's
 reconstruction as the right input. A row whose run is missing or unfinished is listed as
-"not run" with the reason; no figure is ever filled in by hand. The ``sgbm`` row comes from
+"not run" with the reason; no figure is ever filled in by hand. A pass that would turn rows the
+written tables hold figures for into "not run" (their run folders are not on this machine)
+writes nothing and exits 1, unless ``--allow-missing`` is given. The ``sgbm`` row comes from
 docs/results/sgbm.json (voxel input); the paper's figures are a separate reference table.
 """
 
@@ -1290,6 +1292,19 @@ def train_order() -> list[str]:
     return order
 
 
+def rows_losing_figures(rows: list[dict[str, Any]], written: Path = JSON_OUT) -> list[str]:
+    """Names of the rows that are not run in this pass but have figures in the ``written``
+    table: what a pass without their runs would erase."""
+    if not written.is_file():
+        return []
+    try:
+        old = json.loads(written.read_text(encoding="utf-8")).get("rows", [])
+    except (OSError, ValueError):
+        return []
+    with_figures = {r.get("name") for r in old if r.get("epe") is not None}
+    return [r["name"] for r in rows if r["status"] != "ok" and r["name"] in with_figures]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", default="runs/table1", help="folder of the run folders")
@@ -1308,6 +1323,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--only", nargs="*", default=None, help="evaluate only these rows (others: from cache)"
+    )
+    parser.add_argument(
+        "--allow-missing",
+        action="store_true",
+        help="write the tables even when rows that they hold figures for have no run here "
+        "(those rows become 'not run'); without it such a pass writes nothing and exits 1",
     )
     parser.add_argument(
         "--train-order",
@@ -1387,6 +1408,16 @@ def main(argv: list[str] | None = None) -> int:
                 "details": details,
             }
         )
+    lost = rows_losing_figures(rows)
+    if lost and not args.allow_missing:
+        shown = ", ".join(lost[:8]) + (f" and {len(lost) - 8} more" if len(lost) > 8 else "")
+        print(
+            f"[table1] {len(lost)} rows that {JSON_OUT.relative_to(ROOT)} holds figures for have "
+            f"no run under {runs} ({shown}); nothing written. Bring their run folders back, or "
+            "pass --allow-missing to write them as 'not run'.",
+            file=sys.stderr,
+        )
+        return 1
     sgbm = sgbm_anchors()
     rows += [anchor_row(anchor) for anchor in sgbm]
     images = plot_curves(entries, runs)

@@ -65,3 +65,30 @@ def test_train_order_puts_every_run_after_its_source(table1):
         parent = Path(source).parent.name if source else None
         if parent in position:
             assert position[parent] < position[stem], (parent, stem)
+
+
+def test_a_pass_without_the_runs_writes_nothing_and_fails(table1, tmp_path, capsys, monkeypatch):
+    """Run without the run folders, the script must not erase the figures the tables hold."""
+    import torch
+
+    monkeypatch.setenv("EVSTEREO_NO_PROGRESS", "1")
+    threads = torch.get_num_threads()  # the script runs torch on one thread
+    written = [table1.JSON_OUT, table1.MD_OUT, table1.RECIPE]
+    before = [p.read_bytes() for p in written]
+    try:
+        assert table1.main(["--runs", str(tmp_path / "no-runs")]) == 1
+    finally:
+        torch.set_num_threads(threads)
+    assert [p.read_bytes() for p in written] == before
+    err = capsys.readouterr().err
+    assert "have no run under" in err and "nothing written" in err and "--allow-missing" in err
+
+
+def test_rows_losing_figures_reads_the_written_table(table1, tmp_path):
+    import json
+
+    old = tmp_path / "table1.json"
+    old.write_text(json.dumps({"rows": [{"name": "a", "epe": 1.0}, {"name": "b", "epe": None}]}))
+    rows = [{"name": n, "status": s} for n, s in (("a", "not run"), ("b", "not run"), ("c", "ok"))]
+    assert table1.rows_losing_figures(rows, old) == ["a"]
+    assert table1.rows_losing_figures(rows, tmp_path / "absent.json") == []
