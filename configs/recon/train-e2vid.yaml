@@ -8,7 +8,7 @@ train_dirs:
   - data/recon-train-clean
   - data/recon-train-v2e
   - data/recon-train-noisy
-val_dir: data/recon-test
+val_dir: data/recon-val
 val_max_sequences: 3
 crop: [48, 64]
 frame_strides: [1, 2, 3]

@@ -7,7 +7,7 @@ name: table1-all-star-pf-h5-x2w
 mode: self_supervised
 data:
   train_dir: data/synth-target-train-small
-  val_dir: data/synth-target-test
+  val_dir: data/synth-target-val
   val_max_samples: 16
   right_input: recon
   recon: firenet

@@ -6,7 +6,7 @@ name: table1-dp-pretrain
 mode: supervised
 data:
   train_dir: data/synth-pretrain-small
-  val_dir: data/synth-target-test
+  val_dir: data/synth-target-val
   val_max_samples: 16
   right_input: gray
   crop: [96, 128]

@@ -5,7 +5,7 @@ name: table1-pretrain-full-wide
 mode: supervised
 data:
   train_dir: data/synth-pretrain
-  val_dir: data/synth-target-test
+  val_dir: data/synth-target-val
   val_max_samples: 16
   right_input: gray
   crop: [96, 128]

@@ -6,7 +6,7 @@ name: table1-upper-recon-pf-h5-fl
 mode: supervised
 data:
   train_dir: data/synth-target-train-small
-  val_dir: data/synth-target-test
+  val_dir: data/synth-target-val
   val_max_samples: 16
   right_input: recon
   recon: firenet

@@ -7,7 +7,7 @@ name: table1-voxel-star-pf-wide-half
 mode: self_supervised
 data:
   train_dir: data/synth-target-train-small
-  val_dir: data/synth-target-test
+  val_dir: data/synth-target-val
   val_max_samples: 16
   right_input: voxel
   num_bins: 5

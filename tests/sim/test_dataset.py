@@ -145,6 +145,8 @@ def test_config_errors(tmp_path):
         "synth-pretrain",
         "synth-target-train",
         "synth-target-test",
+        "synth-target-val",
+        "recon-val",
         "synth-pretrain-346",
         "synth-target-train-346",
         "synth-target-test-346",
