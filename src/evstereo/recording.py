@@ -56,6 +56,45 @@ STRIP_FRAMES = 12
 """Frames shown in a strip preview (evenly spaced over the recording)."""
 
 
+def read_pair(
+    left: str | os.PathLike[str],
+    events: str | os.PathLike[str],
+    *,
+    assume_image_size: bool = False,
+) -> tuple[np.ndarray, Events]:
+    """A rectified pair from files: the left image as stored and the right sensor's events.
+
+    Args:
+        left: the left (intensity) image file.
+        events: the events file (any format :func:`evstereo.events.read` takes).
+        assume_image_size: the events file stores no sensor size (``.npy``, text): take the
+            image's.
+
+    Returns:
+        ``(image, events)``: ``(H, W)`` or ``(H, W, 3)`` uint8/uint16, and events on ``H`` x ``W``.
+
+    Raises:
+        FormatError: a file is missing or unreadable.
+        ShapeError: the image and the event sensor differ in size.
+    """
+    left, events = Path(left), Path(events)
+    if not left.is_file():
+        raise FormatError(f"no left image at {left}")
+    if not events.is_file():
+        raise FormatError(f"no events file at {events}")
+    image = read_png(left)
+    size = {"height": image.shape[0], "width": image.shape[1]} if assume_image_size else {}
+    stream = read(events, **size)
+    if (stream.height, stream.width) != image.shape[:2]:
+        raise ShapeError(
+            f"the left image {left} is {image.shape[0]}x{image.shape[1]} but the event sensor "
+            f"of {events} is {stream.height}x{stream.width}; rectify the pair to one grid "
+            "first with `evstereo rectify` (a file that stores no sensor size takes the "
+            "smallest one holding its events: pass --assume-image-size)"
+        )
+    return image, stream
+
+
 @dataclass(frozen=True)
 class RecordingSample:
     """One frame of a recording.

@@ -6,7 +6,6 @@ import json
 import math
 
 import pytest
-import torch
 
 from evstereo.cli import evaluate as _evaluate  # noqa: F401  (registers `eval stereo`)
 from evstereo.cli import main
@@ -87,25 +86,10 @@ def test_default_right_input_is_named(root):
 
 
 def test_a_saved_model_evaluates(root, tmp_path):
-    from evstereo.stereo import AANetOptions, Modality, StereoConfig, build
-    from evstereo.train.export import WEIGHTS_NAME, save_stereo_weights
+    from evstereo.testing import tiny_stereo_run
 
-    torch.manual_seed(0)
-    net = build(
-        StereoConfig(
-            max_disp_px=16,
-            right_modality=Modality("voxel", 5),
-            stem_width=4,
-            widths=(4, 4, 4),
-            feature_width=4,
-            refinement_scales=(2,),
-            refinement_width=4,
-            aanet=AANetOptions(num_fusions=1, num_deformable=0),
-        )
-    )
-    card = {"command": "pytest", "data": {"right_input": "voxel"}, "seed": 0, "metrics": {}}
-    save_stereo_weights(net, tmp_path / WEIGHTS_NAME, card)
-    result = evaluate_stereo(str(tmp_path), root, limit=2, batch_size=2)
+    run = tiny_stereo_run(tmp_path / "run")
+    result = evaluate_stereo(str(run), root, limit=2, batch_size=2)
     assert result["right_input"] == "voxel" and result["n_frames"] == 2
     assert math.isfinite(result["epe"]) and result["epe"] >= 0
     assert result["card"]["command"] == "pytest"

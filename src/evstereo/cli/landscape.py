@@ -96,9 +96,8 @@ def landscape(
     from evstereo.eval.landscape import ShiftGrid, rows_to_compute
     from evstereo.eval.landscape_inputs import study_recording
     from evstereo.eval.landscape_plots import write_study
-    from evstereo.events import read
     from evstereo.progress import make_progress
-    from evstereo.viz import read_png
+    from evstereo.recording import read_pair
 
     if model is None and disparity is None:
         raise ConfigError(
@@ -119,9 +118,7 @@ def landscape(
         names = ["model", *[n for n in names if n != "model"]]
     if not names:
         raise ConfigError("--inputs names no right input")
-    image = read_png(left)
-    size = {"height": image.shape[0], "width": image.shape[1]} if assume_image_size else {}
-    stream = read(events, **size)
+    image, stream = read_pair(left, events, assume_image_size=assume_image_size)
     d_left = load_disparity(disparity) if disparity is not None else None
     d_right = load_disparity(disparity_right) if disparity_right is not None else None
     grid = ShiftGrid(

@@ -53,32 +53,19 @@ def predict(
     import numpy as np
 
     from evstereo.devices import resolve_device
-    from evstereo.errors import ConfigError, FormatError, ShapeError
+    from evstereo.errors import ConfigError
     from evstereo.eval.matcher import build_matcher
-    from evstereo.events import read
     from evstereo.fileio import atomic_paths, check_output_paths
     from evstereo.model_limits import ModelLimits, saturation_warning
-    from evstereo.viz import colorize_disparity, read_png, save_png, write_disparity_png
+    from evstereo.recording import read_pair
+    from evstereo.viz import colorize_disparity, save_png, write_disparity_png
 
     suffix = out.suffix.lower()
     if suffix not in (".npy", ".png"):
         raise ConfigError(f"--out must end in .npy or .png, got {out}")
     check_output_paths(out, preview_path(out))
     resolve_device(device)
-    if not left.is_file():
-        raise FormatError(f"no left image at {left}")
-    if not events.is_file():
-        raise FormatError(f"no events file at {events}")
-    image = read_png(left)
-    size = {"height": image.shape[0], "width": image.shape[1]} if assume_image_size else {}
-    stream = read(events, **size)
-    if (stream.height, stream.width) != image.shape[:2]:
-        raise ShapeError(
-            f"the left image {left} is {image.shape[0]}x{image.shape[1]} but the event sensor "
-            f"of {events} is {stream.height}x{stream.width}; rectify the pair to one grid "
-            "first with `evstereo rectify` (a file that stores no sensor size takes the "
-            "smallest one holding its events: pass --assume-image-size)"
-        )
+    image, stream = read_pair(left, events, assume_image_size=assume_image_size)
     matcher = build_matcher(model, device=device)
     card = getattr(matcher, "card", None)
     limits = (

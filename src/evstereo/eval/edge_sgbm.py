@@ -45,6 +45,7 @@ import torch
 from evstereo.errors import ConfigError, EmptyWindowError, ShapeError
 from evstereo.eval.sgbm import SGBM_DEFAULT_MAX_DISP_PX, SgbmMatcher, fill_invalid_horizontal
 from evstereo.events.container import Events
+from evstereo.events.representations import to_count_image
 from evstereo.inputs import ModelInputs
 
 EventImage = Literal["count", "time-surface"]
@@ -118,11 +119,13 @@ def event_image(
         raise ConfigError(f"the event window must be > 0 us, got {window_us}")
     H, W = events.height, events.width
     window = events.window(int(t_end_us) - int(window_us), int(t_end_us))
-    index = np.multiply(window.y, W, dtype=np.intp) + window.x
     if kind == "count":
-        return np.bincount(index, minlength=H * W).reshape(H, W).astype(np.float32)
+        return to_count_image(window).sum(axis=0)
+    index = np.multiply(window.y, W, dtype=np.intp) + window.x
+    # events are sorted by time: a pixel's latest is its first occurrence in reverse order
+    pixels, first = np.unique(index[::-1], return_index=True)
     last = np.full(H * W, -np.inf)
-    np.maximum.at(last, index, window.t.astype(np.float64))  # events are sorted, but be safe
+    last[pixels] = window.t[::-1][first]
     tau = window_us / 4.0
     surface = np.exp(-(float(t_end_us) - last) / tau)  # 0 where no event (t_last = -inf)
     return surface.reshape(H, W).astype(np.float32)
