@@ -32,6 +32,16 @@ def pair():
     return left, random_events(rng, 3000, H, W, span_us=60_000)
 
 
+def test_sgbm_fill_fills_its_invalid_pixels_along_the_row(pair):
+    from evstereo.eval.sgbm import fill_invalid_horizontal
+
+    left, events = pair
+    raw = SgbmStereo("voxel").disparity(left, events)
+    filled = SgbmStereo("voxel", fill=True).disparity(left, events)
+    assert np.isnan(raw).any() and np.isfinite(filled).all()
+    np.testing.assert_array_equal(filled, fill_invalid_horizontal(raw))
+
+
 def test_sgbm_on_events_matches_the_signed_voxel_sum(pair):
     left, events = pair
     matcher = SgbmStereo("voxel")

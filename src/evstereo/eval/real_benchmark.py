@@ -41,9 +41,8 @@ from evstereo.errors import ConfigError
 from evstereo.eval.matcher import Matcher, build_matcher
 from evstereo.eval.metrics import stereo_metrics
 from evstereo.eval.real_cases import DEFAULT_PRESETS, DEFAULT_SCALES, RealCase, build_case
-from evstereo.eval.sgbm import SgbmMatcher, fill_invalid_horizontal
+from evstereo.eval.sgbm import SgbmMatcher
 from evstereo.eval.sgbm_stereo import SgbmStereo
-from evstereo.events.container import Events
 from evstereo.pipeline import shipped_stereo_names
 from evstereo.progress import make_progress
 from evstereo.sim.moving_image import MOTIONS
@@ -110,33 +109,6 @@ def case_metrics(prediction: np.ndarray, truth: np.ndarray) -> dict[str, float]:
     }
 
 
-class FilledSgbm:
-    """A classical matcher with its holes filled along the row
-    (:func:`~evstereo.eval.sgbm.fill_invalid_horizontal`): the benchmark's dense SGBM rows.
-
-    Args:
-        name: the row's name.
-        matcher: the matcher (:class:`~evstereo.eval.sgbm_stereo.SgbmStereo`).
-    """
-
-    def __init__(self, name: str, matcher: Matcher) -> None:
-        self.name = name
-        self.matcher = matcher
-        self.max_disp_px = matcher.max_disp_px
-
-    def disparity(
-        self,
-        left: np.ndarray,
-        events: Events,
-        *,
-        t_end_us: int | None = None,
-        window_ms: float | None = None,
-    ) -> np.ndarray:
-        """``(H, W)`` float32 pixels, dense."""
-        raw = self.matcher.disparity(left, events, t_end_us=t_end_us, window_ms=window_ms)
-        return fill_invalid_horizontal(raw)
-
-
 def intensity_sgbm(case: RealCase, max_disp_px: float = 48) -> np.ndarray:
     """SGBM on the real intensity pair of ``case``: ``(H, W)`` float32, NaN holes."""
     return SgbmMatcher(max_disp_px=max_disp_px, fill=False).match(case.left, case.pair.right)
@@ -155,9 +127,9 @@ def build_matchers(models: Sequence[str], *, device: str = "cpu") -> dict[str, M
         if name in ("constant", "sgbm-intensity", ADAPTED):
             continue
         if name == "sgbm-voxel":
-            out[name] = FilledSgbm(name, SgbmStereo("voxel"))
+            out[name] = SgbmStereo("voxel", fill=True)
         elif name == "sgbm-recon":
-            out[name] = FilledSgbm(name, SgbmStereo("recon:firenet", recon_history=5))
+            out[name] = SgbmStereo("recon:firenet", recon_history=5, fill=True)
         else:
             out[name] = build_matcher(name, device=device)
     return out

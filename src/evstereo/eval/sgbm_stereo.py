@@ -23,7 +23,12 @@ import numpy as np
 import torch
 
 from evstereo.errors import ConfigError, ShapeError, WeightsError
-from evstereo.eval.sgbm import SgbmMatcher, signed_sum_uint8, to_gray_uint8
+from evstereo.eval.sgbm import (
+    SgbmMatcher,
+    fill_invalid_horizontal,
+    signed_sum_uint8,
+    to_gray_uint8,
+)
 from evstereo.inputs import ModelInputs, RightInput, event_windows
 from evstereo.recon import shipped_weights_path
 
@@ -85,6 +90,9 @@ class SgbmStereo:
         recon_history: with ``recon:<name>``, earlier windows the reconstructor steps through.
         recon_weights: with a learned ``recon:<name>``, a ``.safetensors`` file of it to use
             instead of the shipped weights.
+        fill: fill SGBM's invalid pixels along the row
+            (:func:`~evstereo.eval.sgbm.fill_invalid_horizontal`); by default they stay NaN,
+            which the evaluation counts as ``invalid_fraction``.
 
     Raises:
         ConfigError: a bad right input, or history / weights without a reconstruction.
@@ -100,6 +108,7 @@ class SgbmStereo:
         max_disp_px: float | None = None,
         recon_history: int = 0,
         recon_weights: str | Path | None = None,
+        fill: bool = False,
     ) -> None:
         if right is None:
             right, self.note = default_sgbm_right()
@@ -123,6 +132,7 @@ class SgbmStereo:
             **({} if max_disp_px is None else {"max_disp_px": float(max_disp_px)}),
             equalize=kind != "voxel",
         )
+        self.fill = bool(fill)
         self.inputs = ModelInputs(
             left_channels=1,
             right=kind,  # type: ignore[arg-type]
@@ -139,6 +149,11 @@ class SgbmStereo:
                 f"the right input {right!r} needs trained weights: {exc}; use --right voxel "
                 "or --right recon:filter"
             ) from exc
+
+    def _match(self, left: np.ndarray, right: np.ndarray) -> np.ndarray:
+        """SGBM of one pair, NaN invalid unless ``fill``."""
+        disparity = self.sgbm.match(left, right)
+        return fill_invalid_horizontal(disparity) if self.fill else disparity
 
     @property
     def max_disp_px(self) -> float:
@@ -172,7 +187,7 @@ class SgbmStereo:
             sample = {k: v[i : i + 1] for k, v in batch.items() if isinstance(v, torch.Tensor)}
             left = to_gray_uint8(batch["left"][i].permute(1, 2, 0).numpy())
             right = self._right_image(self.front_end.right_of(sample))
-            out.append(torch.from_numpy(self.sgbm.match(left, right)))
+            out.append(torch.from_numpy(self._match(left, right)))
         return torch.stack(out)[:, None]
 
     def disparity(
@@ -229,12 +244,12 @@ class SgbmStereo:
                 windows[-1][None], window_us=window_us, history=history
             )
             right = self._right_image(image)
-        d_left = self.sgbm.match(left8, right)
+        d_left = self._match(left8, right)
         if not both:
             return d_left, None
         mirrored_left = np.ascontiguousarray(to_gray_uint8(right)[:, ::-1])
         mirrored_right = np.ascontiguousarray(left8[:, ::-1])
-        d_right = self.sgbm.match(mirrored_left, mirrored_right)[:, ::-1]
+        d_right = self._match(mirrored_left, mirrored_right)[:, ::-1]
         return d_left, np.ascontiguousarray(d_right)
 
     def __repr__(self) -> str:
