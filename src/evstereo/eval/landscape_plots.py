@@ -40,11 +40,19 @@ def _pyplot():
     return plt
 
 
-def _save(fig, path: str | Path, dpi: int) -> Path:
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=dpi)
-    return path
+def _save(fig, path: str | Path, dpi: int, title: str, title_size: int) -> Path:
+    """Title, lay out, write ``fig`` as PNG (atomically) and close it."""
+    plt = _pyplot()
+    try:
+        if title:
+            fig.suptitle(title, fontsize=title_size)
+        fig.tight_layout()
+        path = Path(path)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format="png", dpi=dpi)
+        return path
+    finally:
+        plt.close(fig)
 
 
 def plot_curves(
@@ -82,13 +90,7 @@ def plot_curves(
     for k in range(len(losses), rows * cols):
         axes[k // cols][k % cols].axis("off")
     axes[0][0].legend(fontsize=7, loc="upper center")
-    if title:
-        fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    try:
-        return _save(fig, path, dpi)
-    finally:
-        plt.close(fig)
+    return _save(fig, path, dpi, title, 10)
 
 
 def plot_heatmaps(
@@ -127,13 +129,7 @@ def plot_heatmaps(
                 ax.set_ylabel(f"{name}\ndy (px)", fontsize=7)
             if i == len(inputs) - 1:
                 ax.set_xlabel("dx (px)", fontsize=7)
-    if title:
-        fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    try:
-        return _save(fig, path, dpi)
-    finally:
-        plt.close(fig)
+    return _save(fig, path, dpi, title, 9)
 
 
 def write_study(
