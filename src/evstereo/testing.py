@@ -34,10 +34,11 @@ def random_events(
     )
 
 
-def tiny_stereo_run(folder: str | Path, *, seed: int = 0) -> Path:
+def tiny_stereo_run(folder: str | Path, *, seed: int = 0, right_input: str = "voxel") -> Path:
     """Write the run folder of a tiny untrained AANet-style net fed the voxel grid (5 bins,
     16 px range; ``model.safetensors`` and its card) and return ``folder``: a model that every
-    command taking ``--model RUN`` loads in a fraction of a second.
+    command taking ``--model RUN`` loads in a fraction of a second. ``right_input="gray"``
+    makes an intensity-intensity net instead (right input the right gray image).
 
     Examples:
         >>> import tempfile
@@ -54,7 +55,7 @@ def tiny_stereo_run(folder: str | Path, *, seed: int = 0) -> Path:
     net = build(
         StereoConfig(
             max_disp_px=16,
-            right_modality=Modality("voxel", 5),
+            right_modality=Modality("voxel", 5) if right_input == "voxel" else Modality("image", 1),
             stem_width=4,
             widths=(4, 4, 4),
             feature_width=4,
@@ -64,6 +65,6 @@ def tiny_stereo_run(folder: str | Path, *, seed: int = 0) -> Path:
         )
     )
     run = Path(folder)
-    card = {"command": "pytest", "data": {"right_input": "voxel"}, "seed": seed, "metrics": {}}
+    card = {"command": "pytest", "data": {"right_input": right_input}, "seed": seed, "metrics": {}}
     save_stereo_weights(net, run / WEIGHTS_NAME, card)
     return run

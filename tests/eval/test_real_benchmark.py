@@ -105,3 +105,25 @@ def test_edge_sgbm_beats_the_constant_on_real_cones(shared_data: Path) -> None:
     assert edge["epe"] < rows["constant"]["epe"]
     assert rows["sgbm-intensity"]["epe"] < edge["epe"]
     assert rows["constant"]["coverage"] == 1.0
+
+
+def test_pretrain_gray_row_matches_the_real_intensity_pair(tmp_path: Path) -> None:
+    """The intensity-intensity net sees the real right image, once per case; an event net in
+    its place is refused."""
+    from evstereo.testing import tiny_stereo_run
+
+    write_scene(tmp_path / "middlebury2003-cones")
+    grid = BenchmarkGrid(
+        scales={"middlebury2003-cones": (1.0,)}, motions=("pan", "zoom"), presets=("clean",)
+    )
+    gray_run = tiny_stereo_run(tmp_path / "gray", right_input="gray")
+    result = run_real_benchmark(
+        tmp_path, models=["pretrain-gray", "constant"], grid=grid, pretrain_model=gray_run
+    )
+    rows = [r for r in result["rows"] if r["model"] == "pretrain-gray"]
+    assert len(rows) == 2 and all(r["coverage"] == 1.0 for r in rows)
+    assert rows[0]["epe"] == pytest.approx(rows[1]["epe"]), "no events: the motion cannot matter"
+    assert 0 <= rows[0]["epe"] < 16
+    voxel_run = tiny_stereo_run(tmp_path / "voxel")
+    with pytest.raises(ConfigError, match="intensity-intensity"):
+        run_real_benchmark(tmp_path, models=["pretrain-gray"], grid=grid, pretrain_model=voxel_run)

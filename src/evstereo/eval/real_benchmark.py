@@ -11,6 +11,8 @@ Rows (``model``), one per matcher and case:
   any model must beat);
 * ``sgbm-intensity``: SGBM on the real intensity pair (the reference; no events), holes left
   as holes;
+* ``pretrain-gray``: the intensity-intensity pre-trained net (the shipped ``pretrain-gray``, or
+  a run folder) on the real intensity pair, no events: the stereo backbone's own transfer;
 * ``adapted``: a model adapted (self-supervised, no ground truth) to the events of one motion
   of the scene, evaluated on the other motions of the same scene, scale and preset. The
   adaptation itself lives in training (:mod:`evstereo.train.adapt`), so the caller passes an
@@ -43,9 +45,11 @@ from evstereo.eval.metrics import stereo_metrics
 from evstereo.eval.real_cases import DEFAULT_PRESETS, DEFAULT_SCALES, RealCase, build_case
 from evstereo.eval.sgbm import SgbmMatcher
 from evstereo.eval.sgbm_stereo import SgbmStereo
-from evstereo.pipeline import shipped_stereo_names
+from evstereo.images import LUMA_WEIGHTS
+from evstereo.pipeline import StereoPipeline, shipped_stereo_names, shipped_stereo_path
 from evstereo.progress import make_progress
 from evstereo.sim.moving_image import MOTIONS
+from evstereo.stereo.weights import read_card
 
 ROW_KEYS = (
     "model",
@@ -65,6 +69,8 @@ CLASSICAL_ROWS = ("sgbm-voxel", "sgbm-recon", "edge-sgbm", "constant", "sgbm-int
 """The rows that need no learned stereo weights."""
 
 ADAPTED = "adapted"
+PRETRAIN_GRAY = "pretrain-gray"
+"""The row of the intensity-intensity net on the real intensity pair."""
 ADAPT_SOURCE_MOTION = "pan"
 QUICK_SCALES: dict[str, tuple[float, ...]] = {k: v[:1] for k, v in DEFAULT_SCALES.items()}
 """The smaller scale of each scene only."""
@@ -114,12 +120,16 @@ def intensity_sgbm(case: RealCase, max_disp_px: float = 48) -> np.ndarray:
     return SgbmMatcher(max_disp_px=max_disp_px, fill=False).match(case.left, case.pair.right)
 
 
-def build_matchers(models: Sequence[str], *, device: str = "cpu") -> dict[str, Matcher]:
+def build_matchers(
+    models: Sequence[str], *, device: str = "cpu", pretrain_model: str | Path | None = None
+) -> dict[str, Matcher]:
     """The matchers of ``models`` (row names; a shipped model's name or a run folder), except
     ``constant``, ``sgbm-intensity`` and ``adapted``, which depend on the case.
+    ``pretrain-gray`` loads ``pretrain_model`` (default: the shipped ``pretrain-gray``).
 
     Raises:
         WeightsError: a model without weights.
+        ConfigError: ``pretrain-gray`` names a net that takes events, not a right image.
     """
 
     out: dict[str, Matcher] = {}
@@ -130,16 +140,32 @@ def build_matchers(models: Sequence[str], *, device: str = "cpu") -> dict[str, M
             out[name] = SgbmStereo("voxel", fill=True)
         elif name == "sgbm-recon":
             out[name] = SgbmStereo("recon:firenet", recon_history=5, fill=True)
+        elif name == PRETRAIN_GRAY:
+            net = StereoPipeline.load(pretrain_model or PRETRAIN_GRAY, device=device)
+            if net.inputs.right != "gray":
+                raise ConfigError(
+                    f"{PRETRAIN_GRAY} needs an intensity-intensity net (right input gray); "
+                    f"{net.source} takes {net.inputs.describe()}"
+                )
+            out[name] = net
         else:
             out[name] = build_matcher(name, device=device)
     return out
 
 
-def default_models() -> list[str]:
-    """Every shipped stereo model, then the classical rows and ``adapted`` (``pretrain-gray``
-    is not among them: no intensity-intensity net ships)."""
+def _takes_events(name: str) -> bool:
+    card = read_card(shipped_stereo_path(name))
+    return card.get("data", {}).get("right_input") != "gray"
 
-    return [*shipped_stereo_names(), *CLASSICAL_ROWS, ADAPTED]
+
+def default_models() -> list[str]:
+    """Every shipped event stereo model, then the classical rows, ``pretrain-gray`` when an
+    intensity-intensity net of that name ships, and ``adapted``."""
+
+    names = shipped_stereo_names()
+    events = [n for n in names if _takes_events(n)]
+    gray = [PRETRAIN_GRAY] if PRETRAIN_GRAY in names and not _takes_events(PRETRAIN_GRAY) else []
+    return [*events, *CLASSICAL_ROWS, *gray, ADAPTED]
 
 
 @dataclass(frozen=True)
@@ -212,6 +238,9 @@ def evaluate_case(
             prediction = np.full(truth.shape, np.nanmean(truth[truth > 0]), np.float32)
         elif name == "sgbm-intensity":
             prediction = intensity_sgbm(case)
+        elif name == PRETRAIN_GRAY and name in matchers:
+            right = (case.pair.right @ np.asarray(LUMA_WEIGHTS, np.float32)).astype(np.float32)
+            prediction = matchers[name].disparity(case.left, right)
         elif name in matchers:
             prediction = matchers[name].disparity(case.left, case.events, t_end_us=case.t_end_us)
         else:
@@ -230,6 +259,7 @@ def run_real_benchmark(
     adapter: Adapter | None = None,
     device: str = "cpu",
     seed: int = 0,
+    pretrain_model: str | Path | None = None,
 ) -> dict[str, Any]:
     """Run the benchmark over ``grid`` (default :meth:`BenchmarkGrid.full`).
 
@@ -241,6 +271,8 @@ def run_real_benchmark(
             ``adapted`` rows are left out.
         device: where the nets run.
         seed: the cases' seed.
+        pretrain_model: the intensity-intensity net of the ``pretrain-gray`` rows (a run
+            folder or weights); default the shipped ``pretrain-gray``.
 
     Returns:
         ``{"rows": [...], "cases": [case names], "models": [...], "seconds", "grid",
@@ -261,7 +293,7 @@ def run_real_benchmark(
             f"no Middlebury scene folder ({', '.join(grid.scales)}) under {data_dir}; pass "
             "--data DIR, a folder holding them"
         )
-    matchers = build_matchers(models, device=device)
+    matchers = build_matchers(models, device=device, pretrain_model=pretrain_model)
     use_adapter = ADAPTED in models and adapter is not None
     total = sum(len(grid.scales[s]) for s in scenes) * len(grid.motions) * len(grid.presets)
     rows: list[dict[str, Any]] = []

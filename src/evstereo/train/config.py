@@ -33,7 +33,15 @@ class DataConfig:
     """Where the samples come from and how they are cut.
 
     Attributes:
-        train_dir: a folder written by ``evstereo simulate`` (``index.json``, ``seq_*.h5``).
+        train_dir: a folder written by ``evstereo simulate`` (``index.json``, ``seq_*.h5``);
+            ``None`` with ``generator``.
+        generator: ``"natural"`` draws a new pair for every training sample instead
+            (:mod:`evstereo.sim.natural_pairs`), at the ``crop`` size: the right gray image
+            (``right_input: gray``), or the events of that image moving along a random motion
+            ending at its pose (``voxel``, ``recon``).
+        generator_val_samples: with ``generator`` and no ``val_dir``, evaluate on this many
+            pairs of the generator drawn from seeds of their own (a validation split); 0 for
+            no evaluation.
         val_dir: a folder with ground truth for the periodic evaluation (EPE, bad-pixel rates),
             or ``None`` for no evaluation.
         right_input: what the net's right input is: ``"gray"`` (the right sensor's sharp gray
@@ -65,8 +73,10 @@ class DataConfig:
         val_max_samples: evaluate on the first this many validation samples (``None``: all).
     """
 
-    train_dir: Path
+    train_dir: Path | None = None
     val_dir: Path | None = None
+    generator: Literal["natural"] | None = None
+    generator_val_samples: int = 0
     right_input: RightInputKind = "gray"
     left_frame: Literal["sharp", "blurred"] = "sharp"
     recon: str = "firenet"
@@ -85,6 +95,15 @@ class DataConfig:
 
     def __post_init__(self) -> None:
         check_right_input(self.right_input, "data.right_input")
+        if (self.train_dir is None) == (self.generator is None):
+            raise ConfigError("give one of data.train_dir (a folder) and data.generator")
+        if self.generator is not None:
+            if self.crop is None:
+                raise ConfigError("data.generator draws pairs at data.crop's size: set data.crop")
+        if self.generator_val_samples < 0:
+            raise ConfigError(
+                f"data.generator_val_samples must be >= 0, got {self.generator_val_samples}"
+            )
         for name in ("num_bins", "batch_size"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"data.{name} must be >= 1, got {getattr(self, name)}")

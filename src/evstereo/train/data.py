@@ -19,12 +19,15 @@ from torch.utils.data import DataLoader, Dataset
 from evstereo.data import SyntheticStereo, collate
 from evstereo.data.synthetic import GROUND_TRUTH_KEYS, HISTORY_KEY
 from evstereo.errors import ConfigError, TrainingError
+from evstereo.events.representations import voxel_windows
 from evstereo.images import LUMA_WEIGHTS, to_gray
 from evstereo.inputs import right_key
+from evstereo.sim.natural_pairs import NaturalPairConfig, NaturalPairs, draw_right_events
 from evstereo.train.config import DataConfig
 
 __all__ = [
     "LUMA_WEIGHTS",
+    "GeneratedSamples",
     "StepSampler",
     "TrainSamples",
     "check_no_ground_truth",
@@ -112,6 +115,94 @@ class TrainSamples(Dataset):
             sample = _crop(sample, self.crop, np.random.default_rng(list(crop_seed)))
         sample["sequence"] = raw["sequence"]
         sample["frame_index"] = raw["frame_index"]
+        return sample
+
+
+GENERATED_RANGE = 0.92
+"""The share of the net's disparity range that generated pairs reach (margin for the top)."""
+
+VAL_SEED_OFFSET = 1_000_003
+"""Added to the run's seed for the generated validation pairs (a split of their own)."""
+
+
+class GeneratedSamples(Dataset):
+    """Training or validation samples drawn by a generator (``data.generator``), with the
+    keys of :class:`TrainSamples`: ``left`` ``(C_l, H, W)``; the right input: ``right_gray``
+    ``(1, H, W)``, or ``right_voxel`` ``(B, H, W)`` (and ``right_voxel_history``
+    ``(K, B, H, W)`` with ``data.recon_history``) of the events of the right image moving
+    into its pose (:func:`~evstereo.sim.natural_pairs.draw_right_events`); with ground truth
+    ``disparity_left`` / ``disparity_right`` ``(1, H, W)`` (pixels); ``sequence`` (the
+    generator's name) and ``frame_index`` (the item).
+
+    Items are ``(index, seed_tuple)`` (training: a new pair per step and position) or plain
+    indices (validation: ``length`` fixed pairs).
+
+    Args:
+        data: the data config (``generator``, ``crop`` = the pairs' size, right input, bins,
+            window, history).
+        left_channels: 1 or 3.
+        with_ground_truth: add the disparity maps (the right gray frame is ground truth
+            too: ``right_input: gray`` needs it).
+        seed: the source's seed (the run's seed; validation adds :data:`VAL_SEED_OFFSET`).
+        length: the nominal epoch length.
+        max_disp_px: the net's range; pairs reach :data:`GENERATED_RANGE` of it (and less
+            than the crop's width).
+
+    Raises:
+        ConfigError: an unknown generator, or gray right input without ground truth.
+    """
+
+    def __init__(
+        self,
+        data: DataConfig,
+        *,
+        left_channels: int,
+        with_ground_truth: bool,
+        seed: int,
+        length: int,
+        max_disp_px: float = 48.0,
+    ) -> None:
+        if data.generator != "natural" or data.crop is None:
+            raise ConfigError(f"unknown data.generator {data.generator!r}; known: 'natural'")
+        if data.right_input == "gray" and not with_ground_truth:
+            raise ConfigError("the right gray frame is ground truth: it needs with_ground_truth")
+        height, width = data.crop
+        reach = min(GENERATED_RANGE * max_disp_px, width - 1.0)
+        config = NaturalPairConfig(height=height, width=width, max_disp_px=reach)
+        self.source = NaturalPairs(config, length=length, seed=seed)
+        self.data = data
+        self.left_channels = left_channels
+        self.with_ground_truth = with_ground_truth
+        self.window_us = round(data.window_ms * 1e3)
+
+    def __len__(self) -> int:
+        return len(self.source)
+
+    def __getitem__(self, item: int | tuple[int, tuple[int, ...]]) -> dict[str, Any]:
+        pair = self.source.pair(item)
+        left = torch.from_numpy(np.ascontiguousarray(pair.left.transpose(2, 0, 1)))
+        index = item[0] if isinstance(item, tuple) else item
+        sample: dict[str, Any] = {"left": to_gray(left) if self.left_channels == 1 else left}
+        if self.data.right_input == "gray":
+            sample["right_gray"] = torch.from_numpy(pair.right[None].copy())
+        else:
+            windows = self.data.recon_history + 1
+            seeds = item[1] if isinstance(item, tuple) else ()
+            rng = np.random.default_rng([self.source.seed, int(index), *seeds, 0xE7])
+            # a lead-in of one window before the windows the net reads
+            duration_ms = (windows + 1) * self.data.window_ms
+            events, t_end = draw_right_events(pair.right, rng, duration_ms=duration_ms)
+            grids = torch.from_numpy(
+                voxel_windows(events, t_end, self.window_us, windows, self.data.num_bins)
+            )
+            sample["right_voxel"] = grids[-1]
+            if self.data.recon_history:
+                sample[HISTORY_KEY] = grids[:-1]
+        if self.with_ground_truth:
+            sample["disparity_left"] = torch.from_numpy(pair.disparity_left[None].copy())
+            sample["disparity_right"] = torch.from_numpy(pair.disparity_right[None].copy())
+        sample["sequence"] = self.data.generator
+        sample["frame_index"] = int(index)
         return sample
 
 

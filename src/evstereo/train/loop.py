@@ -53,7 +53,14 @@ from evstereo.stereo import StereoNet, build
 from evstereo.stereo.weights import RECON_WEIGHTS_NAME, WEIGHTS_NAME, save_stereo_weights
 from evstereo.train import stereo_steps
 from evstereo.train.config import TrainConfig, resume_config, with_model
-from evstereo.train.data import StepSampler, TrainSamples, make_train_loader, make_val_loader
+from evstereo.train.data import (
+    VAL_SEED_OFFSET,
+    GeneratedSamples,
+    StepSampler,
+    TrainSamples,
+    make_train_loader,
+    make_val_loader,
+)
 from evstereo.train.model import inherited_reconstructor, initial_model
 from evstereo.train.optim import bad_gradients, build_optimizer, grad_norm
 
@@ -203,13 +210,23 @@ def _run(
     supervised = config.mode == "supervised"
     data = config.data
     left_channels = model_cfg.left_modality.channels
-    train_set = TrainSamples(
-        data.train_dir,
-        data,
-        left_channels=left_channels,
-        with_ground_truth=supervised,
-        crop=data.crop,
-    )
+    if data.generator is not None:
+        train_set = GeneratedSamples(
+            data,
+            left_channels=left_channels,
+            with_ground_truth=supervised,
+            seed=config.seed,
+            length=10_000,
+            max_disp_px=model_cfg.max_disp_px,
+        )
+    else:
+        train_set = TrainSamples(
+            data.train_dir,
+            data,
+            left_channels=left_channels,
+            with_ground_truth=supervised,
+            crop=data.crop,
+        )
     sampler = StepSampler(
         len(train_set),
         data.batch_size,
@@ -241,6 +258,16 @@ def _run(
         val_loader = make_val_loader(
             val_set, batch_size=data.batch_size, limit=data.val_max_samples
         )
+    elif data.generator is not None and data.generator_val_samples and ctx.is_main:
+        val_set = GeneratedSamples(
+            data,
+            left_channels=left_channels,
+            with_ground_truth=True,
+            seed=config.seed + VAL_SEED_OFFSET,
+            length=data.generator_val_samples,
+            max_disp_px=model_cfg.max_disp_px,
+        )
+        val_loader = make_val_loader(val_set, batch_size=data.batch_size, limit=None)
     right_input = RightInput.from_config(data, left_channels=left_channels, device=device)
     recon_net = right_input.trainable
     if recon_net is not None and checkpoint is not None:
@@ -409,7 +436,8 @@ def _card(
         "command": command,
         "mode": config.mode,
         "data": {
-            "train_dir": str(data.train_dir),
+            "train_dir": None if data.train_dir is None else str(data.train_dir),
+            "generator": data.generator,
             "val_dir": None if data.val_dir is None else str(data.val_dir),
             "right_input": data.right_input,
             "recon": data.recon if data.right_input == "recon" else None,
