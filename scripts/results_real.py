@@ -32,6 +32,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from evstereo.eval.real_benchmark import (  # noqa: E402
     ADAPTED,
+    PRETRAIN_GRAY,
     BenchmarkGrid,
     run_real_benchmark,
     summary,
@@ -51,6 +52,9 @@ ROW_NOTES = {
     "constant": "the mean true disparity of the case everywhere: the floor",
     "sgbm-intensity": "SGBM on the real intensity pair (no events), holes left out: the "
     "reference; its figures are over the pixels it covered",
+    PRETRAIN_GRAY: "the intensity-intensity pre-trained net (shipped `pretrain-gray`, the "
+    "backbone `default` is fine-tuned from) on the real intensity pair, no events: the "
+    "backbone's own transfer",
     ADAPTED: "`default` adapted by `evstereo adapt` (self-supervised, no ground truth) on the "
     "`pan` events of the same scene, scale and preset, evaluated on this motion",
 }
@@ -82,6 +86,24 @@ def goal_lines(rows: list[dict]) -> list[str]:
             "cases (target: all).",
             f"- `default` below `edge-sgbm` at all: {beats_edge} of {len(with_edge)} cases.",
             f"- `default` below `constant`: {below} of {len(with_edge)} cases (target: all).",
+        ]
+    gray = [c for c in by_case.values() if PRETRAIN_GRAY in c and "constant" in c]
+    if gray:
+        pairs = {}  # one entry per real pair (scene and size): the row has no events
+        for c in gray:
+            row = c[PRETRAIN_GRAY]
+            pairs.setdefault((row["scene"], row["case"].rsplit("/", 1)[1]), c)
+        below = sum(c[PRETRAIN_GRAY]["epe"] < c["constant"]["epe"] for c in pairs.values())
+        within = sum(
+            c[PRETRAIN_GRAY]["epe"] <= 2 * c["sgbm-intensity"]["epe"]
+            for c in pairs.values()
+            if "sgbm-intensity" in c
+        )
+        lines += [
+            f"- `{PRETRAIN_GRAY}` below `constant`: {below} of {len(pairs)} real pairs "
+            "(target: all).",
+            f"- `{PRETRAIN_GRAY}` at most 2x the EPE of `sgbm-intensity` (dense against SGBM on "
+            f"its covered pixels): {within} of {len(pairs)} real pairs (target: all).",
         ]
     adapted = [c for c in by_case.values() if ADAPTED in c and "default" in c]
     if adapted:
@@ -130,11 +152,11 @@ def page(result: dict, script: str) -> str:
             lines.append(f"- `{name}`: {ROW_NOTES[name]}.")
         else:
             lines.append(f"- `{name}`: stereo model `{name}`, zero-shot.")
-    lines.append(
-        "- `pretrain-gray` (the intensity-intensity pre-trained net on the real intensity pair) "
-        "is not measured here: no such net ships with evstereo and no pre-training run was "
-        "available to this run."
-    )
+    if PRETRAIN_GRAY not in result["models"]:
+        lines.append(
+            f"- `{PRETRAIN_GRAY}` (the intensity-intensity pre-trained net on the real intensity "
+            "pair) is not measured here: no such net was given to this run."
+        )
     adapt = result.get("adaptation")
     if adapt:
         lines += [
@@ -219,6 +241,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--adapt-minutes", type=float, default=10.0)
     parser.add_argument("--adapt-lr", type=float, default=1e-4)
     parser.add_argument("--models", default=None, help="comma-separated rows (default all)")
+    parser.add_argument(
+        "--pretrain",
+        default=None,
+        help=f"the net of the {PRETRAIN_GRAY} rows (a run folder; default the shipped one)",
+    )
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results")
     args = parser.parse_args(argv)
     if args.quick and args.full:
@@ -237,7 +264,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     models = None if args.models is None else [m.strip() for m in args.models.split(",")]
     result = run_real_benchmark(
-        args.data, models=models, grid=grid, adapter=case_adapter("default", config)
+        args.data,
+        models=models,
+        grid=grid,
+        adapter=case_adapter("default", config),
+        pretrain_model=args.pretrain,
     )
     given = argv if argv is not None else sys.argv[1:]
     shown, skip = [], False
