@@ -29,6 +29,7 @@ ORDER = [
     "alignment_tuning",
     "landscape",
     "rig",
+    "sweep",  # the appendix of Table 1, last
 ]
 
 HEADER = """# Results

@@ -1,5 +1,5 @@
-"""Every shipped stereo model loads, predicts at any size, and its card's benchmark figures are
-the Table 1 row it names (docs/results/table1.json)."""
+"""Every shipped stereo model loads, predicts at any size, its card says which split chose it,
+and its benchmark figures are those of its Table 1 run where docs/results/table1.json holds it."""
 
 from __future__ import annotations
 
@@ -25,17 +25,32 @@ def test_the_default_model_ships():
     assert not [n for n in names if "." in n], "a model's own reconstructor is not a model"
 
 
+def table1_seed(label, seed):
+    """The test figures docs/results/table1.json holds for seed ``seed`` of the row ``label``."""
+    payload = json.loads(TABLE1.read_text(encoding="utf-8"))
+    for row in [*payload["rows"], *payload.get("sweep", [])]:
+        if row.get("label") == label:
+            return next((s for s in row.get("per_seed", []) if s["seed"] == seed), None)
+    return None
+
+
 @pytest.mark.parametrize("name", shipped_stereo_names())
-def test_a_shipped_model_predicts_and_matches_its_table_row(name, rng):
+def test_a_shipped_model_predicts_and_says_which_split_chose_it(name, rng):
     pipe = StereoPipeline.load(name)
     card = pipe.card
     benchmark = card["metrics"]["benchmark"]
-    row = card["table1_row"]
-    assert benchmark["table1_row"] == row["name"]
-    assert (ROOT / row["config"]).is_file()
     assert card["mode"] == "self_supervised", "a shipped model never read ground truth"
-    rows = {r["name"]: r for r in json.loads(TABLE1.read_text(encoding="utf-8"))["rows"]}
-    assert math.isclose(rows[row["name"]]["epe"], benchmark["epe"], rel_tol=1e-9)
+    selection = card["selection"]
+    if selection["split"] == "validation":  # shipped by `evstereo export`
+        assert benchmark["split"] == "test" and benchmark["data_dir"] != selection["data_dir"]
+        label = card["table1_row"]["label"]
+    else:  # shipped before the validation split existed: the card says so
+        assert selection["split"] == "test" and "before the validation split" in selection["note"]
+        label = card["table1_row"]["name"]
+        assert (ROOT / card["table1_row"]["config"]).is_file()
+    measured = table1_seed(label, card["seed"])
+    if measured is not None:  # the table holds that run: same figures
+        assert math.isclose(measured["epe"], benchmark["epe"], rel_tol=1e-9)
     height, width = 40, 56
     events = random_events(rng, 3000, height, width, span_us=400_000)
     left = rng.integers(0, 256, (height, width, 3), dtype=np.uint8)

@@ -1,94 +1,150 @@
-"""Every Table 1 row of ``scripts/results_table1.py`` has a config that loads strictly, and
-its chain of ``init_from`` runs is one the script can order (each run after its source)."""
+"""Every config under configs/table1/ carries a valid ``row:`` block that agrees with its
+training keys, its parents exist, and the training plan trains every run after its source."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
-import yaml
 
-from evstereo.config import load_config
-from evstereo.train import TrainConfig
+from evstereo.errors import ConfigError
+from evstereo.eval.table1 import (
+    PAPER_ROWS,
+    load_table1,
+    paper_stems,
+    read_table1_config,
+    rows_needed,
+    run_dir,
+    train_command,
+)
+from evstereo.train import load_train_config
 
 ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "configs" / "table1"
 
 
 @pytest.fixture(scope="module")
 def table1():
-    spec = importlib.util.spec_from_file_location(
-        "results_table1", ROOT / "scripts" / "results_table1.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("results_table1", module)
-    spec.loader.exec_module(module)
-    return module
+    return load_table1(CONFIGS)
 
 
-def test_row_stems_and_names_are_unique(table1):
-    stems = [row.stem for row in table1.ROWS]
-    names = [row.name for row in table1.ROWS]
-    assert len(set(stems)) == len(stems)
-    assert len(set(names)) == len(names)
+def network_of(configs, stem):
+    """The net of a config: its own architecture, else its parent's."""
+    config = configs[stem]
+    model = config.raw.get("model")
+    if isinstance(model, dict):
+        return model["name"]
+    if isinstance(model, str):
+        return model.rpartition("-")[0]
+    return network_of(configs, config.row.parent)
 
 
-def test_every_trained_row_has_a_config_that_loads(table1):
-    for row in table1.ROWS:
-        path = table1.CONFIG_DIR / f"{row.stem}.yaml"
-        if row.kind == "baseline":
-            spec = yaml.safe_load(path.read_text(encoding="utf-8"))
-            assert spec["row"] == row.stem and spec["right_input"] == "recon", path
+def test_every_config_has_a_row_block_that_fits_its_training_keys(table1):
+    assert len(table1) == len(list(CONFIGS.glob("*.yaml")))
+    for stem, config in table1.items():
+        row = config.row
+        assert network_of(table1, stem) == row.network, stem
+        if not config.trains:
+            assert row.losses == "none" and config.evaluate is not None, stem
+            assert row.recon == config.evaluate.recon, stem
             continue
-        config = load_config(TrainConfig, path)
-        assert config.name == f"table1-{row.stem}", path
-        if "supervised (ground truth" in row.losses:
-            assert config.mode == "supervised", path
+        train = load_train_config(config.path)  # strict: the row block is accepted and kept
+        assert train.row["label"] == row.label, stem
+        assert train.name == f"table1-{stem}", stem
+        assert str(train.data.val_dir) == "data/synth-target-val", stem  # never the test set
+        right = train.data.right_input
+        expected = {"gray": "gray", "voxel": "voxel"}.get(right, train.data.recon)
+        assert row.recon == expected, stem
+        if row.losses == "supervised":
+            assert train.mode == "supervised", stem
         else:
-            assert config.mode == "self_supervised", path
-        assert (config.data.right_input == "recon") == row.recon.startswith(
-            ("firenet", "e2vid", "filter")
-        ), path
-        if config.data.right_input == "recon":
-            assert config.data.recon == row.recon, path
+            assert train.mode == "self_supervised", stem
+            cc, itn = train.loss.weight_cc, train.loss.weight_itn
+            assert (cc > 0 and itn > 0) == (row.losses == "gd+sm+cc+itn"), stem
 
 
-def test_train_order_puts_every_run_after_its_source(table1):
-    order = table1.train_order()
-    trained = {row.stem for row in table1.ROWS if row.kind == "train"}
-    assert set(order) == trained and len(order) == len(trained)
-    position = {stem: k for k, stem in enumerate(order)}
-    for stem in order:
-        spec = yaml.safe_load((table1.CONFIG_DIR / f"{stem}.yaml").read_text(encoding="utf-8"))
-        source = (spec.get("init_from") or {}).get("path")
-        parent = Path(source).parent.name if source else None
-        if parent in position:
-            assert position[parent] < position[stem], (parent, stem)
+def test_the_paper_rows_cover_the_paper_and_have_three_seeds(table1):
+    paper = paper_stems(table1)
+    assert {table1[s].row.paper_row for s in paper} == set(PAPER_ROWS)
+    assert {table1[s].row.recon for s in paper} >= {"e2vid", "firenet", "voxel", "gray"}
+    assert {table1[s].row.network for s in paper} == {"aanet", "deeppruner"}
+    for stem in paper:
+        assert len(table1[stem].row.seeds) >= 3, stem
 
 
-def test_a_pass_without_the_runs_writes_nothing_and_fails(table1, tmp_path, capsys, monkeypatch):
-    """Run without the run folders, the script must not erase the figures the tables hold."""
-    import torch
-
-    monkeypatch.setenv("EVSTEREO_NO_PROGRESS", "1")
-    threads = torch.get_num_threads()  # the script runs torch on one thread
-    written = [table1.JSON_OUT, table1.MD_OUT, table1.RECIPE]
-    before = [p.read_bytes() for p in written]
-    try:
-        assert table1.main(["--runs", str(tmp_path / "no-runs")]) == 1
-    finally:
-        torch.set_num_threads(threads)
-    assert [p.read_bytes() for p in written] == before
-    err = capsys.readouterr().err
-    assert "have no run under" in err and "nothing written" in err and "--allow-missing" in err
+def test_plan_trains_every_run_after_its_source(table1):
+    order = rows_needed(table1, list(table1))
+    position = {run: k for k, run in enumerate(order)}
+    assert len(position) == len(order)
+    for stem, seed in order:
+        parent = table1[stem].row.parent
+        if parent is not None and table1[parent].trains:
+            seeds = table1[parent].row.seeds
+            source = (parent, seed if seed in seeds else seeds[0])
+            assert position[source] < position[(stem, seed)], (stem, seed)
 
 
-def test_rows_losing_figures_reads_the_written_table(table1, tmp_path):
-    import json
+def test_train_command_names_the_seed_and_its_parent_run(table1):
+    command = train_command(table1, "all-star-pf-h5", 2, "runs/table1", ROOT)
+    assert "--config configs/table1/all-star-pf-h5.yaml" in command
+    assert "--out runs/table1/all-star-pf-h5/seed2" in command and "--set seed=2" in command
+    assert "init_from.path=runs/table1/gd+sm-star-pf-h5/seed2/model.safetensors" in command
+    seed0 = train_command(table1, "all-star-pf-h5", 0, "runs/table1", ROOT)
+    assert "init_from.path" not in seed0  # the config's own path is seed 0's
+    assert run_dir("runs/table1", "x", 1) == Path("runs/table1/x/seed1")
 
-    old = tmp_path / "table1.json"
-    old.write_text(json.dumps({"rows": [{"name": "a", "epe": 1.0}, {"name": "b", "epe": None}]}))
-    rows = [{"name": n, "status": s} for n, s in (("a", "not run"), ("b", "not run"), ("c", "ok"))]
-    assert table1.rows_losing_figures(rows, old) == ["a"]
-    assert table1.rows_losing_figures(rows, tmp_path / "absent.json") == []
+
+def write(path, text):
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+ROW = """row:
+  label: {label}
+  recon: firenet
+  network: aanet
+  losses: {losses}
+  features: {features}
+  parent: {parent}
+  seeds: [0, 1]
+{extra}"""
+
+
+def test_bad_row_blocks_are_errors_that_say_what_is_wrong(tmp_path):
+    (tmp_path / "a").mkdir()
+    write(tmp_path / "a" / "x.yaml", "name: x\n")
+    with pytest.raises(ConfigError, match="no 'row:' block"):
+        read_table1_config(tmp_path / "a" / "x.yaml")
+    bad = ROW.format(
+        label="x", losses="gd+sm", features="shared", parent="null", extra="  paper_row: gd+sm*\n"
+    )
+    write(tmp_path / "a" / "x.yaml", bad)
+    with pytest.raises(ConfigError, match="features per modality"):
+        read_table1_config(tmp_path / "a" / "x.yaml")
+    write(
+        tmp_path / "a" / "x.yaml",
+        ROW.format(label="x", losses="gd+sm", features="shared", parent="nowhere", extra=""),
+    )
+    with pytest.raises(ConfigError, match="row.parent 'nowhere' is not a config"):
+        load_table1(tmp_path / "a")
+    write(
+        tmp_path / "a" / "x.yaml",
+        ROW.format(
+            label="x", losses="none", features="shared", parent="null", extra="  colour: red\n"
+        ),
+    )
+    with pytest.raises(ConfigError, match="unknown key"):
+        read_table1_config(tmp_path / "a" / "x.yaml")
+
+
+def test_a_new_config_with_a_row_block_joins_the_sweep(tmp_path, table1):
+    folder = tmp_path / "configs"
+    folder.mkdir()
+    for config in table1.values():
+        write(folder / config.path.name, config.path.read_text(encoding="utf-8"))
+    text = (CONFIGS / "voxel-star-pf.yaml").read_text(encoding="utf-8")
+    text = text.replace('label: "voxel* (full pretrain)"', 'label: "voxel* (new recipe)"')
+    write(folder / "voxel-star-new.yaml", text.replace('  paper_row: "all*"\n', ""))
+    configs = load_table1(folder)
+    assert "voxel-star-new" in configs and configs["voxel-star-new"].row.paper_row is None
+    assert "voxel-star-new" not in paper_stems(configs)

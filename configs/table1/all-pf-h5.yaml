@@ -4,7 +4,17 @@
 # Table 1 row 'all': FireNet reconstruction + AANet (CPU size), all four self-supervised losses,
 # ONE shared feature branch for both modalities (no split). From the pre-trained shared net:
 # L_gd + L_sm alone for 200 steps, then L_cc and L_itn ramped in over 100 steps.
-#   uv run evstereo train --config configs/table1/all-pf-h5.yaml --out runs/table1/all-pf-h5
+#   uv run evstereo train --config configs/table1/all-pf-h5.yaml --out runs/table1/all-pf-h5/seed0
+row:
+  label: "all (full pretrain, 5-window history)"
+  recon: firenet
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: shared
+  parent: pretrain-full
+  seeds: [0, 1, 2]
+  paper_row: "all"
+  about: "all (shared features) from `pretrain (full, longer)`, with the FireNet reconstruction run recurrently over the 5 windows of 50 ms before each frame's own (`data.recon_history: 5`) instead of from a fresh state on one window"
 name: table1-all-pf-h5
 mode: self_supervised
 data:
@@ -21,7 +31,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain-full/model.safetensors
+  path: runs/table1/pretrain-full/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

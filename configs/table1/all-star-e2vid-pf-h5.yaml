@@ -1,7 +1,17 @@
 # Table 1 row as all-star-pf.yaml with E2VID in place of FireNet, the reconstruction run recurrently
 # over the 5 windows of 50 ms before each frame's own (data.recon_history: 5) instead of from a
 # fresh state on one window. Never reads ground truth.
-#   uv run evstereo train --config configs/table1/all-star-e2vid-pf-h5.yaml --out runs/table1/all-star-e2vid-pf-h5
+#   uv run evstereo train --config configs/table1/all-star-e2vid-pf-h5.yaml --out runs/table1/all-star-e2vid-pf-h5/seed0
+row:
+  label: "all* (E2VID, full pretrain, 5-window history)"
+  recon: e2vid
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: gd+sm-star-e2vid-pf-h5
+  seeds: [0, 1, 2]
+  paper_row: "all*"
+  about: "all* (E2VID) from gd+sm* (E2VID, full pretrain, 5-window history)"
 name: table1-all-star-e2vid-pf-h5
 mode: self_supervised
 data:
@@ -18,7 +28,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/gd+sm-star-e2vid-pf-h5/model.safetensors
+  path: runs/table1/gd+sm-star-e2vid-pf-h5/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

@@ -1,6 +1,15 @@
 # Table 1 row 'all* (E2VID)': as all-star.yaml with the shipped E2VID reconstruction as the right
 # input, from the final weights of the gd+sm-star-e2vid run.
-#   uv run evstereo train --config configs/table1/all-star-e2vid.yaml --out runs/table1/all-star-e2vid
+#   uv run evstereo train --config configs/table1/all-star-e2vid.yaml --out runs/table1/all-star-e2vid/seed0
+row:
+  label: "all* (E2VID)"
+  recon: e2vid
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: gd+sm-star-e2vid
+  seeds: [0]
+  about: "E2VID + AANet, all four losses, features per modality (warm start from gd+sm* (E2VID))"
 name: table1-all-star-e2vid
 mode: self_supervised
 data:
@@ -16,7 +25,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/gd+sm-star-e2vid/model.safetensors
+  path: runs/table1/gd+sm-star-e2vid/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

@@ -4,7 +4,16 @@
 # self-supervised fine-tuning keep improving past the minutes-scale schedule? Never reads
 # ground truth for training.
 #   uv run evstereo simulate --config configs/sim/synth-target-train.yaml --out data/synth-target-train
-#   uv run evstereo train --config configs/table1/all-star-long-pf.yaml --out runs/table1/all-star-long-pf
+#   uv run evstereo train --config configs/table1/all-star-long-pf.yaml --out runs/table1/all-star-long-pf/seed0
+row:
+  label: "all* (longer, full pretrain)"
+  recon: firenet
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: all-star-pf
+  seeds: [0]
+  about: "recipe: all* (full pretrain) continued for 750 more steps on the full target train set (30 sequences), cosine lr decay"
 name: table1-all-star-long-pf
 mode: self_supervised
 data:
@@ -20,7 +29,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/all-star-pf/model.safetensors
+  path: runs/table1/all-star-pf/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

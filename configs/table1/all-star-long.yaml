@@ -4,7 +4,16 @@
 # self-supervised fine-tuning keep improving past the minutes-scale schedule? Never reads
 # ground truth for training.
 #   uv run evstereo simulate --config configs/sim/synth-target-train.yaml --out data/synth-target-train
-#   uv run evstereo train --config configs/table1/all-star-long.yaml --out runs/table1/all-star-long
+#   uv run evstereo train --config configs/table1/all-star-long.yaml --out runs/table1/all-star-long/seed0
+row:
+  label: "all* (longer)"
+  recon: firenet
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: all-star
+  seeds: [0]
+  about: "recipe: all* continued for 750 more steps on the full target train set (30 sequences), cosine lr decay"
 name: table1-all-star-long
 mode: self_supervised
 data:
@@ -20,7 +29,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/all-star/model.safetensors
+  path: runs/table1/all-star/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

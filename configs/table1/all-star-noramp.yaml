@@ -3,7 +3,16 @@
 # from the pre-trained shared net; 200 steps (compare with gd+sm* at the same step). Never reads ground
 # truth for training.
 #   uv run evstereo train --config configs/table1/all-star-noramp.yaml \
-#       --out runs/table1/all-star-noramp
+#       --out runs/table1/all-star-noramp/seed0
+row:
+  label: "all* (no ramp)"
+  recon: firenet
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: pretrain
+  seeds: [0]
+  about: "recipe ablation: all four losses at the paper's weights from step 0, straight from the pre-trained net (no warm-up, no ramp)"
 name: table1-all-star-noramp
 mode: self_supervised
 data:
@@ -19,7 +28,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain/model.safetensors
+  path: runs/table1/pretrain/seed0/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

@@ -1,7 +1,16 @@
 # Table 1 recipe row: all* (full pretrain, 5-window history) continued for 250 more steps with
 # the FireNet reconstructor frozen: the control of all-star-pf-h5-joint.yaml. Never reads
 # ground truth.
-#   uv run evstereo train --config configs/table1/all-star-pf-h5-cont.yaml --out runs/table1/all-star-pf-h5-cont
+#   uv run evstereo train --config configs/table1/all-star-pf-h5-cont.yaml --out runs/table1/all-star-pf-h5-cont/seed0
+row:
+  label: "all* (full pretrain, 5-window history, 250 more steps)"
+  recon: firenet
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: all-star-pf-h5
+  seeds: [0]
+  about: "recipe control: all* (full pretrain, 5-window history) continued for 250 more steps, FireNet frozen"
 name: table1-all-star-pf-h5-cont
 mode: self_supervised
 data:
@@ -18,7 +27,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/all-star-pf-h5/model.safetensors
+  path: runs/table1/all-star-pf-h5/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

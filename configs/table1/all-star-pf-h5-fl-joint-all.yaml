@@ -2,7 +2,16 @@
 # (full pretrain, 5-window history, FireNet longer)), with that FireNet fine-tuned together with
 # the stereo net from the first step (data.recon_trainable), at the net's lr. Never reads
 # ground truth.
-#   uv run evstereo train --config configs/table1/all-star-pf-h5-fl-joint-all.yaml --out runs/table1/all-star-pf-h5-fl-joint-all
+#   uv run evstereo train --config configs/table1/all-star-pf-h5-fl-joint-all.yaml --out runs/table1/all-star-pf-h5-fl-joint-all/seed0
+row:
+  label: "all* (full pretrain, 5-window history, FireNet longer, fine-tuned throughout)"
+  recon: firenet
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: gd+sm-star-pf-h5-fl
+  seeds: [0, 1]
+  about: "recipe: all* (full pretrain, 5-window history, FireNet longer) with that FireNet fine-tuned together with the net from its first step (`data.recon_trainable`, FireNet's lr that of the net)"
 name: table1-all-star-pf-h5-fl-joint-all
 mode: self_supervised
 data:
@@ -21,7 +30,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/gd+sm-star-pf-h5-fl/model.safetensors
+  path: runs/table1/gd+sm-star-pf-h5-fl/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

@@ -1,7 +1,16 @@
 # Table 1 recipe row as all-star-pf-h5.yaml (all four losses from gd+sm* (full pretrain, 5-window
 # history)), with the FireNet reconstructor fine-tuned together with the stereo net from the
 # first step (data.recon_trainable), at the stereo net's lr. Never reads ground truth.
-#   uv run evstereo train --config configs/table1/all-star-pf-h5-joint-all.yaml --out runs/table1/all-star-pf-h5-joint-all
+#   uv run evstereo train --config configs/table1/all-star-pf-h5-joint-all.yaml --out runs/table1/all-star-pf-h5-joint-all/seed0
+row:
+  label: "all* (full pretrain, 5-window history, FireNet fine-tuned throughout)"
+  recon: firenet
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: gd+sm-star-pf-h5
+  seeds: [0]
+  about: "recipe: all* (full pretrain, 5-window history) with FireNet fine-tuned together with the net from its first step (`data.recon_trainable`, FireNet's lr that of the net)"
 name: table1-all-star-pf-h5-joint-all
 mode: self_supervised
 data:
@@ -19,7 +28,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/gd+sm-star-pf-h5/model.safetensors
+  path: runs/table1/gd+sm-star-pf-h5/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

@@ -3,7 +3,16 @@
 # the four losses reach FireNet's weights through all 6 windows), at the stereo net's lr.
 # Its control is all-star-pf-h5-cont.yaml (the same 250 steps, FireNet frozen). Never reads
 # ground truth.
-#   uv run evstereo train --config configs/table1/all-star-pf-h5-joint.yaml --out runs/table1/all-star-pf-h5-joint
+#   uv run evstereo train --config configs/table1/all-star-pf-h5-joint.yaml --out runs/table1/all-star-pf-h5-joint/seed0
+row:
+  label: "all* (full pretrain, 5-window history, FireNet fine-tuned)"
+  recon: firenet
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: all-star-pf-h5
+  seeds: [0]
+  about: "recipe: all* (full pretrain, 5-window history) continued for 250 more steps with FireNet fine-tuned together with the net through the four losses (`data.recon_trainable`, FireNet's lr that of the net)"
 name: table1-all-star-pf-h5-joint
 mode: self_supervised
 data:
@@ -21,7 +30,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/all-star-pf-h5/model.safetensors
+  path: runs/table1/all-star-pf-h5/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

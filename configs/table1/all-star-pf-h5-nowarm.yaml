@@ -1,7 +1,16 @@
 # Table 1 recipe ablation: as all-star-pf-h5.yaml (FireNet after 5 earlier windows, all four
 # losses ramped in over 100 steps) but straight from pretrain-full.yaml's net, features split
 # there, without the L_gd + L_sm warm-up. Never reads ground truth.
-#   uv run evstereo train --config configs/table1/all-star-pf-h5-nowarm.yaml --out runs/table1/all-star-pf-h5-nowarm
+#   uv run evstereo train --config configs/table1/all-star-pf-h5-nowarm.yaml --out runs/table1/all-star-pf-h5-nowarm/seed0
+row:
+  label: "all* (full pretrain, 5-window history, no warm-up)"
+  recon: firenet
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: pretrain-full
+  seeds: [0]
+  about: "recipe ablation: all* (full pretrain, 5-window history) straight from `pretrain (full, longer)` (features split there), without the L_gd + L_sm warm-up; L_cc and L_itn ramped in over 100 steps as in the recipe"
 name: table1-all-star-pf-h5-nowarm
 mode: self_supervised
 data:
@@ -18,7 +27,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain-full/model.safetensors
+  path: runs/table1/pretrain-full/seed0/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

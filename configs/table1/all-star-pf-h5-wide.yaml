@@ -2,7 +2,16 @@
 # Table 1 row as all-star-pf.yaml, with the FireNet reconstruction run recurrently over the
 # 5 windows of 50 ms before each frame's own (data.recon_history: 5) instead of from a fresh
 # state on one window. Never reads ground truth.
-#   uv run evstereo train --config configs/table1/all-star-pf-h5-wide.yaml --out runs/table1/all-star-pf-h5-wide
+#   uv run evstereo train --config configs/table1/all-star-pf-h5-wide.yaml --out runs/table1/all-star-pf-h5-wide/seed0
+row:
+  label: "all* (full pretrain, 5-window history, wide)"
+  recon: firenet
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: gd+sm-star-pf-h5-wide
+  seeds: [0]
+  about: "all* (full pretrain, 5-window history) from `pretrain (full, longer, wide)` (a wider net)"
 name: table1-all-star-pf-h5-wide
 mode: self_supervised
 data:
@@ -19,7 +28,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/gd+sm-star-pf-h5-wide/model.safetensors
+  path: runs/table1/gd+sm-star-pf-h5-wide/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

@@ -1,6 +1,15 @@
 # Table 1 recipe row: as all-star.yaml, fine-tuned from pretrain-full.yaml's net (all 40
 # pre-training sequences, 3000 steps) instead of pretrain.yaml's. Never reads ground truth.
-#   uv run evstereo train --config configs/table1/all-star-pf.yaml --out runs/table1/all-star-pf
+#   uv run evstereo train --config configs/table1/all-star-pf.yaml --out runs/table1/all-star-pf/seed0
+row:
+  label: "all* (full pretrain)"
+  recon: firenet
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: gd+sm-star-pf
+  seeds: [0, 1]
+  about: "all* from gd+sm* (full pretrain)"
 name: table1-all-star-pf
 mode: self_supervised
 data:
@@ -16,7 +25,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/gd+sm-star-pf/model.safetensors
+  path: runs/table1/gd+sm-star-pf/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

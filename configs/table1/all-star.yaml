@@ -1,7 +1,16 @@
 # Table 1 row 'all*': FireNet reconstruction + AANet (CPU size), all four self-supervised losses,
 # features per modality. Warm start from the final weights of the 'gd+sm*' run (its L_gd + L_sm
 # warm-up), then L_cc and L_itn ramped in from 0 to the paper's weights over 100 steps.
-#   uv run evstereo train --config configs/table1/all-star.yaml --out runs/table1/all-star
+#   uv run evstereo train --config configs/table1/all-star.yaml --out runs/table1/all-star/seed0
+row:
+  label: "all*"
+  recon: firenet
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: gd+sm-star
+  seeds: [0, 1]
+  about: "FireNet + AANet, all four losses, features per modality (warm start from gd+sm*)"
 name: table1-all-star
 mode: self_supervised
 data:
@@ -17,7 +26,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/gd+sm-star/model.safetensors
+  path: runs/table1/gd+sm-star/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

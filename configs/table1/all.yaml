@@ -1,7 +1,16 @@
 # Table 1 row 'all': FireNet reconstruction + AANet (CPU size), all four self-supervised losses,
 # ONE shared feature branch for both modalities (no split). From the pre-trained shared net:
 # L_gd + L_sm alone for 200 steps, then L_cc and L_itn ramped in over 100 steps.
-#   uv run evstereo train --config configs/table1/all.yaml --out runs/table1/all
+#   uv run evstereo train --config configs/table1/all.yaml --out runs/table1/all/seed0
+row:
+  label: "all"
+  recon: firenet
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: shared
+  parent: pretrain
+  seeds: [0]
+  about: "FireNet + AANet, all four losses, shared features"
 name: table1-all
 mode: self_supervised
 data:
@@ -17,7 +26,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain/model.safetensors
+  path: runs/table1/pretrain/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

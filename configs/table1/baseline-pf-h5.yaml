@@ -1,10 +1,19 @@
 # Table 1 row 'baseline (full pretrain, 5-window history)' (no training): as baseline-pf.yaml,
 # with the FireNet reconstruction run recurrently over the 5 windows of 50 ms before each
 # frame's own (recon_history: 5) instead of from a fresh state on one window.
-# Not a TrainConfig: scripts/results_table1.py reads it and evaluates the pre-trained weights
+# Evaluation only: scripts/results_table1.py evaluates the parent's weights
 # with this right input.
-row: baseline-pf-h5
-model: runs/table1/pretrain-full
-right_input: recon
-recon: firenet
-recon_history: 5
+row:
+  label: "baseline (full pretrain, 5-window history)"
+  recon: firenet
+  network: aanet
+  losses: none
+  features: shared
+  parent: pretrain-full
+  seeds: [0, 1, 2]
+  paper_row: "baseline"
+  about: "baseline (full pretrain) with the FireNet reconstruction run recurrently over the 5 windows of 50 ms before each frame's own (`data.recon_history: 5`) instead of from a fresh state on one window"
+evaluate:
+  right_input: recon
+  recon: firenet
+  recon_history: 5

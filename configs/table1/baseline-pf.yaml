@@ -1,9 +1,17 @@
 # Table 1 row 'baseline (full pretrain)' (no training): FireNet reconstruction of the right voxel
 # grid fed to the stronger pre-trained net of pretrain-full.yaml as it is (shared features, no
 # fine-tuning): the baseline of the '(full pretrain)' rows.
-# Not a TrainConfig: scripts/results_table1.py reads it and evaluates the pre-trained weights
+# Evaluation only: scripts/results_table1.py evaluates the parent's weights
 # with this right input.
-row: baseline-pf
-model: runs/table1/pretrain-full
-right_input: recon
-recon: firenet
+row:
+  label: "baseline (full pretrain)"
+  recon: firenet
+  network: aanet
+  losses: none
+  features: shared
+  parent: pretrain-full
+  seeds: [0]
+  about: "FireNet reconstruction + the `pretrain (full, longer)` net, no fine-tuning"
+evaluate:
+  right_input: recon
+  recon: firenet

@@ -2,7 +2,17 @@
 # windows of 50 ms before each frame's own (data.recon_history: 5):
 # Table 1 row 'all* (DeepPruner)': as all-star.yaml (all four losses, L_cc and L_itn ramped in over
 # 100 steps, features per modality) from the final weights of the dp-gd+sm-star run.
-#   uv run evstereo train --config configs/table1/dp-all-star-h5.yaml --out runs/table1/dp-all-star-h5
+#   uv run evstereo train --config configs/table1/dp-all-star-h5.yaml --out runs/table1/dp-all-star-h5/seed0
+row:
+  label: "all* (DeepPruner, 5-window history)"
+  recon: firenet
+  network: deeppruner
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: dp-gd+sm-star-h5
+  seeds: [0, 1, 2]
+  paper_row: "all*"
+  about: "all* (DeepPruner) from gd+sm* (DeepPruner, 5-window history)"
 name: table1-dp-all-star-h5
 mode: self_supervised
 data:
@@ -19,7 +29,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/dp-gd+sm-star-h5/model.safetensors
+  path: runs/table1/dp-gd+sm-star-h5/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

@@ -1,6 +1,15 @@
 # Table 1 row 'all* (DeepPruner)': as all-star.yaml (all four losses, L_cc and L_itn ramped in over
 # 100 steps, features per modality) from the final weights of the dp-gd+sm-star run.
-#   uv run evstereo train --config configs/table1/dp-all-star.yaml --out runs/table1/dp-all-star
+#   uv run evstereo train --config configs/table1/dp-all-star.yaml --out runs/table1/dp-all-star/seed0
+row:
+  label: "all* (DeepPruner)"
+  recon: firenet
+  network: deeppruner
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: dp-gd+sm-star
+  seeds: [0]
+  about: "FireNet + DeepPruner, all four losses, features per modality (warm start from gd+sm* (DeepPruner))"
 name: table1-dp-all-star
 mode: self_supervised
 data:
@@ -16,7 +25,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/dp-gd+sm-star/model.safetensors
+  path: runs/table1/dp-gd+sm-star/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

@@ -3,7 +3,17 @@
 # Table 1 row 'gd+sm* (DeepPruner)': as gd+sm-star.yaml (FireNet reconstruction, L_gd + L_sm,
 # features split per modality) on the DeepPruner-style net pre-trained by dp-pretrain.yaml.
 # Never reads ground truth for training.
-#   uv run evstereo train --config configs/table1/dp-gd+sm-star-h5.yaml --out runs/table1/dp-gd+sm-star-h5
+#   uv run evstereo train --config configs/table1/dp-gd+sm-star-h5.yaml --out runs/table1/dp-gd+sm-star-h5/seed0
+row:
+  label: "gd+sm* (DeepPruner, 5-window history)"
+  recon: firenet
+  network: deeppruner
+  losses: gd+sm
+  features: modality_specific
+  parent: dp-pretrain
+  seeds: [0, 1, 2]
+  paper_row: "gd+sm*"
+  about: "gd+sm* (DeepPruner) with the FireNet reconstruction run recurrently over the 5 windows of 50 ms before each frame's own (`data.recon_history: 5`) instead of from a fresh state on one window"
 name: table1-dp-gd+sm-star-h5
 mode: self_supervised
 data:
@@ -20,7 +30,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/dp-pretrain/model.safetensors
+  path: runs/table1/dp-pretrain/seed0/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

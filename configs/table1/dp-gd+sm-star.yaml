@@ -1,7 +1,16 @@
 # Table 1 row 'gd+sm* (DeepPruner)': as gd+sm-star.yaml (FireNet reconstruction, L_gd + L_sm,
 # features split per modality) on the DeepPruner-style net pre-trained by dp-pretrain.yaml.
 # Never reads ground truth for training.
-#   uv run evstereo train --config configs/table1/dp-gd+sm-star.yaml --out runs/table1/dp-gd+sm-star
+#   uv run evstereo train --config configs/table1/dp-gd+sm-star.yaml --out runs/table1/dp-gd+sm-star/seed0
+row:
+  label: "gd+sm* (DeepPruner)"
+  recon: firenet
+  network: deeppruner
+  losses: gd+sm
+  features: modality_specific
+  parent: dp-pretrain
+  seeds: [0]
+  about: "FireNet + DeepPruner, self-supervised L_gd + L_sm, features split per modality"
 name: table1-dp-gd+sm-star
 mode: self_supervised
 data:
@@ -17,7 +26,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/dp-pretrain/model.safetensors
+  path: runs/table1/dp-pretrain/seed0/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

@@ -1,7 +1,16 @@
 # Table 1, stage 1 for the DeepPruner rows: supervised intensity-intensity pre-training of a
 # shared-feature DeepPruner-style net at CPU size (configs/stereo/deeppruner-cpu.yaml layout) on
 # the same procedural-texture scenes and schedule as configs/table1/pretrain.yaml (AANet).
-#   uv run evstereo train --config configs/table1/dp-pretrain.yaml --out runs/table1/dp-pretrain
+#   uv run evstereo train --config configs/table1/dp-pretrain.yaml --out runs/table1/dp-pretrain/seed0
+row:
+  label: "pretrain (DeepPruner)"
+  recon: gray
+  network: deeppruner
+  losses: supervised
+  features: shared
+  parent: null
+  seeds: [0, 1, 2]
+  about: "extra: the pre-trained DeepPruner on gray-gray input (stage 1, no target data)"
 name: table1-dp-pretrain
 mode: supervised
 data:

@@ -1,6 +1,15 @@
 # Table 1 row 'gd+sm* (E2VID)': as gd+sm-star.yaml with the shipped E2VID reconstruction as the
 # right input instead of FireNet's. Never reads ground truth for training.
-#   uv run evstereo train --config configs/table1/gd+sm-star-e2vid.yaml --out runs/table1/gd+sm-star-e2vid
+#   uv run evstereo train --config configs/table1/gd+sm-star-e2vid.yaml --out runs/table1/gd+sm-star-e2vid/seed0
+row:
+  label: "gd+sm* (E2VID)"
+  recon: e2vid
+  network: aanet
+  losses: gd+sm
+  features: modality_specific
+  parent: pretrain
+  seeds: [0]
+  about: "E2VID + AANet, self-supervised L_gd + L_sm, features split per modality"
 name: table1-gd+sm-star-e2vid
 mode: self_supervised
 data:
@@ -16,7 +25,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain/model.safetensors
+  path: runs/table1/pretrain/seed0/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

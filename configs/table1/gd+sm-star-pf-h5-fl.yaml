@@ -1,7 +1,16 @@
 # Table 1 row as gd+sm-star-pf-h5.yaml.
 # With FireNet trained about 8x longer (configs/recon/train-firenet-long.yaml, read from
 # runs/recon-firenet-long/model.safetensors through data.recon_weights) instead of the shipped one.
-#   uv run evstereo train --config configs/table1/gd+sm-star-pf-h5-fl.yaml --out runs/table1/gd+sm-star-pf-h5-fl
+#   uv run evstereo train --config configs/table1/gd+sm-star-pf-h5-fl.yaml --out runs/table1/gd+sm-star-pf-h5-fl/seed0
+row:
+  label: "gd+sm* (full pretrain, 5-window history, FireNet longer)"
+  recon: firenet
+  network: aanet
+  losses: gd+sm
+  features: modality_specific
+  parent: pretrain-full
+  seeds: [0, 1]
+  about: "gd+sm* (full pretrain, 5-window history) with FireNet trained about 8x longer (`configs/recon/train-firenet-long.yaml`, `data.recon_weights`) instead of the shipped one"
 name: table1-gd+sm-star-pf-h5-fl
 mode: self_supervised
 data:
@@ -19,7 +28,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain-full/model.safetensors
+  path: runs/table1/pretrain-full/seed0/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

@@ -1,6 +1,15 @@
 # Table 1 recipe row: as gd+sm-star.yaml, fine-tuned from pretrain-full.yaml's net (all 40
 # pre-training sequences, 3000 steps) instead of pretrain.yaml's. Never reads ground truth.
-#   uv run evstereo train --config configs/table1/gd+sm-star-pf.yaml --out runs/table1/gd+sm-star-pf
+#   uv run evstereo train --config configs/table1/gd+sm-star-pf.yaml --out runs/table1/gd+sm-star-pf/seed0
+row:
+  label: "gd+sm* (full pretrain)"
+  recon: firenet
+  network: aanet
+  losses: gd+sm
+  features: modality_specific
+  parent: pretrain-full
+  seeds: [0, 1]
+  about: "gd+sm* from `pretrain (full, longer)` instead of `pretrain`"
 name: table1-gd+sm-star-pf
 mode: self_supervised
 data:
@@ -16,7 +25,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain-full/model.safetensors
+  path: runs/table1/pretrain-full/seed0/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

@@ -1,7 +1,16 @@
 # Table 1 row 'gd+sm*': FireNet reconstruction of the right voxel grid (shipped recon-firenet
 # weights, run without gradients) + AANet (CPU size), self-supervised L_gd + L_sm only, features
 # split per modality from the pre-trained shared net. Never reads ground truth for training.
-#   uv run evstereo train --config configs/table1/gd+sm-star.yaml --out runs/table1/gd+sm-star
+#   uv run evstereo train --config configs/table1/gd+sm-star.yaml --out runs/table1/gd+sm-star/seed0
+row:
+  label: "gd+sm*"
+  recon: firenet
+  network: aanet
+  losses: gd+sm
+  features: modality_specific
+  parent: pretrain
+  seeds: [0, 1]
+  about: "FireNet + AANet, self-supervised L_gd + L_sm, features split per modality"
 name: table1-gd+sm-star
 mode: self_supervised
 data:
@@ -17,7 +26,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain/model.safetensors
+  path: runs/table1/pretrain/seed0/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

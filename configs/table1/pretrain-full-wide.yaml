@@ -1,6 +1,15 @@
 # Table 1 diagnostic: pretrain-full.yaml with a wider net (stem 24, widths 32/48/64, features
 # 48, two residual blocks; about twice the compute): does capacity move the event-input bound?
-#   uv run evstereo train --config configs/table1/pretrain-full-wide.yaml --out runs/table1/pretrain-full-wide
+#   uv run evstereo train --config configs/table1/pretrain-full-wide.yaml --out runs/table1/pretrain-full-wide/seed0
+row:
+  label: "pretrain (full, longer, wide)"
+  recon: gray
+  network: aanet
+  losses: supervised
+  features: shared
+  parent: null
+  seeds: [0]
+  about: "extra: `pretrain (full, longer)` with a wider net (stem 24, widths 32/48/64, features 48, two residual blocks)"
 name: table1-pretrain-full-wide
 mode: supervised
 data:

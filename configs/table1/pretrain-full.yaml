@@ -2,7 +2,16 @@
 # synth-pretrain family and for 3000 steps instead of 1500: does a stronger foundation move
 # the rows fine-tuned from it (voxel-gd+sm-star-pf.yaml, voxel-star-pf.yaml)?
 #   uv run evstereo simulate --config configs/sim/synth-pretrain.yaml --out data/synth-pretrain
-#   uv run evstereo train --config configs/table1/pretrain-full.yaml --out runs/table1/pretrain-full
+#   uv run evstereo train --config configs/table1/pretrain-full.yaml --out runs/table1/pretrain-full/seed0
+row:
+  label: "pretrain (full, longer)"
+  recon: gray
+  network: aanet
+  losses: supervised
+  features: shared
+  parent: null
+  seeds: [0, 1, 2]
+  about: "extra: pre-training on all 40 synth-pretrain sequences for 3000 steps (twice the steps of `pretrain`, on its 15-sequence subset)"
 name: table1-pretrain-full
 mode: supervised
 data:

@@ -4,7 +4,16 @@
 #   uv run evstereo simulate --config configs/sim/synth-pretrain.yaml \
 #       --out data/synth-pretrain-small --sequences 15 --set preview=false
 # Run:
-#   uv run evstereo train --config configs/table1/pretrain.yaml --out runs/table1/pretrain
+#   uv run evstereo train --config configs/table1/pretrain.yaml --out runs/table1/pretrain/seed0
+row:
+  label: "pretrain"
+  recon: gray
+  network: aanet
+  losses: supervised
+  features: shared
+  parent: null
+  seeds: [0]
+  about: "extra: the pre-trained net itself on gray-gray input (stage 1, no target data)"
 name: table1-pretrain
 mode: supervised
 data:

@@ -5,7 +5,17 @@
 # on the target training split (schedule of 'upper'). The gap between 'upper' and this row is
 # what the reconstructed input costs; the gap from this row to the self-supervised rows is what
 # the losses cost.
-#   uv run evstereo train --config configs/table1/upper-recon-e2vid-pf-h5.yaml --out runs/table1/upper-recon-e2vid-pf-h5
+#   uv run evstereo train --config configs/table1/upper-recon-e2vid-pf-h5.yaml --out runs/table1/upper-recon-e2vid-pf-h5/seed0
+row:
+  label: "upper (E2VID input, full pretrain, 5-window history)"
+  recon: e2vid
+  network: aanet
+  losses: supervised
+  features: modality_specific
+  parent: pretrain-full
+  seeds: [0, 1, 2]
+  paper_row: "upper"
+  about: "diagnostic: the E2VID reconstruction after 5 earlier windows, fine-tuned with ground truth from `pretrain (full, longer)` (what that input allows; all* (E2VID, full pretrain, 5-window history) is the same input without ground truth)"
 name: table1-upper-recon-e2vid-pf-h5
 mode: supervised
 data:
@@ -22,7 +32,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain-full/model.safetensors
+  path: runs/table1/pretrain-full/seed0/model.safetensors
   split_features: true
 optimizer:
   lr: 0.0003

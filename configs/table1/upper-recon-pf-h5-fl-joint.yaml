@@ -1,7 +1,16 @@
 # Table 1 diagnostic as upper-recon-pf-h5-fl.yaml (ground truth on the FireNet-longer input after 5
 # windows), with that FireNet fine-tuned together with the net (data.recon_trainable, lr 1e-4):
 # what the event input allows when the front end may adapt too.
-#   uv run evstereo train --config configs/table1/upper-recon-pf-h5-fl-joint.yaml --out runs/table1/upper-recon-pf-h5-fl-joint
+#   uv run evstereo train --config configs/table1/upper-recon-pf-h5-fl-joint.yaml --out runs/table1/upper-recon-pf-h5-fl-joint/seed0
+row:
+  label: "upper (FireNet input, full pretrain, 5-window history, FireNet longer, fine-tuned)"
+  recon: firenet
+  network: aanet
+  losses: supervised
+  features: modality_specific
+  parent: pretrain-full
+  seeds: [0]
+  about: "diagnostic: upper (FireNet input, full pretrain, 5-window history, FireNet longer) with that FireNet fine-tuned together with the net (`data.recon_trainable`, FireNet's lr 1e-4): what the event input allows when the front end may adapt too"
 name: table1-upper-recon-pf-h5-fl-joint
 mode: supervised
 data:
@@ -20,7 +29,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain-full/model.safetensors
+  path: runs/table1/pretrain-full/seed0/model.safetensors
   split_features: true
 optimizer:
   lr: 0.0003

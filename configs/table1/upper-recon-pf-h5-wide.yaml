@@ -6,7 +6,16 @@
 # on the target training split (schedule of 'upper'). The gap between 'upper' and this row is
 # what the reconstructed input costs; the gap from this row to the self-supervised rows is what
 # the losses cost.
-#   uv run evstereo train --config configs/table1/upper-recon-pf-h5-wide.yaml --out runs/table1/upper-recon-pf-h5-wide
+#   uv run evstereo train --config configs/table1/upper-recon-pf-h5-wide.yaml --out runs/table1/upper-recon-pf-h5-wide/seed0
+row:
+  label: "upper (FireNet input, full pretrain, 5-window history, wide)"
+  recon: firenet
+  network: aanet
+  losses: supervised
+  features: modality_specific
+  parent: pretrain-full-wide
+  seeds: [0]
+  about: "upper (FireNet input, full pretrain, 5-window history) from `pretrain (full, longer, wide)` (a wider net)"
 name: table1-upper-recon-pf-h5-wide
 mode: supervised
 data:
@@ -23,7 +32,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain-full-wide/model.safetensors
+  path: runs/table1/pretrain-full-wide/seed0/model.safetensors
   split_features: true
 optimizer:
   lr: 0.0003

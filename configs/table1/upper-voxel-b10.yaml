@@ -5,7 +5,16 @@
 # training split (schedule of 'upper'). The gap between 'upper' (sharp gray right frame) and
 # this row is what the event input itself costs; the gap from this row to voxel* is what the
 # self-supervised losses cost.
-#   uv run evstereo train --config configs/table1/upper-voxel-b10.yaml --out runs/table1/upper-voxel-b10
+#   uv run evstereo train --config configs/table1/upper-voxel-b10.yaml --out runs/table1/upper-voxel-b10/seed0
+row:
+  label: "upper (voxel input, 10 bins)"
+  recon: voxel
+  network: aanet
+  losses: supervised
+  features: modality_specific
+  parent: pretrain
+  seeds: [0]
+  about: "diagnostic: upper (voxel input) with a 10-bin voxel grid instead of 5"
 name: table1-upper-voxel-b10
 mode: supervised
 data:
@@ -19,7 +28,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain/model.safetensors
+  path: runs/table1/pretrain/seed0/model.safetensors
   split_features: true
 optimizer:
   lr: 0.0003

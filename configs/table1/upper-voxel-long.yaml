@@ -1,6 +1,15 @@
 # Table 1 diagnostic row 'upper (voxel input, longer)': as upper-voxel.yaml for 1500 steps
 # instead of 500: does the input-limited bound move with more supervised training?
-#   uv run evstereo train --config configs/table1/upper-voxel-long.yaml --out runs/table1/upper-voxel-long
+#   uv run evstereo train --config configs/table1/upper-voxel-long.yaml --out runs/table1/upper-voxel-long/seed0
+row:
+  label: "upper (voxel input, longer)"
+  recon: voxel
+  network: aanet
+  losses: supervised
+  features: modality_specific
+  parent: pretrain
+  seeds: [0]
+  about: "diagnostic: upper (voxel input) for 1500 steps instead of 500"
 name: table1-upper-voxel-long
 mode: supervised
 data:
@@ -14,7 +23,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain/model.safetensors
+  path: runs/table1/pretrain/seed0/model.safetensors
   split_features: true
 optimizer:
   lr: 0.0003

@@ -6,7 +6,16 @@
 # training split (schedule of 'upper'). The gap between 'upper' (sharp gray right frame) and
 # this row is what the event input itself costs; the gap from this row to voxel* is what the
 # self-supervised losses cost.
-#   uv run evstereo train --config configs/table1/upper-voxel-pf-wide.yaml --out runs/table1/upper-voxel-pf-wide
+#   uv run evstereo train --config configs/table1/upper-voxel-pf-wide.yaml --out runs/table1/upper-voxel-pf-wide/seed0
+row:
+  label: "upper (voxel input, full pretrain, wide)"
+  recon: voxel
+  network: aanet
+  losses: supervised
+  features: modality_specific
+  parent: pretrain-full-wide
+  seeds: [0]
+  about: "diagnostic: upper (voxel input, full pretrain) with the wider net of `pretrain (full, longer, wide)`: does capacity move the event-input bound?"
 name: table1-upper-voxel-pf-wide
 mode: supervised
 data:
@@ -20,7 +29,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain-full-wide/model.safetensors
+  path: runs/table1/pretrain-full-wide/seed0/model.safetensors
   split_features: true
 optimizer:
   lr: 0.0003

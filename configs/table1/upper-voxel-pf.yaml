@@ -5,7 +5,17 @@
 # training split (schedule of 'upper'). The gap between 'upper' (sharp gray right frame) and
 # this row is what the event input itself costs; the gap from this row to voxel* is what the
 # self-supervised losses cost.
-#   uv run evstereo train --config configs/table1/upper-voxel-pf.yaml --out runs/table1/upper-voxel-pf
+#   uv run evstereo train --config configs/table1/upper-voxel-pf.yaml --out runs/table1/upper-voxel-pf/seed0
+row:
+  label: "upper (voxel input, full pretrain)"
+  recon: voxel
+  network: aanet
+  losses: supervised
+  features: modality_specific
+  parent: pretrain-full
+  seeds: [0, 1, 2]
+  paper_row: "upper"
+  about: "diagnostic: upper (voxel input) fine-tuned from `pretrain (full, longer)`, the pre-training of the shipped model"
 name: table1-upper-voxel-pf
 mode: supervised
 data:
@@ -19,7 +29,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain-full/model.safetensors
+  path: runs/table1/pretrain-full/seed0/model.safetensors
   split_features: true
 optimizer:
   lr: 0.0003

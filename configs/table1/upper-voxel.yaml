@@ -4,7 +4,16 @@
 # training split (schedule of 'upper'). The gap between 'upper' (sharp gray right frame) and
 # this row is what the event input itself costs; the gap from this row to voxel* is what the
 # self-supervised losses cost.
-#   uv run evstereo train --config configs/table1/upper-voxel.yaml --out runs/table1/upper-voxel
+#   uv run evstereo train --config configs/table1/upper-voxel.yaml --out runs/table1/upper-voxel/seed0
+row:
+  label: "upper (voxel input)"
+  recon: voxel
+  network: aanet
+  losses: supervised
+  features: modality_specific
+  parent: pretrain
+  seeds: [0]
+  about: "diagnostic: the voxel grid fed directly, fine-tuned with ground truth on the target train split (what the event input allows; voxel* is the same input without ground truth)"
 name: table1-upper-voxel
 mode: supervised
 data:
@@ -18,7 +27,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain/model.safetensors
+  path: runs/table1/pretrain/seed0/model.safetensors
   split_features: true
 optimizer:
   lr: 0.0003

@@ -2,7 +2,16 @@
 # Variant with a 10-bin voxel grid instead of 5 (the rest as in voxel-gd+sm-star-pf.yaml):
 # Table 1 recipe row: as voxel-gd+sm-star.yaml, fine-tuned from pretrain-full.yaml's net (all 40
 # pre-training sequences, 3000 steps) instead of pretrain.yaml's. Never reads ground truth.
-#   uv run evstereo train --config configs/table1/voxel-gd+sm-star-pf-b10-wide.yaml --out runs/table1/voxel-gd+sm-star-pf-b10-wide
+#   uv run evstereo train --config configs/table1/voxel-gd+sm-star-pf-b10-wide.yaml --out runs/table1/voxel-gd+sm-star-pf-b10-wide/seed0
+row:
+  label: "voxel-gd+sm* (full pretrain, 10 bins, wide)"
+  recon: voxel
+  network: aanet
+  losses: gd+sm
+  features: modality_specific
+  parent: pretrain-full-wide
+  seeds: [0]
+  about: "voxel-gd+sm* (full pretrain, 10 bins) from `pretrain (full, longer, wide)` (a wider net)"
 name: table1-voxel-gd+sm-star-pf-b10-wide
 mode: self_supervised
 data:
@@ -16,7 +25,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain-full-wide/model.safetensors
+  path: runs/table1/pretrain-full-wide/seed0/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

@@ -1,7 +1,16 @@
 # Variant with a 10-bin voxel grid instead of 5 (the rest as in voxel-gd+sm-star-pf.yaml):
 # Table 1 recipe row: as voxel-gd+sm-star.yaml, fine-tuned from pretrain-full.yaml's net (all 40
 # pre-training sequences, 3000 steps) instead of pretrain.yaml's. Never reads ground truth.
-#   uv run evstereo train --config configs/table1/voxel-gd+sm-star-pf-b10.yaml --out runs/table1/voxel-gd+sm-star-pf-b10
+#   uv run evstereo train --config configs/table1/voxel-gd+sm-star-pf-b10.yaml --out runs/table1/voxel-gd+sm-star-pf-b10/seed0
+row:
+  label: "voxel-gd+sm* (full pretrain, 10 bins)"
+  recon: voxel
+  network: aanet
+  losses: gd+sm
+  features: modality_specific
+  parent: pretrain-full
+  seeds: [0, 1]
+  about: "voxel-gd+sm* (full pretrain) with a 10-bin voxel grid instead of 5"
 name: table1-voxel-gd+sm-star-pf-b10
 mode: self_supervised
 data:
@@ -15,7 +24,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain-full/model.safetensors
+  path: runs/table1/pretrain-full/seed0/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

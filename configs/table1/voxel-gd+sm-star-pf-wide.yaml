@@ -1,7 +1,16 @@
 # Variant fine-tuned from the wider pre-trained net (pretrain-full-wide.yaml), the rest as in voxel-gd+sm-star-pf.yaml:
 # Table 1 recipe row: as voxel-gd+sm-star.yaml, fine-tuned from pretrain-full.yaml's net (all 40
 # pre-training sequences, 3000 steps) instead of pretrain.yaml's. Never reads ground truth.
-#   uv run evstereo train --config configs/table1/voxel-gd+sm-star-pf-wide.yaml --out runs/table1/voxel-gd+sm-star-pf-wide
+#   uv run evstereo train --config configs/table1/voxel-gd+sm-star-pf-wide.yaml --out runs/table1/voxel-gd+sm-star-pf-wide/seed0
+row:
+  label: "voxel-gd+sm* (full pretrain, wide)"
+  recon: voxel
+  network: aanet
+  losses: gd+sm
+  features: modality_specific
+  parent: pretrain-full-wide
+  seeds: [0]
+  about: "voxel-gd+sm* (full pretrain) from `pretrain (full, longer, wide)` (a wider net)"
 name: table1-voxel-gd+sm-star-pf-wide
 mode: self_supervised
 data:
@@ -15,7 +24,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain-full-wide/model.safetensors
+  path: runs/table1/pretrain-full-wide/seed0/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

@@ -2,7 +2,16 @@
 # instead of 50 ms: during a window the scene moves, so the events' edges are smeared over
 # the motion while the left frame is sharp at the window's end; a shorter window has less
 # smear and fewer events. Never reads ground truth for training.
-#   uv run evstereo train --config configs/table1/voxel-gd+sm-star-w20.yaml --out runs/table1/voxel-gd+sm-star-w20
+#   uv run evstereo train --config configs/table1/voxel-gd+sm-star-w20.yaml --out runs/table1/voxel-gd+sm-star-w20/seed0
+row:
+  label: "voxel-gd+sm* (20 ms window)"
+  recon: voxel
+  network: aanet
+  losses: gd+sm
+  features: modality_specific
+  parent: pretrain
+  seeds: [0]
+  about: "recipe: voxel-gd+sm* with a 20 ms event window instead of 50 ms (less motion smear, fewer events)"
 name: table1-voxel-gd+sm-star-w20
 mode: self_supervised
 data:
@@ -16,7 +25,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain/model.safetensors
+  path: runs/table1/pretrain/seed0/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

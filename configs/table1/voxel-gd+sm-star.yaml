@@ -3,7 +3,16 @@
 # split per modality from the pre-trained shared net (the paper's '*'). Never reads ground truth
 # for training (val_dir only feeds the logged validation curve).
 #   uv run evstereo train --config configs/table1/voxel-gd+sm-star.yaml \
-#       --out runs/table1/voxel-gd+sm-star
+#       --out runs/table1/voxel-gd+sm-star/seed0
+row:
+  label: "voxel-gd+sm*"
+  recon: voxel
+  network: aanet
+  losses: gd+sm
+  features: modality_specific
+  parent: pretrain
+  seeds: [0, 1]
+  about: "voxel grid fed directly + AANet, L_gd + L_sm, features per modality"
 name: table1-voxel-gd+sm-star
 mode: self_supervised
 data:
@@ -17,7 +26,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/pretrain/model.safetensors
+  path: runs/table1/pretrain/seed0/model.safetensors
   split_features: true
 loss:
   weight_gd: 1.0

@@ -4,7 +4,16 @@
 # self-supervised fine-tuning keep improving past the minutes-scale schedule? Never reads
 # ground truth for training.
 #   uv run evstereo simulate --config configs/sim/synth-target-train.yaml --out data/synth-target-train
-#   uv run evstereo train --config configs/table1/voxel-star-long.yaml --out runs/table1/voxel-star-long
+#   uv run evstereo train --config configs/table1/voxel-star-long.yaml --out runs/table1/voxel-star-long/seed0
+row:
+  label: "voxel* (longer)"
+  recon: voxel
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: voxel-star
+  seeds: [0]
+  about: "recipe: voxel* continued for 750 more steps on the full target train set (30 sequences), cosine lr decay"
 name: table1-voxel-star-long
 mode: self_supervised
 data:
@@ -18,7 +27,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/voxel-star/model.safetensors
+  path: runs/table1/voxel-star/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

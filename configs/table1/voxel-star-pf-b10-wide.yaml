@@ -2,7 +2,16 @@
 # Variant with a 10-bin voxel grid instead of 5 (the rest as in voxel-star-pf.yaml):
 # Table 1 recipe row: as voxel-star.yaml, fine-tuned from pretrain-full.yaml's net (all 40
 # pre-training sequences, 3000 steps) instead of pretrain.yaml's. Never reads ground truth.
-#   uv run evstereo train --config configs/table1/voxel-star-pf-b10-wide.yaml --out runs/table1/voxel-star-pf-b10-wide
+#   uv run evstereo train --config configs/table1/voxel-star-pf-b10-wide.yaml --out runs/table1/voxel-star-pf-b10-wide/seed0
+row:
+  label: "voxel* (full pretrain, 10 bins, wide)"
+  recon: voxel
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: voxel-gd+sm-star-pf-b10-wide
+  seeds: [0]
+  about: "voxel* (full pretrain, 10 bins) from `pretrain (full, longer, wide)` (a wider net), from its own wide warm-up"
 name: table1-voxel-star-pf-b10-wide
 mode: self_supervised
 data:
@@ -16,7 +25,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/voxel-gd+sm-star-pf-b10-wide/model.safetensors
+  path: runs/table1/voxel-gd+sm-star-pf-b10-wide/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

@@ -2,7 +2,16 @@
 # Variant fine-tuned from the wider pre-trained net (pretrain-full-wide.yaml), the rest as in voxel-star-pf.yaml:
 # Table 1 recipe row: as voxel-star.yaml, fine-tuned from pretrain-full.yaml's net (all 40
 # pre-training sequences, 3000 steps) instead of pretrain.yaml's. Never reads ground truth.
-#   uv run evstereo train --config configs/table1/voxel-star-pf-wide-ramp.yaml --out runs/table1/voxel-star-pf-wide-ramp
+#   uv run evstereo train --config configs/table1/voxel-star-pf-wide-ramp.yaml --out runs/table1/voxel-star-pf-wide-ramp/seed0
+row:
+  label: "voxel* (full pretrain, wide, 500 steps, 300-step ramp)"
+  recon: voxel
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: voxel-gd+sm-star-pf-wide
+  seeds: [0]
+  about: "voxel* (full pretrain, wide) for 500 steps, L_cc and L_itn ramped in over 300"
 name: table1-voxel-star-pf-wide-ramp
 mode: self_supervised
 data:
@@ -16,7 +25,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/voxel-gd+sm-star-pf-wide/model.safetensors
+  path: runs/table1/voxel-gd+sm-star-pf-wide/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

@@ -1,6 +1,16 @@
 # Table 1 recipe row: as voxel-star.yaml, fine-tuned from pretrain-full.yaml's net (all 40
 # pre-training sequences, 3000 steps) instead of pretrain.yaml's. Never reads ground truth.
-#   uv run evstereo train --config configs/table1/voxel-star-pf.yaml --out runs/table1/voxel-star-pf
+#   uv run evstereo train --config configs/table1/voxel-star-pf.yaml --out runs/table1/voxel-star-pf/seed0
+row:
+  label: "voxel* (full pretrain)"
+  recon: voxel
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: voxel-gd+sm-star-pf
+  seeds: [0, 1, 2]
+  paper_row: "all*"
+  about: "voxel* from voxel-gd+sm* (full pretrain)"
 name: table1-voxel-star-pf
 mode: self_supervised
 data:
@@ -14,7 +24,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/voxel-gd+sm-star-pf/model.safetensors
+  path: runs/table1/voxel-gd+sm-star-pf/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

@@ -2,7 +2,16 @@
 # instead of 50 ms: during a window the scene moves, so the events' edges are smeared over
 # the motion while the left frame is sharp at the window's end; a shorter window has less
 # smear and fewer events. Never reads ground truth for training.
-#   uv run evstereo train --config configs/table1/voxel-star-w20.yaml --out runs/table1/voxel-star-w20
+#   uv run evstereo train --config configs/table1/voxel-star-w20.yaml --out runs/table1/voxel-star-w20/seed0
+row:
+  label: "voxel* (20 ms window)"
+  recon: voxel
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: voxel-gd+sm-star-w20
+  seeds: [0]
+  about: "recipe: voxel* with a 20 ms event window (warm start from voxel-gd+sm* (20 ms window))"
 name: table1-voxel-star-w20
 mode: self_supervised
 data:
@@ -16,7 +25,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/voxel-gd+sm-star-w20/model.safetensors
+  path: runs/table1/voxel-gd+sm-star-w20/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

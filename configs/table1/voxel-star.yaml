@@ -2,7 +2,16 @@
 # self-supervised losses, features per modality. Warm start: the final weights of the
 # 'voxel-gd+sm*' run (its L_gd + L_sm warm-up), then L_cc and L_itn ramped in from 0 to the paper's
 # weights over 100 steps. Never reads ground truth for training.
-#   uv run evstereo train --config configs/table1/voxel-star.yaml --out runs/table1/voxel-star
+#   uv run evstereo train --config configs/table1/voxel-star.yaml --out runs/table1/voxel-star/seed0
+row:
+  label: "voxel*"
+  recon: voxel
+  network: aanet
+  losses: gd+sm+cc+itn
+  features: modality_specific
+  parent: voxel-gd+sm-star
+  seeds: [0, 1]
+  about: "voxel grid fed directly + AANet, all four losses (warm start from voxel-gd+sm*)"
 name: table1-voxel-star
 mode: self_supervised
 data:
@@ -16,7 +25,7 @@ data:
   batch_size: 4
   workers: 0
 init_from:
-  path: runs/table1/voxel-gd+sm-star/model.safetensors
+  path: runs/table1/voxel-gd+sm-star/seed0/model.safetensors
   split_features: false
 loss:
   weight_gd: 1.0

@@ -20,6 +20,7 @@ from evstereo.cli import convert_stereoblur as _convert_stereoblur  # noqa: E402
 from evstereo.cli import deblur as _deblur  # noqa: E402, F401
 from evstereo.cli import demo as _demo  # noqa: E402, F401
 from evstereo.cli import evaluate as _evaluate  # noqa: E402, F401
+from evstereo.cli import export as _export  # noqa: E402, F401
 from evstereo.cli import info as _info  # noqa: E402, F401
 from evstereo.cli import landscape as _landscape  # noqa: E402, F401
 from evstereo.cli import predict as _predict  # noqa: E402, F401

@@ -230,6 +230,10 @@ class TrainConfig:
             computes coarse outputs it never uses): without it DDP silently skips the
             all-reduce of their gradient buckets and the replicas drift apart (the loop checks
             they agree after step 1 and at every checkpoint, and stops if not).
+        row: the Table 1 row this run belongs to (the ``row:`` block of a ``configs/table1``
+            config: label, front end, net, losses, parent, seeds; checked by
+            :func:`evstereo.eval.table1.read_table1_config`). Training ignores it; it is kept
+            in the saved config and the model card so that a run names its row.
     """
 
     data: DataConfig
@@ -252,6 +256,7 @@ class TrainConfig:
     tensorboard: bool = True
     progress: bool = True
     find_unused_parameters: bool = True
+    row: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "model", _resolve_model(self.model))
@@ -400,7 +405,9 @@ def resume_config(saved: TrainConfig, given: TrainConfig | None) -> TrainConfig:
     changed = sorted(
         k
         for k in set(old) | set(new)
-        if old.get(k) != new.get(k) and not k.startswith("init_from") and k != "name"
+        if old.get(k) != new.get(k)
+        and not k.startswith(("init_from", "row."))
+        and k not in ("name", "row")
     )
     fixed = [k for k in changed if k not in RESUMABLE_CHANGES]
     if fixed:

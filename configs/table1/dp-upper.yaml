@@ -1,0 +1,39 @@
+# Table 1 row 'upper' of the DeepPruner rows (the paper's upper bound is DeepPruner on both intensity
+# views): `dp-pretrain` fine-tuned WITH ground truth on the target training split, gray right
+# frame (the schedule of upper.yaml).
+row:
+  label: "upper (DeepPruner)"
+  recon: gray
+  network: deeppruner
+  losses: supervised
+  features: shared
+  parent: dp-pretrain
+  seeds: [0, 1, 2]
+  paper_row: "upper"
+  about: "upper bound of the DeepPruner rows: gray-gray input, `pretrain (DeepPruner)` fine-tuned with ground truth on the target train split"
+name: table1-dp-upper
+mode: supervised
+data:
+  train_dir: data/synth-target-train-small
+  val_dir: data/synth-target-val
+  val_max_samples: 16
+  right_input: gray
+  crop: [96, 128]
+  batch_size: 4
+  workers: 0
+init_from:
+  path: runs/table1/dp-pretrain/seed0/model.safetensors
+  split_features: false
+optimizer:
+  lr: 0.0003
+  schedule: cosine
+  grad_clip: 10.0
+steps: 500
+checkpoint_every: 100
+eval_every: 100
+log_every: 20
+seed: 0
+device: cpu
+threads: 1
+tensorboard: false
+progress: false
