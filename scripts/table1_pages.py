@@ -38,6 +38,11 @@ def _front(r: dict[str, Any]) -> str:
     return FRONT.get(r["recon"], r["recon"])
 
 
+def _link(config: str) -> str:
+    """A config's link from docs/results/ (a path outside the repository as it is)."""
+    return config if config.startswith("/") else f"../../{config}"
+
+
 def table1_page(p: dict[str, Any]) -> str:
     """docs/results/table1.md from the payload."""
     rows = p["rows"]
@@ -72,7 +77,7 @@ def table1_page(p: dict[str, Any]) -> str:
     ]
     for r in rows:
         paper = "—" if not r.get("paper") else f"{r['paper']['figures']} ({r['paper']['note']})"
-        config = f" ([config](../../{r['config']}))" if r["config"] else ""
+        config = f" ([config]({_link(r['config'])}))" if r["config"] else ""
         lines.append(
             f"| {r['name']}{config} | {_front(r)} | {NET.get(r['network'], r['network'])} | "
             + " | ".join(_figures(r))
@@ -86,14 +91,17 @@ def table1_page(p: dict[str, Any]) -> str:
         )
     lines += ["", "### The issue's goals, as measured", "", *goal_lines(rows)]
     if p["missing_cells"]:
+        why = ""
+        if any("(voxel, " in cell for cell in p["missing_cells"]):
+            why = (
+                " (a baseline or shared-feature row cannot take the voxel grid: the pre-trained "
+                "gray net's right branch takes one channel, the grid five)"
+            )
         lines += [
             "",
             "### Cells of the paper's grid without a config",
             "",
-            "No config stands for these cells (the voxel grid has no baseline or shared "
-            "row: the pre-trained gray net takes one channel, the voxel grid five): "
-            + ", ".join(p["missing_cells"])
-            + ".",
+            f"No config stands for these cells{why}: " + ", ".join(p["missing_cells"]) + ".",
         ]
     lines += ["", "### The shipped model: chosen on validation", ""]
     candidate = p.get("shipping_candidate")
@@ -133,7 +141,7 @@ def sweep_page(p: dict[str, Any]) -> str:
         test = "not run" if r["epe"] is None else fmt_mean(r["epe"], r["epe_std"])
         val = "" if r["val_epe"] is None else fmt_mean(r["val_epe"], r["val_epe_std"])
         lines.append(
-            f"| [{r['label']}](../../{r['config']}) | {_front(r)} | {NET[r['network']]} | "
+            f"| [{r['label']}]({_link(r['config'])}) | {_front(r)} | {NET[r['network']]} | "
             f"{r['losses']} | {r['features']} | {r['parent'] or '—'} | {test} | {val} | "
             f"{_seeds(r)} |"
         )

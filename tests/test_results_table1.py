@@ -77,6 +77,47 @@ CONFIGS = {
 }
 
 
+EVAL_ONLY = """row:
+  label: "baseline tiny"
+  recon: filter
+  network: aanet
+  losses: none
+  features: shared
+  parent: gpre
+  seeds: [0, 1]
+  paper_row: "baseline"
+evaluate:
+  right_input: recon
+  recon: filter
+"""
+
+
+def tiny_gray_run(folder: Path, seed: int) -> Path:
+    """A tiny untrained net with a one-channel image right input (what a pre-trained
+    intensity-intensity net is), the weights a baseline row evaluates on a reconstruction."""
+    import torch
+
+    from evstereo.stereo import AANetOptions, Modality, StereoConfig, build
+    from evstereo.stereo.weights import WEIGHTS_NAME, save_stereo_weights
+
+    torch.manual_seed(seed)
+    net = build(
+        StereoConfig(
+            max_disp_px=16,
+            right_modality=Modality("image", 1),
+            stem_width=4,
+            widths=(4, 4, 4),
+            feature_width=4,
+            refinement_scales=(2,),
+            refinement_width=4,
+            aanet=AANetOptions(num_fusions=1, num_deformable=0),
+        )
+    )
+    card = {"command": "pytest", "data": {"right_input": "gray"}, "seed": seed, "metrics": {}}
+    save_stereo_weights(net, folder / WEIGHTS_NAME, card)
+    return folder
+
+
 @pytest.fixture(scope="module")
 def script():
     spec = importlib.util.spec_from_file_location(
@@ -98,6 +139,20 @@ def world(tmp_path_factory):
     for k, stem in enumerate(CONFIGS):
         for seed in (0, 1):
             tiny_stereo_run(root / "runs" / stem / f"seed{seed}", seed=10 * k + seed)
+    (configs / "gpre.yaml").write_text(
+        ROW.format(
+            label="gray pre",
+            recon="gray",
+            losses="supervised",
+            features="shared",
+            parent="null",
+            extra="",
+        ),
+        encoding="utf-8",
+    )
+    (configs / "base.yaml").write_text(EVAL_ONLY, encoding="utf-8")
+    for seed in (0, 1):
+        tiny_gray_run(root / "runs" / "gpre" / f"seed{seed}", seed=50 + seed)
     test, val = tiny_set(root / "test", 11), tiny_set(root / "val", 12)
     return {
         "root": root,
@@ -123,9 +178,14 @@ def test_tables_hold_seed_means_and_the_paper_column(script, world, tmp_path):
         ("upper", "gray"),
         ("gd+sm*", "voxel"),
         ("all*", "voxel"),
+        ("baseline", "filter"),
         ("sgbm", "voxel"),
         ("edge-sgbm", "voxel"),
     }
+    base = rows[("baseline", "filter")]  # evaluation only: the parent's two seeds, recon input
+    assert base["seeds"] == [0, 1] and base["epe_std"] is not None
+    runs = [s["run"].split("/")[-2:] for s in base["per_seed"]]
+    assert runs == [["gpre", "seed0"], ["gpre", "seed1"]] and base["commands"] == []
     star = rows[("all*", "voxel")]
     assert star["seeds"] == [0, 1] and star["status"] == "ok" and star["network"] == "aanet"
     epes = [s["epe"] for s in star["per_seed"]]

@@ -148,3 +148,14 @@ def test_a_new_config_with_a_row_block_joins_the_sweep(tmp_path, table1):
     configs = load_table1(folder)
     assert "voxel-star-new" in configs and configs["voxel-star-new"].row.paper_row is None
     assert "voxel-star-new" not in paper_stems(configs)
+
+
+def test_the_plan_overrides_load_as_a_training_config(table1):
+    command = train_command(table1, "all-star-e2vid-pf-h5", 1, "runs/table1", ROOT).split()
+    overrides = tuple(command[k + 1] for k, arg in enumerate(command) if arg == "--set")
+    config = load_train_config(ROOT / command[command.index("--config") + 1], overrides)
+    assert config.seed == 1
+    assert config.init_from.path == Path(
+        "runs/table1/gd+sm-star-e2vid-pf-h5/seed1/model.safetensors"
+    )
+    assert config.row["paper_row"] == "all*"

@@ -186,10 +186,10 @@ def row_sentence(row: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> s
             where = "below"
         elif row["epe"] > fig.epe_high:
             where = "above"
+        verdict = "agrees" if where == "inside" else "differs"
         return (
             f"Ours ({fmt_mean(row['epe'], row['epe_std'])}) is {where} the paper's range of "
-            f"baselines ({fig.text}): a pre-trained net fed a rough reconstruction is far from "
-            "the bound in both."
+            f"baselines ({fig.text}): {verdict}."
         )
     if name == "gd+sm*":
         return _order_sentence(row, find("baseline"), "below", "far below its baseline")
@@ -234,6 +234,10 @@ def row_sentence(row: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> s
             return "No counterpart in the paper; no all* on this input is measured yet."
         best = min(candidates, key=lambda r: r["epe"])
         ratio = _ratio(best, row)
+        if name == "edge-sgbm":  # a floor on the raw events, no goal of its own
+            return (
+                f"No counterpart in the paper; the best all* ({best['label']}) is {ratio:.2f}x it."
+            )
         goal = "met" if ratio is not None and ratio <= ALL_STAR_OVER_SGBM else "not met"
         return (
             f"No counterpart in the paper; {best['label']} is {ratio:.2f}x this floor (goal: at "
