@@ -21,7 +21,6 @@ writes nothing, unless ``--allow-missing`` (those rows become "not run").
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import shlex
@@ -33,6 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "scripts"))
 
+from table1_eval import classical_inputs, evaluate_classical, evaluate_seed  # noqa: E402
 from table1_pages import sweep_page, table1_page  # noqa: E402
 
 from evstereo.errors import EvStereoError  # noqa: E402
@@ -46,7 +46,6 @@ from evstereo.eval.table1 import (  # noqa: E402
     sweep_stems,
     train_command,
     train_plan,
-    weights_dir,
 )
 from evstereo.eval.table1_read import METRICS, paper_figure, row_sentence, seed_summary  # noqa: E402
 from evstereo.fileio import atomic_paths  # noqa: E402
@@ -58,165 +57,6 @@ DEFAULTS = {
     "val": "data/synth-target-val",
     "out": "docs/results",
 }
-WEIGHTS = "model.safetensors"
-
-
-# -- evaluation ------------------------------------------------------------------------------------
-def sha256(path: Path) -> str:
-    """Hex SHA-256 of a file's bytes."""
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
-def std_ratio_recorder() -> Any:
-    """An ``on_frame`` callback of :func:`evaluate_stereo` that keeps predicted and true
-    disparity over valid pixels; ``ratio()`` gives pred std / gt std (the range check)."""
-    import numpy as np
-
-    pred: list[Any] = []
-    gt: list[Any] = []
-
-    def on_frame(frame: Any) -> None:
-        valid = np.isfinite(frame.ground_truth) & np.isfinite(frame.disparity)
-        pred.append(frame.disparity[valid].astype(np.float64))
-        gt.append(frame.ground_truth[valid].astype(np.float64))
-
-    def ratio() -> float:
-        p, g = np.concatenate(pred), np.concatenate(gt)
-        return float(p.std() / max(g.std(), 1e-9))
-
-    on_frame.ratio = ratio  # type: ignore[attr-defined]
-    return on_frame
-
-
-def pipeline_for(config: Table1Config, folder: Path) -> Any:
-    """The matcher of one seed: the run's own pipeline, or for an evaluation-only row the
-    parent's weights with the row's right input."""
-    from evstereo.pipeline import ModelInputs, StereoPipeline
-    from evstereo.stereo.weights import load_stereo_weights, read_card
-
-    if config.evaluate is None:
-        return StereoPipeline.load(folder)
-    spec = config.evaluate
-    card = read_card(folder / WEIGHTS)
-    inputs = ModelInputs(
-        left_channels=int(card["architecture"]["left_modality"]["channels"]),
-        right=spec.right_input,
-        recon=spec.recon,
-        recon_pretrained=True,
-        recon_history=spec.recon_history,
-        recon_weights=None if spec.recon_weights is None else str(ROOT / spec.recon_weights),
-    )
-    net = load_stereo_weights(folder / WEIGHTS)
-    return StereoPipeline(net, inputs, card=card, source=str(folder))
-
-
-def evaluate_seed(
-    configs: dict[str, Table1Config],
-    stem: str,
-    seed: int,
-    runs: Path,
-    data: str,
-    split: str,
-    refresh: bool,
-) -> dict[str, Any]:
-    """One seed's figures on ``data`` (cached): ``{"status": "ok", "epe", ...}`` or
-    ``{"status": "missing", "reason"}``."""
-    from evstereo.eval.stereo_eval import evaluate_stereo
-
-    folder = weights_dir(configs, runs, stem, seed)
-    if not (folder / WEIGHTS).is_file():
-        why = "unfinished" if (folder / "checkpoint.pt").is_file() else "absent"
-        return {"status": "missing", "reason": f"run {folder.as_posix()} {why}"}
-    if not Path(data).is_dir():
-        return {"status": "missing", "reason": f"{split} set {data} absent"}
-    config = configs[stem]
-    key = {
-        "weights_sha256": sha256(folder / WEIGHTS),
-        "data_dir": str(data),
-        "evaluate": None if config.evaluate is None else str(config.evaluate),
-    }
-    cache = run_dir(runs, stem, seed) / f"eval-{split}.json"
-    if cache.is_file() and not refresh:
-        cached = json.loads(cache.read_text(encoding="utf-8"))
-        if cached.get("key") == key:
-            return cached
-    on_frame = std_ratio_recorder()
-    result = evaluate_stereo(pipeline_for(config, folder), data, on_frame=on_frame)
-    out = {
-        "status": "ok",
-        "key": key,
-        "run": folder.as_posix(),
-        **{k: float(result[k]) for k in METRICS},
-        "n_frames": int(result["n_frames"]),
-        "std_ratio": on_frame.ratio(),
-    }
-    with atomic_paths(cache) as (tmp,):
-        tmp.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
-    return out
-
-
-def classical_inputs(configs: dict[str, Table1Config], stems: list[str]) -> list[dict[str, Any]]:
-    """SGBM's right inputs: one per front end of the paper rows (e2vid, firenet, voxel), with
-    the history windows and weights of that front end's ``all*`` row (else its first row)."""
-    chosen: dict[str, dict[str, Any]] = {}
-    for stem in sorted(stems, key=lambda s: configs[s].row.paper_row != "all*"):
-        config = configs[stem]
-        recon = config.row.recon
-        if recon in chosen or recon not in ("e2vid", "firenet", "voxel"):
-            continue
-        data = dict(config.raw.get("data") or {})
-        if config.evaluate is not None:
-            data = {"right_input": "recon", **vars(config.evaluate)}
-        history = int(data.get("recon_history") or 0)
-        weights = data.get("recon_weights")
-        right = "voxel" if recon == "voxel" else f"recon:{recon}"
-        chosen[recon] = {
-            "recon": recon,
-            "right": right,
-            "recon_history": history,
-            "recon_weights": None if weights is None else str(weights),
-        }
-    return [chosen[r] for r in ("firenet", "e2vid", "voxel") if r in chosen]
-
-
-def evaluate_classical(
-    name: str, spec: dict[str, Any], runs: Path, data: str, refresh: bool
-) -> dict[str, Any]:
-    """SGBM (``spec``'s right input) or edge-sgbm on the test set, cached under
-    ``<runs>/classical/``."""
-    from evstereo.eval.stereo_eval import evaluate_stereo
-
-    if not Path(data).is_dir():
-        return {"status": "missing", "reason": f"test set {data} absent"}
-    key = {"name": name, **spec, "data_dir": str(data)}
-    slug = "-".join(
-        str(v) for v in (name, spec.get("right", "events"), spec.get("recon_history", 0))
-    )
-    cache = runs / "classical" / (slug.replace(":", "_").replace("/", "_") + ".json")
-    if cache.is_file() and not refresh:
-        cached = json.loads(cache.read_text(encoding="utf-8"))
-        if cached.get("key") == key:
-            return cached
-    options: dict[str, Any] = {}
-    if name == "sgbm":
-        weights = spec["recon_weights"]
-        options = {
-            "right": spec["right"],
-            "recon_history": spec["recon_history"],
-            "recon_weights": None if weights is None else str(ROOT / weights),
-        }
-    result = evaluate_stereo(name, data, **options)
-    out = {
-        "status": "ok",
-        "key": key,
-        **{k: float(result[k]) for k in METRICS},
-        "n_frames": int(result["n_frames"]),
-        "right_input": str(result["right_input"]),
-    }
-    cache.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_paths(cache) as (tmp,):
-        tmp.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
-    return out
 
 
 # -- rows ------------------------------------------------------------------------------------------
@@ -226,6 +66,22 @@ def shown(path: Path) -> str:
         return path.resolve().relative_to(ROOT).as_posix()
     except ValueError:
         return str(path)
+
+
+def train_minutes(folder: Path) -> float | None:
+    """Wall minutes of a run: the sum of its ``metrics.jsonl`` train lines' ``seconds``."""
+    path = folder / "metrics.jsonl"
+    if not path.is_file():
+        return None
+    lines = [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines() if line]
+    seconds = [float(x["seconds"]) for x in lines if x.get("kind") == "train" and "seconds" in x]
+    return round(sum(seconds) / 60.0, 2) if seconds else None
+
+
+def mean_of(values: list[float | None]) -> float | None:
+    """The mean of the values that are not None (None when there are none)."""
+    known = [v for v in values if v is not None]
+    return sum(known) / len(known) if known else None
 
 
 def build_row(
@@ -250,8 +106,16 @@ def build_row(
                 "weights_sha256": test["key"]["weights_sha256"],
                 **{k: test[k] for k in (*METRICS, "std_ratio", "n_frames")},
                 "val": {k: val[k] for k in (*METRICS, "std_ratio", "n_frames")},
+                "train_minutes": train_minutes(run_dir(runs, stem, seed))
+                if config.trains
+                else None,
             }
         )
+    commands = (
+        [train_command(configs, stem, k, runs.as_posix(), ROOT) for k in spec.seeds]
+        if config.trains
+        else []
+    )
     test_mean = seed_summary(per_seed)
     val_mean = seed_summary([s["val"] for s in per_seed])
     status = "ok" if not missing else ("partial" if per_seed else "not run")
@@ -272,14 +136,26 @@ def build_row(
         "status": status,
         "per_seed": per_seed,
         "missing": missing,
-        "commands": [train_command(configs, stem, k, runs.as_posix(), ROOT) for k in spec.seeds]
-        if config.trains
-        else [],
+        "commands": commands,
+        "command": commands[0] if commands else f"evaluates {spec.parent}'s weights ({spec.about})",
+        "train_minutes": mean_of([s["train_minutes"] for s in per_seed]),
         "about": spec.about,
     }
     if missing:
         row["reason"] = f"{len(missing)} of {len(spec.seeds)} seeds missing: {missing[0]['reason']}"
     return row
+
+
+def classical_command(name: str, spec: dict[str, Any], data: str) -> str:
+    """The ``evstereo eval stereo`` command that gives the same figures."""
+    parts = ["uv", "run", "evstereo", "eval", "stereo", "--model", name, "--data", data]
+    if name == "sgbm":
+        parts += ["--right", spec["right"]]
+        if spec["recon_history"]:
+            parts += ["--recon-history", str(spec["recon_history"])]
+        if spec["recon_weights"]:
+            parts += ["--recon-weights", spec["recon_weights"]]
+    return shlex.join(parts)
 
 
 def classical_rows(
@@ -317,6 +193,8 @@ def classical_rows(
             "per_seed": [],
             "missing": [] if ok else [{"seed": None, "reason": result["reason"]}],
             "commands": [],
+            "command": classical_command(name, spec, args.test),
+            "train_minutes": None,
             "about": f"OpenCV {name}, {what}; deterministic (no seeds)",
         }
         if not ok:
