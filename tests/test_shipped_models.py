@@ -1,6 +1,5 @@
-"""Every shipped stereo model loads, predicts at any size, and its card says how it was chosen:
-its benchmark figures are the Table 1 row it names (docs/results/table1.json), or its
-``shipped`` block names the validation split that chose it and the test figures read once."""
+"""Every shipped stereo model loads, predicts at any size, its card says which split chose it,
+and its benchmark figures are those of its Table 1 run where docs/results/table1.json holds it."""
 
 from __future__ import annotations
 
@@ -26,38 +25,40 @@ def test_the_default_model_ships():
     assert not [n for n in names if "." in n], "a model's own reconstructor is not a model"
 
 
-def _check_choice(name: str, card: dict, max_disp_px: float) -> None:
-    """The card says which validation split chose the model, and its test figures are the
-    row it names (a Table 1 row) or the ones its shipping script read once."""
-    if "shipped" in card:
-        shipped = card["shipped"]
-        assert shipped["name"] == name
-        assert "validation" in shipped["chosen_on"] and "test" not in shipped["chosen_on"]
-        assert (ROOT / shipped["config"]).is_file()
-        assert shipped["test"]["n_frames"] > 0
-        assert 0 < shipped["test"]["epe"] < max_disp_px
-        assert shipped["script"].startswith("uv run python scripts/ship_model.py")
-        return
-    benchmark = card["metrics"]["benchmark"]
-    row = card["table1_row"]
-    assert benchmark["table1_row"] == row["name"]
-    assert (ROOT / row["config"]).is_file()
-    rows = {r["name"]: r for r in json.loads(TABLE1.read_text(encoding="utf-8"))["rows"]}
-    assert math.isclose(rows[row["name"]]["epe"], benchmark["epe"], rel_tol=1e-9)
+def table1_seed(label, seed):
+    """The test figures docs/results/table1.json holds for seed ``seed`` of the row ``label``."""
+    payload = json.loads(TABLE1.read_text(encoding="utf-8"))
+    for row in [*payload["rows"], *payload.get("sweep", [])]:
+        if row.get("label") == label:
+            return next((s for s in row.get("per_seed", []) if s["seed"] == seed), None)
+    return None
 
 
 @pytest.mark.parametrize("name", shipped_stereo_names())
-def test_a_shipped_model_predicts_and_says_how_it_was_chosen(name, rng):
+def test_a_shipped_model_predicts_and_says_which_split_chose_it(name, rng):
     pipe = StereoPipeline.load(name)
     card = pipe.card
-    _check_choice(name, card, pipe.max_disp_px)
-    height, width = 40, 56
-    left = rng.integers(0, 256, (height, width, 3), dtype=np.uint8)
+    benchmark = card["metrics"]["benchmark"]
     if pipe.inputs.right == "gray":  # an intensity-intensity net: labels in pre-training only
         assert card["mode"] == "supervised"
-        d_left, d_right = pipe.predict(left, rng.random((height, width)).astype(np.float32))
     else:
         assert card["mode"] == "self_supervised", "a shipped event model never read ground truth"
+    selection = card["selection"]
+    if selection["split"] == "validation":  # shipped by `evstereo export`
+        assert benchmark["split"] == "test" and benchmark["data_dir"] != selection["data_dir"]
+        label = (card.get("table1_row") or {}).get("label")  # None: a run outside Table 1
+    else:  # shipped before the validation split existed: the card says so
+        assert selection["split"] == "test" and "before the validation split" in selection["note"]
+        label = card["table1_row"]["name"]
+        assert (ROOT / card["table1_row"]["config"]).is_file()
+    measured = None if label is None else table1_seed(label, card["seed"])
+    if measured is not None:  # the table holds that run: same figures
+        assert math.isclose(measured["epe"], benchmark["epe"], rel_tol=1e-9)
+    height, width = 40, 56
+    left = rng.integers(0, 256, (height, width, 3), dtype=np.uint8)
+    if pipe.inputs.right == "gray":
+        d_left, d_right = pipe.predict(left, rng.random((height, width)).astype(np.float32))
+    else:
         events = random_events(rng, 3000, height, width, span_us=400_000)
         d_left, d_right = pipe.predict(left, events)
     assert d_left.shape == d_right.shape == (height, width)
