@@ -42,6 +42,7 @@ from evstereo.errors import ConfigError, EmptyWindowError, FormatError, ShapeErr
 from evstereo.events import detect_format, read
 from evstereo.events.io import DsecEventsFile
 from evstereo.fileio import write_text_atomic
+from evstereo.images import LUMA_WEIGHTS
 from evstereo.progress import track
 from evstereo.rig.frames import IMAGE_SUFFIXES, read_timestamps
 from evstereo.viz import colorize_disparity, contact_sheet, read_png, save_png, write_disparity_png
@@ -93,6 +94,33 @@ def read_pair(
             "smallest one holding its events: pass --assume-image-size)"
         )
     return image, stream
+
+
+def read_image_pair(
+    left: str | os.PathLike[str], right: str | os.PathLike[str]
+) -> tuple[np.ndarray, np.ndarray]:
+    """A rectified intensity pair from files: the left image as stored and the right image as
+    ``(H, W)`` float32 luminance in [0, 1] (for an intensity-intensity model).
+
+    Raises:
+        FormatError: a file is missing or unreadable.
+        ShapeError: the two images differ in size.
+    """
+    left, right = Path(left), Path(right)
+    for path, what in ((left, "left"), (right, "right")):
+        if not path.is_file():
+            raise FormatError(f"no {what} image at {path}")
+    image = read_png(left)
+    other = read_png(right)
+    if other.shape[:2] != image.shape[:2]:
+        raise ShapeError(
+            f"the left image {left} is {image.shape[0]}x{image.shape[1]} but the right image "
+            f"{right} is {other.shape[0]}x{other.shape[1]}; rectify the pair to one grid first"
+        )
+    gray = other.astype(np.float32) / float(np.iinfo(other.dtype).max)
+    if gray.ndim == 3:
+        gray = gray[..., :3] @ np.asarray(LUMA_WEIGHTS, np.float32)
+    return image, np.ascontiguousarray(gray, np.float32)
 
 
 @dataclass(frozen=True)

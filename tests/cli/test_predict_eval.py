@@ -101,3 +101,37 @@ def test_missing_files_and_bad_outputs(inputs, tmp_path, capsys):
          "--out", str(tmp_path / "d.npy")]
     )  # fmt: skip
     assert code == 2 and "no stereo model named 'no-such-model'" in capsys.readouterr().err
+
+
+def test_an_intensity_model_takes_the_right_image(inputs, tmp_path, rng, capsys):
+    """``--right IMAGE`` feeds an intensity-intensity net; an event net refuses it, and the
+    right view must be given exactly once."""
+    run, left, events = inputs
+    gray_run = tiny_stereo_run(tmp_path / "gray", right_input="gray")
+    right = save_png(tmp_path / "right.png", rng.integers(0, 256, (H, W), dtype=np.uint8))
+    out = tmp_path / "d.npy"
+    argv = ["predict", "--left", str(left), "--right", str(right), "--out", str(out)]
+    assert main([*argv, "--model", str(gray_run)]) == 0
+    disparity = np.load(out)
+    assert disparity.shape == (H, W) and np.isfinite(disparity).all()
+    capsys.readouterr()
+    assert main([*argv, "--model", str(run)]) == 2
+    assert "takes events" in capsys.readouterr().err
+    both = [*argv, "--events", str(events), "--model", str(gray_run)]
+    assert main(both) == 2
+    assert "one of --events FILE and --right IMAGE" in capsys.readouterr().err
+    small = save_png(tmp_path / "small.png", rng.integers(0, 256, (H, W - 4), dtype=np.uint8))
+    code = main(
+        [
+            "predict",
+            "--left",
+            str(left),
+            "--right",
+            str(small),
+            "--out",
+            str(out),
+            "--model",
+            str(gray_run),
+        ]
+    )
+    assert code == 2 and "rectify" in capsys.readouterr().err

@@ -18,12 +18,21 @@ def preview_path(out: Path) -> Path:
 @app.command("predict")
 def predict(
     left: Annotated[Path, typer.Option("--left", help="The left (intensity) image, rectified.")],
-    events: Annotated[
-        Path, typer.Option("--events", help="The right sensor's events, rectified to the image.")
-    ],
     out: Annotated[
         Path, typer.Option("--out", help="OUT.npy (float32, NaN invalid) or OUT.png (16-bit).")
     ],
+    events: Annotated[
+        Path | None,
+        typer.Option("--events", help="The right sensor's events, rectified to the image."),
+    ] = None,
+    right: Annotated[
+        Path | None,
+        typer.Option(
+            "--right",
+            help="Instead of --events: the right intensity image, for an intensity-intensity "
+            "model (pretrain-gray).",
+        ),
+    ] = None,
     model: Annotated[
         str,
         typer.Option(
@@ -57,7 +66,7 @@ def predict(
     from evstereo.eval.matcher import build_matcher
     from evstereo.fileio import atomic_paths, check_output_paths
     from evstereo.model_limits import ModelLimits, saturation_warning
-    from evstereo.recording import read_pair
+    from evstereo.recording import read_image_pair, read_pair
     from evstereo.viz import colorize_disparity, save_png, write_disparity_png
 
     suffix = out.suffix.lower()
@@ -65,7 +74,12 @@ def predict(
         raise ConfigError(f"--out must end in .npy or .png, got {out}")
     check_output_paths(out, preview_path(out))
     resolve_device(device)
-    image, stream = read_pair(left, events, assume_image_size=assume_image_size)
+    if (events is None) == (right is None):
+        raise ConfigError("give the right view as one of --events FILE and --right IMAGE")
+    if right is not None:
+        image, stream = read_image_pair(left, right)
+    else:
+        image, stream = read_pair(left, events, assume_image_size=assume_image_size)
     matcher = build_matcher(model, device=device)
     card = getattr(matcher, "card", None)
     limits = (
