@@ -110,3 +110,18 @@ def test_right_events_end_at_the_pose(pool) -> None:
     assert (events.height, events.width) == (32, 48)
     assert len(events) > 100
     assert t_end == 100_001 and int(events.t[-1]) < t_end
+
+
+def test_the_event_camera_sees_the_scene_without_frame_noise(pool) -> None:
+    """``right_scene`` is the right frame before its pixel noise (which, moving with the image,
+    would fire events everywhere): equal without the photometric draw, close with it."""
+    plain = NaturalPairConfig(height=32, width=48, max_disp_px=12, photometric=False)
+    pair = draw_natural_pair(np.random.default_rng(1), plain, pool)
+    assert np.array_equal(pair.right, pair.right_scene)
+    noisy = NaturalPairConfig(height=32, width=48, max_disp_px=12)
+    diffs = []
+    for seed in range(8):
+        pair = draw_natural_pair(np.random.default_rng(seed), noisy, pool)
+        assert pair.right_scene.shape == pair.right.shape
+        diffs.append(np.abs(pair.right - pair.right_scene).mean())
+    assert 0 < max(diffs) < 0.03

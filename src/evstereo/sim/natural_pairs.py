@@ -89,12 +89,16 @@ class NaturalPair:
         right: ``(H, W)`` float32 in [0, 1], the right camera's encoded gray.
         disparity_left: ``(H, W)`` float32, pixels, ``x_r = x_l - d`` (every pixel valid).
         disparity_right: ``(H, W)`` float32, pixels, on the right grid.
+        right_scene: ``(H, W)`` the right view before the camera's pixel noise: what an
+            event camera at the right sees (its simulator adds its own noise; a frame's
+            noise moving with the image would fire events everywhere).
     """
 
     left: np.ndarray
     right: np.ndarray
     disparity_left: np.ndarray
     disparity_right: np.ndarray
+    right_scene: np.ndarray
 
 
 def draw_natural_pair(
@@ -139,8 +143,8 @@ def draw_natural_pair(
         _paint(left_rad, disp_left, lit, mask, field, grid_x, grid_y)
         right_x = _right_to_left_x(field, canvas_x, xs)  # (H, W): x_l of each right pixel
         _paint(right_rad, disp_right, lit, mask, field, right_x, grid_y)
-    left, right = _cameras(rng, left_rad, right_rad, config.photometric)
-    return NaturalPair(left, right, disp_left, disp_right)
+    left, right, right_scene = _cameras(rng, left_rad, right_rad, config.photometric)
+    return NaturalPair(left, right, disp_left, disp_right, right_scene)
 
 
 class NaturalPairs:
@@ -379,15 +383,17 @@ def _shading(rng, H, W):
 def _cameras(rng, left_rad, right_rad, photometric):
     """Encode both views: gain, gamma, blur and noise drawn per camera."""
     exposure = rng.uniform(0.6, 1.6)
-    left = _encode(rng, left_rad * exposure, photometric)
-    right_rgb = _encode(rng, right_rad * exposure, photometric)
-    right = luminance(right_rgb)
-    return left, np.clip(right, 0.0, 1.0).astype(np.float32)
+    left, _ = _encode(rng, left_rad * exposure, photometric)
+    right_rgb, right_scene_rgb = _encode(rng, right_rad * exposure, photometric)
+    right = np.clip(luminance(right_rgb), 0.0, 1.0).astype(np.float32)
+    return left, right, np.clip(luminance(right_scene_rgb), 0.0, 1.0).astype(np.float32)
 
 
 def _encode(rng, radiance, photometric):
+    """``(image, image before the pixel noise)``, both ``(H, W, 3)`` float32 in [0, 1]."""
     if not photometric:
-        return np.clip(radiance, 0.0, 1.0) ** (1 / 2.2)
+        image = (np.clip(radiance, 0.0, 1.0) ** (1 / 2.2)).astype(np.float32)
+        return image, image
     gain = rng.uniform(0.7, 1.4)
     gamma = rng.uniform(1.6, 2.6)
     image = np.clip(radiance * gain, 0.0, 1.0) ** (1 / gamma)
@@ -396,5 +402,5 @@ def _encode(rng, radiance, photometric):
     if sigma > 0.3:
         image = cv2.GaussianBlur(image, (0, 0), sigma)
     noise = rng.uniform(0.0, 0.02)
-    image = image + rng.normal(0.0, noise, image.shape).astype(np.float32)
-    return np.clip(image, 0.0, 1.0).astype(np.float32)
+    noisy = image + rng.normal(0.0, noise, image.shape).astype(np.float32)
+    return np.clip(noisy, 0.0, 1.0).astype(np.float32), np.clip(image, 0.0, 1.0).astype(np.float32)

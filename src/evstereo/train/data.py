@@ -191,7 +191,7 @@ class GeneratedSamples(Dataset):
             rng = np.random.default_rng([self.source.seed, int(index), *seeds, 0xE7])
             # a lead-in of one window before the windows the net reads
             duration_ms = (windows + 1) * self.data.window_ms
-            events, t_end = draw_right_events(pair.right, rng, duration_ms=duration_ms)
+            events, t_end = draw_right_events(pair.right_scene, rng, duration_ms=duration_ms)
             grids = torch.from_numpy(
                 voxel_windows(events, t_end, self.window_us, windows, self.data.num_bins)
             )
