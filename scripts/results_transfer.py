@@ -1,0 +1,242 @@
+"""Which stereo model transfers: candidates on two validation splits, the synthetic test split
+and the real-image quick grid; writes docs/results/transfer.{md,json}.
+
+    uv run python scripts/results_transfer.py --data DIR [--runs RUN ...] [--ship-rule]
+
+Rows: the shipped models (``default``, ``firenet``, ...) and each run folder given. Columns:
+
+* ``natural-val``: 64 natural pairs with events drawn from the validation seeds of
+  :mod:`evstereo.sim.natural_pairs` (the right image moving into its pose; a split of its own);
+* ``target-val``: ``data/synth-target-val`` (the validation split of the synthetic scenes);
+* ``target-test``: ``data/synth-target-test``, read once per row, chooses nothing;
+* ``real``: mean EPE over the 6 cases of the real-image benchmark's quick grid (real Middlebury
+  left images and ground truth, right events simulated from the real right image), beside the
+  ``constant`` and ``sgbm-voxel`` floors; reported, never used to choose.
+
+The intensity-intensity nets (right input gray) get the real intensity pairs instead (both
+benchmark scales of each scene), beside SGBM on the same pair and the constant.
+
+The rule that picks the shipped ``default`` is stated on the page and reads validation columns
+only: the lowest mean over the two validation splits of the EPE relative to the model shipped
+before (``default``'s own figures).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import shlex
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+from evstereo.config import from_dict  # noqa: E402
+from evstereo.data.middlebury import read_middlebury, rescale_pair  # noqa: E402
+from evstereo.eval import evaluate_stereo  # noqa: E402
+from evstereo.eval.real_benchmark import (  # noqa: E402
+    BenchmarkGrid,
+    build_matchers,
+    case_metrics,
+    intensity_sgbm,
+    run_real_benchmark,
+    summary,
+)
+from evstereo.eval.real_cases import DEFAULT_SCALES, build_case  # noqa: E402
+from evstereo.fileio import write_text_atomic  # noqa: E402
+from evstereo.images import LUMA_WEIGHTS  # noqa: E402
+from evstereo.pipeline import StereoPipeline, shipped_stereo_names  # noqa: E402
+from evstereo.train.config import DataConfig  # noqa: E402
+from evstereo.train.data import VAL_SEED_OFFSET, GeneratedSamples  # noqa: E402
+
+NATURAL_VAL_PAIRS = 64
+BASELINE = "default"
+
+
+def natural_val() -> GeneratedSamples:
+    """The natural validation pairs, with the voxel windows every front end needs."""
+    data = from_dict(
+        DataConfig,
+        {"generator": "natural", "right_input": "recon", "recon_history": 5, "crop": (96, 128)},
+    )
+    return GeneratedSamples(
+        data,
+        left_channels=3,
+        with_ground_truth=True,
+        seed=VAL_SEED_OFFSET,
+        length=NATURAL_VAL_PAIRS,
+        max_disp_px=48,
+    )
+
+
+def event_row(name: str, data_root: Path, real_dir: Path, natural) -> dict:
+    """The columns of an event model."""
+    row = {"model": name, "kind": "events"}
+    row["natural_val"] = evaluate_stereo(name, natural)["epe"]
+    row["target_val"] = evaluate_stereo(name, data_root / "synth-target-val")["epe"]
+    row["target_test"] = evaluate_stereo(name, data_root / "synth-target-test")["epe"]
+    models = [name, "constant", "sgbm-voxel"]
+    result = run_real_benchmark(real_dir, models=models, grid=BenchmarkGrid.quick())
+    means = {r["model"]: r["epe"] for r in summary(result["rows"])}
+    row["real"] = means[name]
+    row["real_constant"] = means["constant"]
+    row["real_sgbm_voxel"] = means["sgbm-voxel"]
+    return row
+
+
+def gray_row(name: str, data_root: Path, real_dir: Path) -> dict:
+    """The columns of an intensity-intensity net: synthetic splits and the real pairs."""
+    row = {"model": name, "kind": "intensity"}
+    row["target_val"] = evaluate_stereo(name, data_root / "synth-target-val")["epe"]
+    row["target_test"] = evaluate_stereo(name, data_root / "synth-target-test")["epe"]
+    net = build_matchers(["pretrain-gray"], pretrain_model=name)["pretrain-gray"]
+    pairs = []
+    for scene, scales in DEFAULT_SCALES.items():
+        if not (real_dir / scene).is_dir():
+            continue
+        full = read_middlebury(real_dir / scene)
+        for scale in scales:
+            pair = rescale_pair(full, scale)
+            case = build_case(real_dir / scene, "pan", "clean", scale, pair=full)
+            right = (pair.right @ np.asarray(LUMA_WEIGHTS, np.float32)).astype(np.float32)
+            truth = pair.disparity_left
+            net_m = case_metrics(net.disparity(pair.left, right), truth)
+            sgbm_m = case_metrics(intensity_sgbm(case), truth)
+            const = np.full(truth.shape, np.nanmean(truth[truth > 0]), np.float32)
+            H, W = pair.shape
+            pairs.append(
+                {
+                    "pair": f"{scene}/{H}x{W}",
+                    "net": net_m["epe"],
+                    "sgbm": sgbm_m["epe"],
+                    "sgbm_coverage": sgbm_m["coverage"],
+                    "constant": case_metrics(const, truth)["epe"],
+                }
+            )
+    row["real_pairs"] = pairs
+    return row
+
+
+def fmt(value) -> str:
+    return "—" if value is None else f"{value:.3f}"
+
+
+def pick(rows: list[dict]) -> str | None:
+    """The rule: the event model with the lowest mean over the validation splits of its EPE
+    relative to ``default``'s (the model shipped before)."""
+    base = next((r for r in rows if r["model"] == BASELINE), None)
+    events = [r for r in rows if r["kind"] == "events"]
+    if base is None or not events:
+        return None
+    for r in events:
+        r["val_score"] = 0.5 * (
+            r["natural_val"] / base["natural_val"] + r["target_val"] / base["target_val"]
+        )
+    return min(events, key=lambda r: r["val_score"])["model"]
+
+
+def page(result: dict) -> str:
+    rows = result["rows"]
+    lines = [
+        "## Which model transfers",
+        "",
+        f"Written by `{result['script']}` (do not edit). Every row is one seed. EPE in pixels.",
+        "",
+        "Validation columns choose; `target-test` and `real` are read once and choose nothing. "
+        "`natural-val`: 64 natural pairs with events from the validation seeds of "
+        "`evstereo.sim.natural_pairs`; `target-val` and `target-test`: the synthetic scenes' "
+        "validation and test splits; `real`: the mean over the 6 cases of the real-image "
+        "benchmark's quick grid, with its floors `constant` and `sgbm-voxel` (SGBM on the "
+        "voxel sum).",
+        "",
+        "### Event models",
+        "",
+        "| model | natural-val | target-val | val score | target-test | real | real `constant` "
+        "| real `sgbm-voxel` |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in (r for r in rows if r["kind"] == "events"):
+        lines.append(
+            f"| `{r['model']}` | {fmt(r['natural_val'])} | {fmt(r['target_val'])} | "
+            f"{fmt(r.get('val_score'))} | {fmt(r['target_test'])} | {fmt(r['real'])} | "
+            f"{fmt(r['real_constant'])} | {fmt(r['real_sgbm_voxel'])} |"
+        )
+    lines += [
+        "",
+        "`val score`: the mean over the two validation splits of the EPE relative to "
+        f"`{BASELINE}` (the model shipped before); the rule ships the lowest. "
+        + (
+            f"It picks `{result['picked']}`."
+            if result.get("picked")
+            else "No event row to pick from."
+        ),
+        "",
+    ]
+    gray = [r for r in rows if r["kind"] == "intensity"]
+    if gray:
+        lines += [
+            "### Intensity-intensity nets on the real intensity pairs",
+            "",
+            "The stereo backbone alone: both views real images, no events. SGBM's figure is "
+            "over the pixels it matched (its coverage in brackets); the net and the constant "
+            "are dense.",
+            "",
+            "| net | real pair | net | SGBM (coverage) | constant | net / SGBM |",
+            "|---|---|---|---|---|---|",
+        ]
+        for r in gray:
+            for p in r["real_pairs"]:
+                lines.append(
+                    f"| `{r['model']}` | {p['pair']} | {fmt(p['net'])} | {fmt(p['sgbm'])} "
+                    f"({100 * p['sgbm_coverage']:.0f} %) | {fmt(p['constant'])} | "
+                    f"{p['net'] / p['sgbm']:.2f} |"
+                )
+            lines.append(
+                f"| `{r['model']}` | synthetic target-val / target-test (gray pair) | "
+                f"{fmt(r['target_val'])} / {fmt(r['target_test'])} | | | |"
+            )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, required=True, help="the Middlebury scene folders")
+    parser.add_argument("--data-root", type=Path, default=ROOT / "data")
+    parser.add_argument("--runs", nargs="*", default=[], help="candidate run folders")
+    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    natural = natural_val()
+    rows = []
+    for name in [*shipped_stereo_names(), *args.runs]:
+        pipe = StereoPipeline.load(name)
+        if pipe.inputs.right == "gray":
+            rows.append(gray_row(name, args.data_root, args.data))
+        else:
+            rows.append(event_row(name, args.data_root, args.data, natural))
+        print(json.dumps(rows[-1]))
+    given = argv if argv is not None else sys.argv[1:]
+    shown, skip = [], False
+    for arg in given:
+        shown.append("DIR" if skip else arg)
+        skip = arg == "--data"
+    result = {
+        "rows": rows,
+        "picked": pick(rows),
+        "script": "uv run python scripts/results_transfer.py " + shlex.join(shown),
+        "machine": f"Python {platform.python_version()}, {platform.machine()}",
+    }
+    write_text_atomic(args.out / "transfer.json", json.dumps(result, indent=2) + "\n")
+    write_text_atomic(args.out / "transfer.md", page(result))
+    print(f"picked {result['picked']}; wrote {args.out / 'transfer.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
