@@ -33,6 +33,7 @@ import json
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -42,6 +43,23 @@ CONFIG = ROOT / "configs" / "sim" / "synth-blur-test.yaml"
 INTERP_CONFIG = ROOT / "configs" / "sim" / "synth-interp-test.yaml"
 OVERRIDES: dict = {}
 THRESHOLD = 0.2  # the simulator's nominal contrast threshold (event preset "clean")
+MODES = {  # c mode -> (c, lin-log sensor response?)
+    "searched": (None, False),  # nothing known about the sensor: c searched, pure log (EDI)
+    "threshold": (THRESHOLD, False),  # the threshold known, pure log response (EDI)
+    "sensor": (THRESHOLD, True),  # the calibrated sensor: threshold and lin-log response
+}
+CONTRAST_SETTINGS = {  # the contrast with the true alignment, pure log response
+    "searched in [0.05, 0.8], tv+edge, edge weight 2 (the defaults)": {},
+    "searched in [0.05, 0.8], tv+edge, edge weight 1": {"edge_weight": 1.0},
+    "searched in [0.05, 0.8], tv alone": {"energy": "tv"},
+    "searched in [0.05, 0.8], edge alone": {"energy": "edge"},
+    "searched in [0.1, 0.5]": {"c_range": (0.1, 0.5)},
+    "searched in [0.15, 0.4]": {"c_range": (0.15, 0.4)},
+    "searched in [0.15, 0.4], edge weight 1": {"c_range": (0.15, 0.4), "edge_weight": 1.0},
+    "fixed 0.15": {"c": 0.15},
+    "fixed 0.2 (the threshold)": {"c": 0.2},
+    "fixed 0.25": {"c": 0.25},
+}
 LR_CHECK_PX = 1.0
 MAX_LOG_CORRECTION = 0.6  # EDI's per-pixel correction bound, |log(L(f) / B)| <= 3 thresholds
 REAL_SCALES = {"middlebury2003-cones": 160 / 450, "middlebury2003-teddy": 160 / 450,
@@ -106,6 +124,7 @@ class CoveredFrame:
     span: tuple[int, int]  # the half-open span the events were recorded over
     d_true_left: np.ndarray | None = None  # (H, W) ground-truth D^l
     motion_px: float = float("nan")  # the fastest image motion during the exposure
+    sequence: int = 0  # the sequence's index (its file seq_<index>.h5)
 
 
 def covered_frames(data: Path):
@@ -137,17 +156,17 @@ def covered_frames(data: Path):
                     span=(0, last_t + 1),
                     d_true_left=f["disparity/left"][k],
                     motion_px=speed * (int(t_end[k]) - int(t_start[k])) * 1e-6,
+                    sequence=int(path.stem.removeprefix("seq_")),
                 )
 
 
-def metrics(sharp, image):
-    """``(psnr, ssim)`` of an image against the sharp frame (both ``(H, W, 3)`` in [0, 1])."""
-    from skimage.metrics import peak_signal_noise_ratio, structural_similarity
+def metrics(sharp, image, mask=None):
+    """``(psnr, ssim, psnr_y)`` of an image against the sharp frame (both ``(H, W, 3)`` in
+    [0, 1]) over ``mask`` (None: every pixel)."""
+    from evstereo.eval.image_metrics import image_quality
 
-    return (
-        float(peak_signal_noise_ratio(sharp, image, data_range=1.0)),
-        float(structural_similarity(sharp, image, channel_axis=-1, data_range=1.0)),
-    )
+    q = image_quality(sharp, image, mask)
+    return q["psnr"], q["ssim"], q["psnr_y"]
 
 
 def alignments(events, d_left_true, d_right_true, d_left_pred, d_right_pred, exposure, blurred):
@@ -158,30 +177,33 @@ def alignments(events, d_left_true, d_right_true, d_left_pred, d_right_pred, exp
         align_events_from_left_disparity,
         consistent_right_disparity,
         gather_events_to_left,
+        gather_events_to_left_subpixel,
         refine_right_disparity,
         visible_in_right,
     )
 
     refined = refine_right_disparity(d_right_pred, exposure, blurred)
+    seen_true = visible_in_right(d_left_true, d_right_true)
+    seen_pred = visible_in_right(d_left_pred, d_right_pred)
+
+    def whole(ev):  # an event set without weights: every event counts 1
+        return ev, None
 
     rows = {
-        "unaligned": events,
-        "ground_truth": gather_events_to_left(
-            events, d_left_true, visible=visible_in_right(d_left_true, d_right_true)
-        ),
-        "predicted": gather_events_to_left(
-            events, d_left_pred, visible=visible_in_right(d_left_pred, d_right_pred)
-        ),
-        "predicted_all_pixels": gather_events_to_left(events, d_left_pred),
+        "unaligned": whole(events),
+        "ground_truth": gather_events_to_left_subpixel(events, d_left_true, visible=seen_true),
+        "predicted": gather_events_to_left_subpixel(events, d_left_pred, visible=seen_pred),
+        "predicted_nearest": whole(gather_events_to_left(events, d_left_pred, visible=seen_pred)),
+        "predicted_all_pixels": gather_events_to_left_subpixel(events, d_left_pred),
         "predicted_bounded": None,  # the predicted row's events, EDI's correction bounded
-        "predicted_push": align_events(events, d_right_pred),
-        "predicted_push_lr_checked": align_events(
+        "predicted_push": whole(align_events(events, d_right_pred)),
+        "predicted_push_lr_checked": whole(align_events(
             events, consistent_right_disparity(d_right_pred, d_left_pred, threshold_px=LR_CHECK_PX)
-        ),
-        "predicted_refined_push_lr_checked": align_events(
+        )),
+        "predicted_refined_push_lr_checked": whole(align_events(
             events, consistent_right_disparity(refined, d_left_pred, threshold_px=LR_CHECK_PX)
-        ),
-    }
+        )),
+    }  # fmt: skip
     rows["predicted_bounded"] = rows["predicted"]
     d_r = d_right_true
     pushed = (
@@ -189,40 +211,144 @@ def alignments(events, d_left_true, d_right_true, d_left_pred, d_right_pred, exp
         if d_r is not None
         else align_events_from_left_disparity(events, d_left_true)
     )
-    causes = {
-        "push by D^r (before)": (pushed, None),
-        "pull by D^l, every pixel": (gather_events_to_left(events, d_left_true), None),
-        "pull by D^l, pixels the right camera sees (now)": (rows["ground_truth"], None),
-        "the same, correction bounded to 0.6": (rows["ground_truth"], MAX_LOG_CORRECTION),
+    nearest = whole(gather_events_to_left(events, d_left_true, visible=seen_true))
+    causes = {  # name -> (events and weights, correction bound, lin-log response?)
+        "push by D^r": (whole(pushed), None, True),
+        "pull by D^l (nearest pixel), every pixel": (
+            whole(gather_events_to_left(events, d_left_true)), None, True),
+        "pull by D^l (nearest pixel), pixels the right camera sees": (nearest, None, True),
+        "pull by D^l between the two nearest pixels, pixels seen (now)": (
+            rows["ground_truth"], None, True),
+        "the same, pure log response (EDI's model)": (rows["ground_truth"], None, False),
+        "nearest pixel and pure log response (before this work)": (nearest, None, False),
+        "now, correction bounded to 0.6": (rows["ground_truth"], MAX_LOG_CORRECTION, True),
+    }  # fmt: skip
+    sensitivity = {  # how accurate D^l must be: the truth spoiled in known ways (lin-log, c)
+        name: (gather_events_to_left_subpixel(events, d, visible=visible_in_right(d)), None, True)
+        for name, d in spoiled_disparities(d_left_true, seed=int(events.t[-1]) % 1000).items()
     }
-    return rows, causes
+    oracle = seen_pred & (np.abs(d_left_pred - d_left_true) < 1.0)
+    sensitivity["predicted D^l, only where within 1 px of the truth (an oracle mask)"] = (
+        gather_events_to_left_subpixel(events, d_left_pred, visible=oracle), None, True)  # fmt: skip
+    return rows, causes, sensitivity
 
 
-def score(scores, key, sharp, image, c_used=np.nan):
-    scores.setdefault(key, []).append((*metrics(sharp, image), c_used))
+SLICES = 16
 
 
-def deblur_all(scores, causes, data_name, sharp, blurred, rows, cause_sets, t_s, t_e, span):
+def time_resolved_sets(events, t_s, t_e, disparity_at) -> dict:
+    """Two uses of the true disparity *during* the exposure (the content moves 8-20 px in it):
+    each of :data:`SLICES` equal parts of the exposure pulled by its own middle's ``D^l`` and
+    ``D^r``, and every left pixel pulled by the nearest surface that covers it at any of those
+    times (the largest ``D^l``). ``disparity_at(t_us, view)`` gives the true map at a time."""
+    from evstereo.apps import gather_events_to_left_subpixel, visible_in_right
+    from evstereo.events import Events
+
+    edges = np.linspace(t_s, t_e, SLICES + 1).round().astype(np.int64)
+    mids = (edges[:-1] + edges[1:]) // 2
+    parts, weights, lefts = [], [], []
+    for a, b, t in zip(edges[:-1], edges[1:], mids, strict=True):
+        d_l, d_r = disparity_at(int(t), "left"), disparity_at(int(t), "right")
+        ev, w = gather_events_to_left_subpixel(events.window(int(a), int(b)), d_l,
+                                               visible=visible_in_right(d_l, d_r))  # fmt: skip
+        parts.append(ev)
+        weights.append(w)
+        lefts.append(d_l)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns stay NaN
+        nearest = np.nanmax(np.stack(lefts), axis=0)
+    sliced = (Events.concatenate(parts), np.concatenate(weights))
+    covering = gather_events_to_left_subpixel(events, nearest, visible=visible_in_right(nearest))
+    return {
+        f"true D^l and D^r of each 1/{SLICES} of the exposure, each part by its own": (
+            sliced, None, True),
+        "true D^l, the nearest surface covering the pixel during the exposure": (
+            covering, None, True),
+    }  # fmt: skip
+
+
+def rendered_disparity(config, sequence: int):
+    """``disparity_at(t_us, view)`` of a synthetic sequence, rendered again from its scene."""
+    from evstereo.sim.dataset import sequence_seeds
+    from evstereo.sim.render import disparity_of, render_view
+    from evstereo.sim.scene import generate_scene
+
+    rig = config.make_rig()
+    scene = generate_scene(config.family, rig, sequence_seeds(config.seed, sequence)[0])
+
+    def disparity_at(t_us: int, view: str) -> np.ndarray:
+        depth = render_view(scene, rig, t_us * 1e-6, camera=view, supersample=1).depth_m
+        return disparity_of(depth, rig)
+
+    return disparity_at
+
+
+NOISE_PX = (0.25, 0.5, 1.0, 2.0)
+FATTEN_PX = (1, 2, 4)
+
+
+def spoiled_disparities(d_left: np.ndarray, seed: int = 0) -> dict[str, np.ndarray]:
+    """The true ``D^l`` and the same spoiled as a stereo net spoils it: smooth noise (a Gaussian field,
+    4 px correlation, of the given standard deviation) and fattened foreground (each pixel
+    takes the largest disparity within ``k`` px on its row, so near objects spill over the
+    background by ``k`` px, the typical error at object borders)."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    out = {"true D^l, visibility from D^l alone (this table's reference)": d_left}
+    field = cv2.GaussianBlur(rng.standard_normal(d_left.shape).astype(np.float32), (0, 0), 4.0)
+    field /= field.std()
+    for sigma in NOISE_PX:
+        out[f"true D^l + smooth noise, std {sigma:g} px"] = d_left + sigma * field
+    filled = np.where(np.isfinite(d_left), d_left, -np.inf).astype(np.float32)
+    for k in FATTEN_PX:
+        fat = cv2.dilate(filled, np.ones((1, 2 * k + 1), np.uint8))
+        out[f"true D^l, foreground fattened by {k} px"] = np.where(np.isfinite(d_left), fat, np.nan)
+    return out
+
+
+def score(scores, key, sharp, image, c_used=np.nan, mask=None):
+    scores.setdefault(key, []).append((*metrics(sharp, image, mask), c_used))
+
+
+def deblur_all(scores, causes, data_name, sharp, blurred, rows, cause_sets, t_s, t_e, span,
+               gain=1.0, mask=None, sensitivity=None, spoiled=None, contrast=None):  # fmt: skip
+    """Deblur with every row's events in every c mode (:data:`MODES`) and with the ablation's;
+    ``gain`` is the event sensor's intensity per unit of the left camera's linear luminance,
+    ``mask`` the pixels scored."""
     from evstereo.apps import deblur
+    from evstereo.apps.edi_response import LinLogResponse
 
-    score(scores, (data_name, "blurred_input", "-"), sharp, blurred)
-    for name, ev in rows.items():
-        for mode, c in (("searched", None), ("threshold", THRESHOLD)):
+    sensor = LinLogResponse(gain=gain)
+    score(scores, (data_name, "blurred_input", "-"), sharp, blurred, mask=mask)
+    for name, (ev, weights) in rows.items():
+        for mode, (c, lin_log) in MODES.items():
             bound = MAX_LOG_CORRECTION if name.endswith("_bounded") else None
-            out, c_used = deblur(blurred, ev, t_s, t_e, c=c, span_us=span,
-                                 max_log_correction=bound)  # fmt: skip
-            score(scores, (data_name, name, mode), sharp, out[0], c_used)
-    for name, (ev, bound) in cause_sets.items():
-        out, c_used = deblur(blurred, ev, t_s, t_e, c=THRESHOLD, span_us=span,
-                             max_log_correction=bound)  # fmt: skip
-        score(causes, (data_name, name, "threshold"), sharp, out[0], c_used)
+            out, c_used = deblur(blurred, ev, t_s, t_e, c=c, span_us=span, weights=weights,
+                                 max_log_correction=bound,
+                                 response=sensor if lin_log else None)  # fmt: skip
+            score(scores, (data_name, name, mode), sharp, out[0], c_used, mask)
+    if contrast is not None:
+        ev, weights = rows["ground_truth"]
+        for name, options in CONTRAST_SETTINGS.items():
+            options = {"c": None, **options}
+            out, c_used = deblur(blurred, ev, t_s, t_e, span_us=span, weights=weights, **options)
+            score(contrast, (data_name, name, "searched" if options["c"] is None else "fixed"),
+                  sharp, out[0], c_used, mask)  # fmt: skip
+    for table_scores, sets in ((causes, cause_sets), (sensitivity, spoiled or {})):
+        for name, ((ev, weights), bound, lin_log) in sets.items():
+            out, c_used = deblur(blurred, ev, t_s, t_e, c=THRESHOLD, span_us=span,
+                                 weights=weights, max_log_correction=bound,
+                                 response=sensor if lin_log else None)  # fmt: skip
+            score(table_scores, (data_name, name, "sensor" if lin_log else "threshold"), sharp,
+                  out[0], c_used, mask)  # fmt: skip
 
 
-def synthetic_deblurring(args, scores, causes, tmp, progress):
+def synthetic_deblurring(args, scores, causes, sensitivity, contrast, tmp, progress):
     from evstereo.config import load_config
     from evstereo.sim.dataset import SimConfig, generate_dataset
 
-    config = dataclasses.replace(load_config(SimConfig, CONFIG), **OVERRIDES)
+    config = dataclasses.replace(load_config(SimConfig, args.config), **OVERRIDES)
     data = Path(tmp) / "blur"
     generate_dataset(config, data, sequences=args.sequences, seed=args.seed)
     motions, errors, example = [], [], None
@@ -232,13 +358,18 @@ def synthetic_deblurring(args, scores, causes, tmp, progress):
         )
         valid = np.isfinite(fr.d_true_left)
         errors.append(np.abs(d_pred_left[valid] - fr.d_true_left[valid]))
-        rows, cause_sets = alignments(fr.events, fr.d_true_left, fr.d_true, d_pred_left, d_pred,
-                                      fr.events.window(fr.t_start, fr.t_end), fr.blurred)  # fmt: skip
+        rows, cause_sets, spoiled = alignments(
+            fr.events, fr.d_true_left, fr.d_true, d_pred_left, d_pred,
+            fr.events.window(fr.t_start, fr.t_end), fr.blurred)  # fmt: skip
+        spoiled.update(time_resolved_sets(fr.events, fr.t_start, fr.t_end,
+                                          rendered_disparity(config, fr.sequence)))  # fmt: skip
         deblur_all(scores, causes, "synthetic", fr.sharp, fr.blurred, rows, cause_sets,
-                   fr.t_start, fr.t_end, fr.span)  # fmt: skip
+                   fr.t_start, fr.t_end, fr.span, gain=config.right_gain / config.left_gain,
+                   sensitivity=sensitivity, spoiled=spoiled, contrast=contrast)  # fmt: skip
         motions.append(fr.motion_px)
         if example is None:
-            example = (fr.sharp, fr.blurred, rows, fr.t_start, fr.t_end, fr.span)
+            example = (fr.sharp, fr.blurred, rows, fr.t_start, fr.t_end, fr.span,
+                       config.right_gain / config.left_gain)  # fmt: skip
         progress("synthetic frame")
     return {
         "name": "synthetic",
@@ -251,7 +382,7 @@ def synthetic_deblurring(args, scores, causes, tmp, progress):
     }, example
 
 
-def real_deblurring(args, scores, causes, progress):
+def real_deblurring(args, scores, causes, sensitivity, contrast, progress):
     from evstereo.eval.real_blur import build_blur_case
 
     motions, errors = [], []
@@ -265,18 +396,24 @@ def real_deblurring(args, scores, causes, progress):
         )
         valid = np.isfinite(dl)
         errors.append(np.abs(d_pred_left[valid] - dl[valid]))
-        rows, cause_sets = alignments(case.events, dl, dr, d_pred_left, d_pred,
-                                      case.events.window(case.t_start_us, case.t_end_us),
-                                      case.blurred)  # fmt: skip
+        rows, cause_sets, spoiled = alignments(
+            case.events, dl, dr, d_pred_left, d_pred,
+            case.events.window(case.t_start_us, case.t_end_us), case.blurred)  # fmt: skip
+        spoiled.update(time_resolved_sets(case.events, case.t_start_us, case.t_end_us,
+                                          case.disparity_at))  # fmt: skip
         deblur_all(scores, causes, "real", sharp, case.blurred, rows, cause_sets,
-                   case.t_start_us, case.t_end_us, (0, case.t_end_us))  # fmt: skip
+                   case.t_start_us, case.t_end_us, (0, case.t_end_us),
+                   mask=case.content_mask(), sensitivity=sensitivity, spoiled=spoiled,
+                   contrast=contrast)  # fmt: skip
         motions.append(case.motion_px)
         progress(f"real {scene}")
     return {
         "name": "real",
         "data": f"{', '.join(scenes)} at {', '.join(f'{REAL_SCALES[s]:.3f}' for s in scenes)} of "
         f"full size; left blurred along a {args.blur_px:g} px pan over a 200 ms exposure, right "
-        "events of the real right image along the same pan (event preset clean)",
+        "events of the real right image along the same pan (event preset clean); scored on the "
+        "pixels that show the real image throughout the exposure (the pan's reflected border "
+        "strip left out, for every row)",
         "motion_px": [round(m, 1) for m in motions],
         "disparity_epe_px": round(float(np.concatenate(errors).mean()), 3) if errors else None,
     }
@@ -290,9 +427,10 @@ def interpolation_rows(args, tmp, progress):
 
     scores: dict = {}
 
-    def run(name, f0, f1, t0, t1, truth, t_mid, events, dl, dr, d_pred_left, d_pred_right, span):
+    def run(name, f0, f1, t0, t1, truth, t_mid, events, dl, dr, d_pred_left, d_pred_right, span,
+            mask=None):  # fmt: skip
         blend = (1 - (t_mid - t0) / (t1 - t0)) * f0 + (t_mid - t0) / (t1 - t0) * f1
-        score(scores, (name, "linear_blend", "-"), truth, blend)
+        score(scores, (name, "linear_blend", "-"), truth, blend, mask=mask)
         sets = {
             "unaligned": events,
             "ground_truth": gather_events_to_left(events, dl, visible=visible_in_right(dl, dr)),
@@ -303,7 +441,7 @@ def interpolation_rows(args, tmp, progress):
         for label, ev in sets.items():
             for mode, c in (("fitted", None), ("threshold", THRESHOLD)):
                 out, c_used = interpolate(f0, f1, t0, t1, ev, [t_mid], c=c, span_us=span)
-                score(scores, (name, label, mode), truth, out[0], c_used)
+                score(scores, (name, label, mode), truth, out[0], c_used, mask)
 
     config = load_config(SimConfig, INTERP_CONFIG)
     data = Path(tmp) / "interp"
@@ -338,7 +476,7 @@ def interpolation_rows(args, tmp, progress):
                 args.disparity_source, f0, None, case.events, t0
             )
             run("real", f0, case.sharp_at(t1), t0, t1, case.sharp_at(t_mid), t_mid, case.events,
-                dl, dr, d_pred_left, d_pred, (0, case.t_end_us))  # fmt: skip
+                dl, dr, d_pred_left, d_pred, (0, case.t_end_us), case.content_mask())  # fmt: skip
             progress(f"interpolation, real {scene}")
     return table(scores)
 
@@ -353,7 +491,8 @@ def table(scores) -> list[dict]:
             "c_mode": mode,
             "psnr": round(float(v[:, 0].mean()), 3),
             "ssim": round(float(v[:, 1].mean()), 4),
-            "c_mean": None if mode == "-" else round(float(np.nanmean(v[:, 2])), 4),
+            "psnr_y": round(float(v[:, 2].mean()), 3),
+            "c_mean": None if mode == "-" else round(float(np.nanmean(v[:, 3])), 4),
             "frames": len(values),
         })  # fmt: skip
     return rows
@@ -362,6 +501,17 @@ def table(scores) -> list[dict]:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--sequences", type=int, default=8)
+    parser.add_argument(
+        "--config",
+        type=Path,
+        default=CONFIG,
+        help="the blur-heavy synthetic set (configs/sim/synth-blur-val.yaml for choices)",
+    )
+    parser.add_argument(
+        "--name", default="alignment", help="the result pages' file stem under --out-dir"
+    )
+    parser.add_argument("--no-interpolation", action="store_true",
+                        help="leave out the interpolation table")  # fmt: skip
     parser.add_argument("--seed", type=int, default=None, help="default: the config's")
     parser.add_argument("--disparity-source", default="model:default", help="model:<name>")
     parser.add_argument("--data", type=Path, default=None,
@@ -376,7 +526,11 @@ def main(argv=None) -> int:
     start = time.time()
     scores: dict = {}
     causes: dict = {}
-    total = 2 * args.sequences + (2 * len(REAL_SCALES) if args.data is not None else 0)
+    sensitivity: dict = {}
+    contrast: dict = {}
+    total = (1 if args.no_interpolation else 2) * args.sequences + (
+        (1 if args.no_interpolation else 2) * len(REAL_SCALES) if args.data is not None else 0
+    )
     with tempfile.TemporaryDirectory() as tmp, make_progress() as bar:
         task = bar.add_task("alignment", total=total)
 
@@ -384,11 +538,13 @@ def main(argv=None) -> int:
             bar.update(task, advance=1, description=label)
 
         datasets = []
-        synthetic, example = synthetic_deblurring(args, scores, causes, tmp, progress)
+        synthetic, example = synthetic_deblurring(args, scores, causes, sensitivity, contrast,
+                                                  tmp, progress)  # fmt: skip
         datasets.append(synthetic)
         if args.data is not None:
-            datasets.append(real_deblurring(args, scores, causes, progress))
-        interpolation = interpolation_rows(args, tmp, progress)
+            datasets.append(real_deblurring(args, scores, causes, sensitivity, contrast,
+                                            progress))  # fmt: skip
+        interpolation = [] if args.no_interpolation else interpolation_rows(args, tmp, progress)
     command = "uv run python scripts/results_alignment.py " + " ".join(
         "MIDDLEBURY_DIR" if prev == "--data" else arg
         for prev, arg in zip(["", *(argv or sys.argv[1:])], argv or sys.argv[1:], strict=False)
@@ -401,34 +557,57 @@ def main(argv=None) -> int:
         "datasets": datasets,
         "rows": table(scores),
         "causes": table(causes),
+        "sensitivity": table(sensitivity),
+        "contrast": table(contrast),
         "interpolation": interpolation,
     }
-    write_results(args.out_dir, result)
+    write_results(args.out_dir, result, args.name)
     if args.images is not None and example is not None:
         write_images(args.images, example)
     print(json.dumps(result, indent=2))
     return 0
 
 
-def gains(rows: list[dict], data: str, mode: str) -> dict[str, float]:
-    """PSNR gain over the blurred input of every row of one data set and c mode."""
-    base = next(r["psnr"] for r in rows if r["data"] == data and r["events"] == "blurred_input")
-    return {r["events"]: r["psnr"] - base for r in rows
+def gains(rows: list[dict], data: str, mode: str, key: str = "psnr") -> dict[str, float]:
+    """Gain in ``key`` (``psnr`` or ``psnr_y``) over the blurred input of every row of one
+    data set and c mode."""
+    base = next(r[key] for r in rows if r["data"] == data and r["events"] == "blurred_input")
+    return {r["events"]: r[key] - base for r in rows
             if r["data"] == data and r["c_mode"] == mode}  # fmt: skip
 
 
-def write_results(out_dir: Path, result: dict) -> None:
+def summary_lines(result: dict) -> list[str]:
+    """One line per data set and c mode: the true-aligned gain, the predicted one and their
+    ratio, in RGB and in luminance PSNR."""
+    lines = []
+    for d in result["datasets"]:
+        for mode in MODES:
+            parts = []
+            for key, label in (("psnr", "RGB"), ("psnr_y", "luminance")):
+                g = gains(result["rows"], d["name"], mode, key)
+                if "ground_truth" not in g:
+                    continue
+                share = (f", {100 * g['predicted'] / g['ground_truth']:.0f} % of it"
+                         if g["ground_truth"] > 0 else "")  # fmt: skip
+                parts.append(f"{label}: true alignment {g['ground_truth']:+.2f} dB, predicted "
+                             f"{g['predicted']:+.2f} dB{share}")  # fmt: skip
+            if parts:
+                lines.append(f"* {d['name']}, c {mode}: " + "; ".join(parts) + ".")
+    return lines
+
+
+def write_results(out_dir: Path, result: dict, name: str = "alignment") -> None:
     from evstereo.fileio import write_text_atomic
 
     out_dir.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out_dir / "alignment.json", json.dumps(result, indent=2) + "\n")
+    write_text_atomic(out_dir / f"{name}.json", json.dumps(result, indent=2) + "\n")
     lines = [
         "<!-- written by scripts/results_alignment.py; do not edit by hand -->",
         "",
         "## Alignment: EDI and interpolation with unaligned, predicted and true-aligned events",
         "",
-        f"{result['metric']}. Run time {result['seconds']} s on the shared 2-core machine under "
-        "load.",
+        f"{result['metric']}; `PSNR Y` is the PSNR of the luminance alone (the event camera is "
+        f"monochrome). Run time {result['seconds']} s on the shared 2-core machine under load.",
         "",
         "```bash",
         result["command"],
@@ -441,71 +620,101 @@ def write_results(out_dir: Path, result: dict) -> None:
             f"{', '.join(f'{m:g}' for m in d['motion_px'])}; the predicted D^l's EPE "
             f"{d['disparity_epe_px']} px."
         )
-    lines += ["", "| data | events | c | PSNR (dB) | gain (dB) | SSIM | mean c | frames |",
-              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines += ["", "| data | events | c | PSNR (dB) | gain (dB) | PSNR Y (dB) | gain Y (dB) | "
+              "SSIM | mean c | frames |", "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in result["rows"]:
         gain = gains(result["rows"], r["data"], r["c_mode"]).get(r["events"], 0.0)
+        gain_y = gains(result["rows"], r["data"], r["c_mode"], "psnr_y").get(r["events"], 0.0)
         c_mean = "-" if r["c_mean"] is None else f"{r['c_mean']:.3f}"
+        dash = r["c_mode"] == "-"
         lines.append(
             f"| {r['data']} | {r['events']} | {r['c_mode']} | {r['psnr']:.2f} | "
-            f"{'-' if r['c_mode'] == '-' else f'{gain:+.2f}'} | {r['ssim']:.4f} | {c_mean} | "
-            f"{r['frames']} |"
+            f"{'-' if dash else f'{gain:+.2f}'} | {r['psnr_y']:.2f} | "
+            f"{'-' if dash else f'{gain_y:+.2f}'} | {r['ssim']:.4f} | {c_mean} | {r['frames']} |"
         )
-    lines.append("")
-    for d in result["datasets"]:
-        for mode in ("searched", "threshold"):
-            g = gains(result["rows"], d["name"], mode)
-            if g.get("ground_truth", 0) > 0:
-                lines.append(
-                    f"{d['name']}, c {mode}: the predicted disparity gains {g['predicted']:+.2f} "
-                    f"dB, {100 * g['predicted'] / g['ground_truth']:.0f} % of the true-aligned "
-                    f"gain ({g['ground_truth']:+.2f} dB)."
-                )
+    lines += ["", *summary_lines(result)]
     lines += ["", "### What each alignment fix is worth (true disparity, c = 0.2)", "",
-              "| data | alignment | PSNR (dB) | SSIM | frames |", "|---|---|---|---|---|"]  # fmt: skip
+              "| data | alignment | response | PSNR (dB) | PSNR Y (dB) | SSIM | frames |",
+              "|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in result["causes"]:
-        lines.append(f"| {r['data']} | {r['events']} | {r['psnr']:.2f} | {r['ssim']:.4f} | "
+        response = "lin-log" if r["c_mode"] == "sensor" else "log"
+        lines.append(f"| {r['data']} | {r['events']} | {response} | {r['psnr']:.2f} | "
+                     f"{r['psnr_y']:.2f} | {r['ssim']:.4f} | {r['frames']} |")  # fmt: skip
+    lines += ["", "### The contrast c without the sensor's threshold (true alignment, log response)",
+              "", "| data | c | PSNR (dB) | gain (dB) | PSNR Y (dB) | gain Y (dB) | mean c | frames |",
+              "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in result.get("contrast", []):
+        base = next(b for b in result["rows"]
+                    if b["data"] == r["data"] and b["events"] == "blurred_input")  # fmt: skip
+        lines.append(f"| {r['data']} | {r['events']} | {r['psnr']:.2f} | "
+                     f"{r['psnr'] - base['psnr']:+.2f} | {r['psnr_y']:.2f} | "
+                     f"{r['psnr_y'] - base['psnr_y']:+.2f} | {r['c_mean']:.3f} | "
                      f"{r['frames']} |")  # fmt: skip
-    lines += ["", "### Interpolation: the middle frame from its two neighbours", "",
-              "| data | events | c | PSNR (dB) | SSIM | frames |", "|---|---|---|---|---|---|"]  # fmt: skip
-    for r in result["interpolation"]:
-        lines.append(f"| {r['data']} | {r['events']} | {r['c_mode']} | {r['psnr']:.2f} | "
-                     f"{r['ssim']:.4f} | {r['frames']} |")  # fmt: skip
+    lines += ["", "### How accurate the disparity must be (the truth spoiled or used over time; lin-log, c = 0.2)", "",
+              "| data | disparity | PSNR (dB) | gain (dB) | PSNR Y (dB) | gain Y (dB) | frames |",
+              "|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in result.get("sensitivity", []):
+        base = next(b for b in result["rows"]
+                    if b["data"] == r["data"] and b["events"] == "blurred_input")  # fmt: skip
+        lines.append(f"| {r['data']} | {r['events']} | {r['psnr']:.2f} | "
+                     f"{r['psnr'] - base['psnr']:+.2f} | {r['psnr_y']:.2f} | "
+                     f"{r['psnr_y'] - base['psnr_y']:+.2f} | {r['frames']} |")  # fmt: skip
+    if result["interpolation"]:
+        lines += ["", "### Interpolation: the middle frame from its two neighbours", "",
+                  "| data | events | c | PSNR (dB) | PSNR Y (dB) | SSIM | frames |",
+                  "|---|---|---|---|---|---|---|"]  # fmt: skip
+        for r in result["interpolation"]:
+            lines.append(f"| {r['data']} | {r['events']} | {r['c_mode']} | {r['psnr']:.2f} | "
+                         f"{r['psnr_y']:.2f} | {r['ssim']:.4f} | {r['frames']} |")  # fmt: skip
     lines.append(
-        "\n`threshold` uses the simulator's nominal contrast threshold c = 0.2; `searched` "
-        "searches c per frame (energy `tv+edge`), `fitted` fits it to the two key frames. "
+        "\nc modes: `searched` searches c per frame (energy `tv+edge`) with EDI's pure log "
+        "response (nothing known about the sensor); `threshold` uses the simulator's nominal "
+        f"contrast threshold c = {THRESHOLD:g} with the pure log response; `sensor` uses that "
+        "threshold and the sensor's lin-log response (`LinLogResponse`: linear below the knee "
+        "20/255, the cameras' gain ratio of the data). `fitted` fits c to the two key frames. "
         "`linear_blend` is the two key frames mixed by time (the floor of interpolation). "
+        "`ground_truth` and `predicted` pull each left pixel's events from the two right pixels "
+        "around its partner (`gather_events_to_left_subpixel`), the pixels the right camera "
+        "sees; `predicted_nearest` from the nearest one. "
         f"`*_bounded` rows bound EDI's per-pixel correction to {MAX_LOG_CORRECTION:g} in log "
         "units (`max_log_correction`)."
     )
-    write_text_atomic(out_dir / "alignment.md", "\n".join(lines) + "\n")
+    write_text_atomic(out_dir / f"{name}.md", "\n".join(lines) + "\n")
 
 
 def write_images(folder: Path, example) -> None:
     """Pictures for docs/applications.md (each a few tens of KB)."""
     from evstereo.apps import deblur
+    from evstereo.apps.edi_response import LinLogResponse
     from evstereo.viz import render_events, save_png
 
-    sharp, blurred, variants, t_s, t_e, span = example
+    sharp, blurred, variants, t_s, t_e, span, gain = example
+    sensor = LinLogResponse(gain=gain)
     folder.mkdir(parents=True, exist_ok=True)
-    window = {k: v.window(t_s + (t_e - t_s) // 2 - 10_000, t_s + (t_e - t_s) // 2 + 10_000)
-              for k, v in variants.items()}  # fmt: skip
+    mid = t_s + (t_e - t_s) // 2
+
+    def drawn(name):  # each event once: the heavier of a pulled event's two copies
+        ev, w = variants[name]
+        ev = ev if w is None else ev.select(w >= 0.5)
+        return ev.window(mid - 10_000, mid + 10_000)
+
     gap = np.full((sharp.shape[0], 4, 3), 1.0)
-    overlay = [render_events(window[k], background=sharp) / 255.0
+    overlay = [render_events(drawn(k), background=sharp) / 255.0
                for k in ("unaligned", "ground_truth")]  # fmt: skip
     save_png(folder / "alignment.png", np.concatenate([overlay[0], gap, overlay[1]], axis=1))
-    tiles = [blurred]
-    for name in ("unaligned", "predicted", "ground_truth"):
-        tiles.append(deblur(blurred, variants[name], t_s, t_e, c=THRESHOLD, span_us=span)[0][0])
-    tiles.append(sharp)
+
+    def edi(name, **kw):
+        ev, w = variants[name]
+        return deblur(blurred, ev, t_s, t_e, c=THRESHOLD, span_us=span, weights=w,
+                      response=sensor, **kw)[0]  # fmt: skip
+
+    tiles = [blurred, *(edi(n)[0] for n in ("unaligned", "predicted", "ground_truth")), sharp]
     row = []
     for tile in tiles:
         row += [tile, gap]
     save_png(folder / "edi.png", np.concatenate(row[:-1], axis=1))
-    frames, _ = deblur(blurred, variants["ground_truth"], t_s, t_e, c=THRESHOLD, num_frames=5,
-                       span_us=span)  # fmt: skip
     row = []
-    for frame in frames:
+    for frame in edi("ground_truth", num_frames=5):
         row += [frame, gap]
     save_png(folder / "edi_frames.png", np.concatenate(row[:-1], axis=1))
 

@@ -2,19 +2,23 @@
 
 Each case (:mod:`evstereo.eval.real_blur`: the real left image blurred along a pan, the right
 events of the real right image along the same pan) is deblurred with the events aligned by the
-ground truth (pulled, the pixels the right camera sees) and then with one thing changed:
+ground truth, the way ``scripts/results_alignment.py`` does it now (each left pixel pulls the
+events of the two right pixels around its partner, the pixels the right camera sees; the
+sensor's threshold ``c = 0.2`` and lin-log response), and then with one thing changed:
 
-* ``ideal``: events simulated from the *left* image itself along the same path (no alignment at
-  all): what EDI can reach with this sensor model, the bound on any alignment;
-* contrast: ``c`` fixed at the simulator's threshold, searched in the default range, searched in a
-  narrower range;
-* ``log offset b``: EDI in ``log(I + b)`` instead of ``log I`` (the sensor's linear segment
-  below its knee behaves like an offset);
-* ``noisy sensor``: the right events from the ``noisy`` preset (leak, shot noise, hot-pixel-like
-  rates), with and without the correction bound;
-* ``time-resolved alignment``: each eighth of the exposure aligned by the disparity of its own
-  time (the content moves during the exposure);
-* ``no occlusion test``: every left pixel takes its partner's events.
+* scoring: every pixel (the pan's reflected border strip included) instead of the pixels that
+  show the real image (:meth:`~evstereo.eval.real_blur.BlurCase.content_mask`);
+* alignment: the nearest right pixel instead of the two around the partner; no occlusion test;
+  each eighth of the exposure aligned by the disparity of its own time;
+* the sensor model: EDI's pure log response instead of the lin-log one; ``log(I + b)``;
+* contrast: searched in the default range or a narrower one, instead of the threshold;
+* noise: the right events from the ``noisy`` preset, with and without the correction bound;
+* ``ideal``: events simulated from the *left* image itself along the same path (no alignment
+  at all): what EDI can reach with this sensor, and the same with the pixels the right camera
+  does not see left blurred (what holes alone cost); a sensor with threshold 0.1 beside 0.2.
+
+Every row is scored in RGB PSNR and in luminance PSNR (the event camera is monochrome: it
+cannot see a change of colour at equal luminance, so EDI restores luminance).
 
 Writes ``docs/results/edi_causes.json`` and ``.md``.
 
@@ -35,21 +39,101 @@ ROOT = Path(__file__).resolve().parents[1]
 SCALES = {"middlebury2003-cones": 160 / 450, "middlebury2003-teddy": 160 / 450,
           "middlebury-tsukuba": 192 / 384}  # fmt: skip
 THRESHOLD = 0.2
+SENSITIVE = 0.1  # a more sensitive sensor's threshold, beside the data's own
 BOUND = 0.6
+REFERENCE = "now: true alignment between two pixels, lin-log response, c = 0.2 (reference)"
 
 
-def psnr(sharp, image) -> float:
-    from skimage.metrics import peak_signal_noise_ratio
-
-    return float(peak_signal_noise_ratio(sharp, image, data_range=1.0))
-
-
-def offset_deblur(blurred, events, t_s, t_e, c, b):
+def offset_deblur(blurred, events, weights, t_s, t_e, c, b):
     """EDI in ``log(I + b)``: ``L(f) = (B + b) / mean(exp(c E)) - b`` (linear intensity)."""
     from evstereo.apps.edi import encode, linearize, prepare_exposure
 
-    denom = prepare_exposure(events, t_s, t_e).mean_exp(c)[..., None]
+    denom = prepare_exposure(events, t_s, t_e, None, weights).mean_exp(c)[..., None]
     return encode((linearize(blurred) + b) / denom - b)
+
+
+def simulated(image, path, threshold, preset="clean", seed=1):
+    """Events of ``image`` (sRGB) moving along ``path``, the preset at another threshold."""
+    from evstereo.sim.moving_image import moving_frames, to_linear_luminance
+    from evstereo.sim.simulator import EventSimulator
+
+    luminance = to_linear_luminance(np.ascontiguousarray(np.asarray(image, np.float32)[:, :, ::-1]))
+    sim = EventSimulator.from_preset(preset, *luminance.shape, seed=seed,
+                                     threshold_on=threshold, threshold_off=threshold)  # fmt: skip
+    return sim.simulate(moving_frames(luminance, path), path.t_us)
+
+
+def case_results(case, noisy) -> dict:
+    """``change -> deblurred image`` for one case (module docstring), and the masks."""
+    from evstereo.apps import (
+        deblur,
+        gather_events_to_left,
+        gather_events_to_left_subpixel,
+        visible_in_right,
+    )
+    from evstereo.apps.edi_response import LinLogResponse
+    from evstereo.events import Events
+
+    sensor = LinLogResponse()
+    f, t_s, t_e = case.t_ref_us, case.t_start_us, case.t_end_us
+    dl, dr = case.disparity_at(f), case.disparity_at(f, "right")
+    seen = visible_in_right(dl, dr)
+
+    def aligned(events, d_left=dl, d_right=dr):
+        return gather_events_to_left_subpixel(
+            events, d_left, visible=visible_in_right(d_left, d_right)
+        )
+
+    def edi(pulled, c=THRESHOLD, response=sensor, **kw):
+        events, weights = pulled if isinstance(pulled, tuple) else (pulled, None)
+        return deblur(case.blurred, events, t_s, t_e, c=c, span_us=(0, t_e), weights=weights,
+                      response=response, **kw)[0][0]  # fmt: skip
+
+    truth = aligned(case.events)
+    edges = np.linspace(t_s, t_e, 9).astype(np.int64)
+    slices = [aligned(case.events.window(a, b), case.disparity_at((a + b) // 2),
+                      case.disparity_at((a + b) // 2, "right"))
+              for a, b in zip(edges[:-1], edges[1:], strict=True)]  # fmt: skip
+    sliced = (Events.concatenate([ev for ev, _ in slices]), np.concatenate([w for _, w in slices]))
+    ideal = simulated(case.pair.left, case.path, THRESHOLD)
+    ideal_image = edi(ideal)
+    sensitive_ideal = simulated(case.pair.left, case.path, SENSITIVE)
+    sensitive_right = simulated(case.pair.right, case.path, SENSITIVE)
+    reference = edi(truth)
+    return {
+        REFERENCE: reference,
+        "the same, scored on every pixel (reflected border strip included)": (reference, "all"),
+        "nearest right pixel instead of two": edi(
+            gather_events_to_left(case.events, dl, visible=seen)
+        ),
+        "pure log response (EDI's model) instead of lin-log": edi(truth, response=None),
+        "before this work: nearest pixel, pure log response": edi(
+            gather_events_to_left(case.events, dl, visible=seen), response=None
+        ),
+        "log response in log(I + b), b = 0.01": offset_deblur(
+            case.blurred, *truth, t_s, t_e, THRESHOLD, 0.01
+        ),
+        "c searched in [0.05, 0.8] (default), log response": edi(truth, c=None, response=None),
+        "c searched in [0.1, 0.5], log response": edi(
+            truth, c=None, response=None, c_range=(0.1, 0.5)
+        ),
+        "c searched in [0.05, 0.8], lin-log response": edi(truth, c=None),
+        "correction bounded to 0.6": edi(truth, max_log_correction=BOUND),
+        "noisy sensor": edi(aligned(noisy.events)),
+        "noisy sensor, correction bounded to 0.6": edi(
+            aligned(noisy.events), max_log_correction=BOUND
+        ),  # fmt: skip
+        "time-resolved alignment (8 slices)": edi(sliced),
+        "without the occlusion test": edi(gather_events_to_left_subpixel(case.events, dl)),
+        f"sensor threshold {SENSITIVE:g} instead of {THRESHOLD:g} (true alignment)": edi(
+            aligned(sensitive_right), c=SENSITIVE
+        ),
+        "ideal: the left image's own events": ideal_image,
+        "ideal, the pixels the right camera does not see left blurred": np.where(
+            seen[..., None], ideal_image, case.blurred
+        ),
+        f"ideal, sensor threshold {SENSITIVE:g}": edi(sensitive_ideal, c=SENSITIVE),
+    }
 
 
 def main(argv=None) -> int:
@@ -59,15 +143,13 @@ def main(argv=None) -> int:
     parser.add_argument("--out-dir", type=Path, default=ROOT / "docs" / "results")
     args = parser.parse_args(argv)
 
-    from evstereo.apps import deblur, gather_events_to_left, visible_in_right
+    from evstereo.eval.image_metrics import image_quality
     from evstereo.eval.real_blur import build_blur_case
-    from evstereo.events import Events
     from evstereo.fileio import write_text_atomic
     from evstereo.progress import make_progress
-    from evstereo.sim.moving_image import events_of_moving_image
 
     start = time.time()
-    gains: dict[str, list[float]] = {}
+    gains: dict[str, dict[str, list[float]]] = {}
     scenes = [s for s in SCALES if (args.data / s).is_dir()]
     with make_progress() as bar:
         task = bar.add_task("causes", total=len(scenes))
@@ -76,77 +158,47 @@ def main(argv=None) -> int:
             noisy = build_blur_case(
                 args.data / scene, SCALES[scene], blur_px=args.blur_px, preset="noisy"
             )
-            f, t_s, t_e = case.t_ref_us, case.t_start_us, case.t_end_us
-            sharp, dl, dr = case.sharp_at(f), case.disparity_at(f), case.disparity_at(f, "right")
-            base = psnr(sharp, case.blurred)
-
-            def aligned(events, d_left=dl, d_right=dr):
-                return gather_events_to_left(
-                    events, d_left, visible=visible_in_right(d_left, d_right)
-                )
-
-            def edi(events, c=THRESHOLD, case=case, **kw):
-                return deblur(
-                    case.blurred, events, case.t_start_us, case.t_end_us, c=c,
-                    span_us=(0, case.t_end_us), **kw,
-                )[0][0]  # fmt: skip
-
-            truth = aligned(case.events)
-            edges = np.linspace(t_s, t_e, 9).astype(np.int64)
-            sliced = Events.concatenate([
-                aligned(case.events.window(a, b), case.disparity_at((a + b) // 2),
-                        case.disparity_at((a + b) // 2, "right"))
-                for a, b in zip(edges[:-1], edges[1:], strict=True)
-            ])  # fmt: skip
-            ideal = events_of_moving_image(case.pair.left, case.path, seed=1)
-            results = {
-                "true alignment, c = 0.2 (reference)": edi(truth),
-                "true alignment, c = 0.2, correction bounded to 0.6": edi(
-                    truth, max_log_correction=BOUND
-                ),
-                "ideal: the left image's own events, c = 0.2": edi(ideal),
-                "true alignment, c searched in [0.05, 0.8] (default)": edi(truth, c=None),
-                "true alignment, c searched in [0.1, 0.5]": edi(truth, c=None, c_range=(0.1, 0.5)),
-                "true alignment, log offset b = 0.01": offset_deblur(
-                    case.blurred, truth, t_s, t_e, THRESHOLD, 0.01
-                ),
-                "true alignment, log offset b = 0.03": offset_deblur(
-                    case.blurred, truth, t_s, t_e, THRESHOLD, 0.03
-                ),
-                "noisy sensor, true alignment": edi(aligned(noisy.events)),
-                "noisy sensor, true alignment, correction bounded to 0.6": edi(
-                    aligned(noisy.events), max_log_correction=BOUND
-                ),
-                "time-resolved true alignment (8 slices)": edi(sliced),
-                "true alignment without the occlusion test": edi(
-                    gather_events_to_left(case.events, dl)
-                ),
-            }
-            for name, image in results.items():
-                gains.setdefault(name, []).append(psnr(sharp, image) - base)
-            gains.setdefault("blurred input (PSNR, dB)", []).append(base)
+            sharp = case.sharp_at(case.t_ref_us)
+            masks = {"real": case.content_mask(), "all": None}
+            base = {k: image_quality(sharp, case.blurred, m) for k, m in masks.items()}
+            for name, image in case_results(case, noisy).items():
+                image, region = image if isinstance(image, tuple) else (image, "real")
+                q = image_quality(sharp, image, masks[region])
+                row = gains.setdefault(name, {"y": [], "rgb": []})
+                row["y"].append(q["psnr_y"] - base[region]["psnr_y"])
+                row["rgb"].append(q["psnr"] - base[region]["psnr"])
+            row = gains.setdefault("blurred input (PSNR, dB)", {"y": [], "rgb": []})
+            row["y"].append(base["real"]["psnr_y"])
+            row["rgb"].append(base["real"]["psnr"])
             bar.update(task, advance=1, description=scene)
-    rows = [{"change": k, "per_scene": [round(x, 2) for x in v], "mean": round(float(np.mean(v)), 2)}
+    rows = [{"change": k, "per_scene_y": [round(x, 2) for x in v["y"]],
+             "mean_y": round(float(np.mean(v["y"])), 2),
+             "per_scene_rgb": [round(x, 2) for x in v["rgb"]],
+             "mean_rgb": round(float(np.mean(v["rgb"])), 2)}
             for k, v in gains.items()]  # fmt: skip
     command = "uv run python scripts/results_edi_causes.py " + " ".join(
         "MIDDLEBURY_DIR" if prev == "--data" else arg
         for prev, arg in zip(["", *(argv or sys.argv[1:])], argv or sys.argv[1:], strict=False)
     )  # the real pairs' folder is the user's own
     result = {"scenes": scenes, "blur_px": args.blur_px, "command": command.strip(),
-              "metric": "PSNR gain (dB) of EDI's middle frame over the blurred input",
+              "metric": "PSNR gain (dB) of EDI's middle frame over the blurred input, in "
+              "luminance (Y) and in RGB, on the pixels that show the real image throughout the "
+              "exposure unless a row says otherwise",
               "seconds": round(time.time() - start, 1), "rows": rows}  # fmt: skip
     args.out_dir.mkdir(parents=True, exist_ok=True)
     write_text_atomic(args.out_dir / "edi_causes.json", json.dumps(result, indent=2) + "\n")
     lines = ["<!-- written by scripts/results_edi_causes.py; do not edit by hand -->", "",
              "## What limits EDI: one change at a time (real pairs)", "",
-             f"{result['metric']}, scenes {', '.join(scenes)}, {args.blur_px:g} px pan during "
+             f"{result['metric']}; scenes {', '.join(scenes)}, {args.blur_px:g} px pan during "
              f"a 200 ms exposure. Run time {result['seconds']} s (shared machine under load).",
              "", "```bash", result["command"], "```", "",
-             f"| change | {' | '.join(scenes)} | mean |", "|---|" + "---|" * (len(scenes) + 1)]  # fmt: skip
+             f"| change | {' | '.join(f'{s} (Y)' for s in scenes)} | mean (Y) | mean (RGB) |",
+             "|---|" + "---|" * (len(scenes) + 2)]  # fmt: skip
     for r in rows:
         fmt = "{:.2f}" if r["change"].startswith("blurred input") else "{:+.2f}"
-        values = " | ".join(fmt.format(x) for x in r["per_scene"])
-        lines.append(f"| {r['change']} | {values} | {fmt.format(r['mean'])} |")
+        values = " | ".join(fmt.format(x) for x in r["per_scene_y"])
+        lines.append(f"| {r['change']} | {values} | {fmt.format(r['mean_y'])} | "
+                     f"{fmt.format(r['mean_rgb'])} |")  # fmt: skip
     write_text_atomic(args.out_dir / "edi_causes.md", "\n".join(lines) + "\n")
     print(json.dumps(result, indent=2))
     return 0

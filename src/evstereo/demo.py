@@ -16,10 +16,14 @@ import numpy as np
 
 from evstereo.apps import (
     align_events,
+    consistent_right_disparity,
     deblur,
     gather_events_to_left,
+    gather_events_to_left_subpixel,
+    refine_right_disparity,
     visible_in_right,
 )
+from evstereo.apps.edi_response import LinLogResponse
 from evstereo.errors import WeightsError
 from evstereo.eval.image_metrics import image_quality
 from evstereo.eval.metrics import stereo_metrics
@@ -35,9 +39,12 @@ WINDOW_MS = 50.0
 """The events window before the left frame that the stereo model and the pictures use."""
 LR_CHECK_PX = 1.0
 """The left-right check (pixels) of the events used for deblurring."""
-MAX_LOG_CORRECTION = 0.6
-"""EDI's bound on a pixel's correction, log units (:func:`evstereo.apps.deblur`): it limits the
-harm of events a wrong disparity misplaced."""
+DEBLUR_VARIANT = "predicted_refined_push_lr_checked"
+"""How the demo aligns the events it deblurs with: the model's ``D^r`` refined on the
+exposure's events, left-right-checked, each event pushed (``evstereo align --refine --lr-check
+1.0``). Chosen on the blur-heavy *validation* set (``docs/results/alignment_val.md``, the
+``sensor`` rows: the variant that does the least harm with the shipped model), not on the test
+tables."""
 SIMULATED_THRESHOLD = 0.2
 """The contrast threshold of the simulator's ``clean`` preset (the synthetic scene's sensor)."""
 
@@ -57,6 +64,8 @@ class DemoInputs:
         right_gray: ``(H, W)`` the right sensor's true gray frame at ``t_us``, or None.
         contrast: the event sensor's contrast threshold when known (calibrated), used by EDI;
             None searches it per frame.
+        response: the event sensor's lin-log response and the cameras' gain ratio when known
+            (:class:`evstereo.apps.edi_response.LinLogResponse`); None: EDI's pure log.
         source: what the pair is, for the report.
     """
 
@@ -70,6 +79,7 @@ class DemoInputs:
     disparity_right: np.ndarray | None = None
     right_gray: np.ndarray | None = None
     contrast: float | None = None
+    response: LinLogResponse | None = None
     source: str = ""
 
 
@@ -117,6 +127,7 @@ def synthetic_inputs(seed: int = 0) -> DemoInputs:
         disparity_right=sequence.disparity_right[0],
         right_gray=sequence.right_gray[0],
         contrast=SIMULATED_THRESHOLD,
+        response=LinLogResponse(gain=config.right_gain / config.left_gain),
         source=(
             f"synthetic 'target' scene made on the spot (seed {seed}), 128x160, "
             f"{(end - start) / 1e3:g} ms exposure, up to {sequence.max_speed_px_s * (end - start) * 1e-6:.0f} px "
@@ -257,6 +268,7 @@ def run_demo(
                     ">1 px %": 100 * scores["bad1"],
                     ">3 px %": 100 * scores["bad3"],
                     "PSNR dB": "",
+                    "PSNR Y dB": "",
                     "SSIM": "",
                 }
             )
@@ -288,7 +300,7 @@ def run_demo(
             c = data.contrast
             c_note = "the sensor's threshold" if c is not None else "searched"
 
-            def edi(events: Events) -> tuple[np.ndarray, float]:
+            def edi(events: Events, weights=None) -> tuple[np.ndarray, float]:
                 frames, c_used = deblur(
                     data.left_blurred,
                     events,
@@ -296,30 +308,40 @@ def run_demo(
                     t_end,
                     c=c,
                     span_us=span,
-                    max_log_correction=MAX_LOG_CORRECTION,
+                    weights=weights,
+                    response=data.response,
                 )
                 return frames[0], c_used
 
-            sharp_aligned, c_aligned = edi(aligned)
+            # the variant chosen on the validation set (DEBLUR_VARIANT)
+            refined = refine_right_disparity(
+                d_right, data.events.window(t_start, t_end), data.left_blurred
+            )
+            checked = consistent_right_disparity(refined, d_left, threshold_px=LR_CHECK_PX)
+            sharp_aligned, c_aligned = edi(align_events(data.events, checked))
             quality = {}
             if data.left_sharp is not None:
                 quality = {
                     "blurred": image_quality(data.left_sharp, data.left_blurred),
                     "aligned": image_quality(data.left_sharp, sharp_aligned),
                 }
+
+            def psnr_note(q: dict) -> str:
+                return f"; PSNR {q['psnr']:.2f} dB, luminance {q['psnr_y']:.2f} dB"
+
             panel(
                 "blurred",
                 "blurred left frame",
                 data.left_blurred,
                 f"exposure {t_end - t_start} us"
-                + (f"; PSNR {quality['blurred']['psnr']:.2f} dB" if quality else ""),
+                + (psnr_note(quality["blurred"]) if quality else ""),
             )
             panel(
                 "deblurred",
-                "deblurred with aligned events (EDI)",
+                "deblurred with events aligned by the model (EDI)",
                 sharp_aligned,
-                f"c = {c_aligned:.3f} ({c_note})"
-                + (f"; PSNR {quality['aligned']['psnr']:.2f} dB" if quality else ""),
+                f"c = {c_aligned:.3f} ({c_note}); D^r refined on the events, left-right-checked"
+                + (psnr_note(quality["aligned"]) if quality else ""),
             )
             if data.left_sharp is not None:
                 panel("sharp", "sharp left frame, ground truth", data.left_sharp)
@@ -332,31 +354,36 @@ def run_demo(
                     ),
                     ("EDI, aligned events", sharp_aligned),
                 ]
+                gains = {}
                 if data.disparity_left is not None:
                     true_visible = visible_in_right(data.disparity_left, data.disparity_right)
-                    true_aligned = gather_events_to_left(
+                    sharp_true = edi(*gather_events_to_left_subpixel(
                         data.events, data.disparity_left, visible=true_visible
-                    )
-                    sharp_true = edi(true_aligned)[0]
+                    ))[0]  # fmt: skip
                     rows.append(("EDI, events aligned by the true disparity", sharp_true))
                     q_true = image_quality(data.left_sharp, sharp_true)
+                    gains["true"] = q_true
                     panel(
                         "deblurred_true",
                         "deblurred, events aligned by the true disparity",
                         sharp_true,
-                        f"what EDI reaches when the alignment is right; PSNR {q_true['psnr']:.2f} dB",
+                        "what EDI reaches when the alignment is right" + psnr_note(q_true),
                     )
                 for label, image in rows:
                     q = image_quality(data.left_sharp, image)
                     metrics.append(
                         {"step": label, "EPE px": "", ">1 px %": "", ">3 px %": "",
-                         "PSNR dB": q["psnr"], "SSIM": q["ssim"]}
+                         "PSNR dB": q["psnr"], "PSNR Y dB": q["psnr_y"], "SSIM": q["ssim"]}
                     )  # fmt: skip
-                gain = quality["aligned"]["psnr"] - quality["blurred"]["psnr"]
-                notes.append(
-                    f"Deblurring with the aligned events changes PSNR by {gain:+.2f} dB against "
-                    "the blurred frame (the floor)."
-                )
+                blurred_q = quality["blurred"]
+                for name, q in (("the model's alignment", quality["aligned"]),
+                                *((("the true disparity", gains["true"]),) if gains else ())):  # fmt: skip
+                    notes.append(
+                        f"Deblurring with the events aligned by {name} changes PSNR by "
+                        f"{q['psnr'] - blurred_q['psnr']:+.2f} dB (luminance "
+                        f"{q['psnr_y'] - blurred_q['psnr_y']:+.2f} dB) against the blurred "
+                        "frame (the floor)."
+                    )
         else:
             notes.append("No exposure was given, so the frame was not deblurred.")
         advance(steps[5])

@@ -11,6 +11,8 @@ from evstereo.apps import (
     align_events,
     align_events_from_left_disparity,
     consistent_right_disparity,
+    gather_events_to_left,
+    gather_events_to_left_subpixel,
     left_to_right_disparity,
     load_disparity,
 )
@@ -215,3 +217,38 @@ def test_visible_in_right_finds_the_occluded_strip():
     assert visible_in_right(d_left, d_right).tolist() == visible.tolist()
     with pytest.raises(ShapeError, match="disparity_left's shape"):
         visible_in_right(d_left, np.zeros((2, 8)))
+
+
+def test_subpixel_gather_splits_each_pixel_between_its_two_partners():
+    ev = Events(x=[0, 1, 2], y=[0, 0, 0], t=[0, 5, 9], p=[1, -1, 1], height=1, width=4)
+    d = np.array([[0.0, 0.25, 1.5, 9.0]])  # x_r = 0, 0.75, 0.5, off the sensor
+    out, w = gather_events_to_left_subpixel(ev, d)
+    got = sorted(zip(out.x.tolist(), out.t.tolist(), w.tolist(), strict=True))
+    assert got == [(0, 0, 1.0), (1, 0, 0.25), (1, 5, 0.75), (2, 0, 0.5), (2, 5, 0.5)]
+    assert np.all(np.diff(out.t) >= 0)
+    # each left pixel's weights of one source event sum to its share; per pixel they sum to 1
+    for x_l in (1, 2):
+        assert w[out.x == x_l].sum() == pytest.approx(1.0)
+
+
+def test_subpixel_gather_with_integer_disparity_is_the_nearest_gather(rng):
+    H, W, n = 5, 9, 200
+    ev = Events(x=rng.integers(0, W, n), y=rng.integers(0, H, n),
+                t=np.sort(rng.integers(0, 1000, n)), p=rng.choice(np.array([-1, 1]), n),
+                height=H, width=W)  # fmt: skip
+    d = rng.integers(0, 4, (H, W)).astype(float)
+    visible = rng.random((H, W)) > 0.3
+    sub, w = gather_events_to_left_subpixel(ev, d, visible=visible)
+    near = gather_events_to_left(ev, d, visible=visible)
+    assert np.all(w == 1.0)
+    key = lambda e: sorted(zip(e.x.tolist(), e.y.tolist(), e.t.tolist(), e.p.tolist(), strict=True))  # noqa: E731
+    assert key(sub) == key(near)
+
+
+def test_subpixel_gather_errors(events):
+    with pytest.raises(ShapeError, match="sensor shape"):
+        gather_events_to_left_subpixel(events, np.zeros((2, 2)))
+    with pytest.raises(ShapeError, match="visible"):
+        gather_events_to_left_subpixel(
+            events, np.zeros(events.sensor_size), visible=np.ones((2, 2), bool)
+        )

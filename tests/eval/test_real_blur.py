@@ -46,3 +46,15 @@ def test_blur_case_ground_truth_moves_with_the_content(case):
 def test_blur_case_rejects_an_exposure_longer_than_the_path(shared_data):
     with pytest.raises(ConfigError, match="exposure_ms must be in"):
         build_blur_case(shared_data / "stereo" / "middlebury-tsukuba", 0.25, exposure_ms=400.0)
+
+
+def test_content_mask_leaves_out_the_reflected_border_strip(case):
+    mask = case.content_mask()
+    H, W = case.pair.shape
+    assert mask.shape == (H, W) and mask.dtype == bool
+    # the pan moves the content 8 px to the right over the exposure: the 8 left columns show
+    # reflected content at its start, every other column the real image throughout
+    start_dx = case.pose_at(case.t_start_us)[0]
+    cut = int(np.ceil(start_dx - 1e-9))
+    assert 7 <= cut <= 8
+    assert not mask[:, :cut].any() and mask[:, cut:].all()

@@ -269,6 +269,77 @@ def gather_events_to_left(
     )
 
 
+def gather_events_to_left_subpixel(
+    events: Events,
+    disparity_left: np.ndarray,
+    *,
+    visible: np.ndarray | None = None,
+) -> tuple[Events, np.ndarray]:
+    """Pull right-view events to the left grid **between** the two right pixels that bracket
+    each left pixel's partner, with linear weights.
+
+    A left pixel ``(y, x_l)`` with disparity ``d`` sees the scene point at ``x_r = x_l - d``,
+    usually between two right pixels ``x_0 = floor(x_r)`` and ``x_0 + 1``. Events sample the
+    log intensity ``log I_r`` of the right view; its value at ``x_r``, linearly interpolated,
+    is ``(1 - w) log I_r(x_0) + w log I_r(x_0 + 1)`` with ``w = x_r - x_0``, so the pixel's
+    event sum is the same mix of its two neighbours' sums: the left pixel takes the events of
+    ``x_0`` with weight ``1 - w`` and those of ``x_0 + 1`` with weight ``w``. Rounding to the
+    nearest right pixel (:func:`gather_events_to_left`) instead places each event up to half a
+    pixel from the edge that caused it; EDI sets a pixel's edge time by its events, so for
+    fast motion that is up to half a pixel's travel time of error at every edge.
+    :func:`evstereo.apps.deblur` takes the weights (``weights=``).
+
+    Args:
+        events: right-view events, sensor ``H`` x ``W``.
+        disparity_left: ``(H, W)`` float ``D^l`` on the left grid, pixels, NaN = invalid.
+        visible: ``(H, W)`` bool, the left pixels to fill (:func:`visible_in_right`);
+            default every pixel whose nearest partner lies on the sensor.
+
+    Returns:
+        ``(events, weights)``: events on the left grid sorted by time (stable), and ``(E,)``
+        float64 weights in ``(0, 1]``, the two of a left pixel's sources summing to 1 (a
+        partner on the sensor's last column, or an integer ``x_r``, gives one source, weight 1).
+
+    Raises:
+        ShapeError: the maps are not ``(H, W)`` of the events' sensor.
+
+    Examples:
+        >>> ev = Events(x=[0, 1], y=[0, 0], t=[0, 5], p=[1, -1], height=1, width=3)
+        >>> out, w = gather_events_to_left_subpixel(ev, np.array([[0.0, 0.25, 9.0]]))
+        >>> out.x.tolist(), out.t.tolist(), w.tolist()
+        ([0, 1, 1], [0, 0, 5], [1.0, 0.25, 0.75])
+    """
+    d = np.asarray(disparity_left, dtype=np.float64)
+    H, W = events.sensor_size
+    if d.shape != (H, W):
+        raise ShapeError(
+            f"disparity_left must have the events' sensor shape (H, W) = {(H, W)}, got {d.shape}"
+        )
+    x_r = np.arange(W)[None, :] - d  # (H, W) fractional partner, NaN where D^l is
+    nearest = np.floor(x_r + 0.5)
+    use = np.isfinite(x_r) & (nearest >= 0) & (nearest < W)
+    if visible is not None:
+        visible = np.asarray(visible, dtype=bool)
+        if visible.shape != (H, W):
+            raise ShapeError(f"visible must be (H, W) = {(H, W)}, got {visible.shape}")
+        use &= visible
+    x_r = np.clip(np.where(use, x_r, 0.0), 0.0, W - 1.0)  # a partner just off the sensor: its edge
+    x0 = np.floor(x_r)
+    w1 = x_r - x0  # weight of x0 + 1
+    columns = np.arange(W)[None, :]
+    parts, weights = [], []
+    for source, weight in ((x0, 1.0 - w1), (x0 + 1.0, w1)):
+        take = use & (weight > 0)
+        # gather_events_to_left pulls from round(x_l - d'): d' = x_l - source hits source exactly
+        pulled = gather_events_to_left(events, columns - source, visible=take)
+        parts.append(pulled)
+        weights.append(weight[pulled.y, pulled.x])
+    x, y, t, p = (np.concatenate([getattr(e, k) for e in parts]) for k in "xytp")
+    w = np.concatenate(weights)
+    order = np.argsort(t, kind="stable")  # two time-sorted streams merged
+    return Events(x=x[order], y=y[order], t=t[order], p=p[order], height=H, width=W), w[order]
+
+
 def consistent_right_disparity(
     disparity_right: np.ndarray,
     disparity_left: np.ndarray,

@@ -62,10 +62,12 @@ Glossary: ``N`` frames, ``H``, ``W`` rows and columns, ``E`` events, ``K`` sub-i
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+from evstereo.apps.edi_response import LinLogResponse, frames_from_latent, latent_intensity
 from evstereo.errors import EventsError, ShapeError
 from evstereo.events import Events
 
@@ -126,7 +128,9 @@ def _flat_pixel(events: Events) -> np.ndarray:
     return events.y.astype(np.int64) * events.width + events.x.astype(np.int64)
 
 
-def event_sums(events: Events, t_from_us: int, times_us: np.ndarray) -> np.ndarray:
+def event_sums(
+    events: Events, t_from_us: int, times_us: np.ndarray, weights: np.ndarray | None = None
+) -> np.ndarray:
     """``E(t_from -> t)`` per pixel for each time: the signed sum of the events with
     ``t_from < t_e <= t`` (minus the sum over ``t < t_e <= t_from`` when ``t < t_from``), so
     that ``L(t)`` includes the events at ``t`` itself (right-continuous).
@@ -135,6 +139,8 @@ def event_sums(events: Events, t_from_us: int, times_us: np.ndarray) -> np.ndarr
         events: ``E`` events, sensor ``H`` x ``W``.
         t_from_us: the reference time, microseconds.
         times_us: ``(N,)`` query times, microseconds, any order.
+        weights: ``(E,)`` float weight of each event's polarity (sub-pixel alignment,
+            :func:`evstereo.apps.gather_events_to_left_subpixel`); None: 1.
 
     Returns:
         ``(N, H, W)`` float64.
@@ -154,13 +160,34 @@ def event_sums(events: Events, t_from_us: int, times_us: np.ndarray) -> np.ndarr
     # an event counts into C(q) = sum_{t_e <= q} p for every query q at or after it
     first = np.searchsorted(sorted_q, events.t, side="left")  # (E,) first query index counting
     K = len(sorted_q)
+    signed = events.p if weights is None else events.p * _check_weights(weights, len(events))
     hist = np.bincount(
-        _flat_pixel(events) * (K + 1) + first, weights=events.p, minlength=H * W * (K + 1)
+        _flat_pixel(events) * (K + 1) + first, weights=signed, minlength=H * W * (K + 1)
     ).reshape(H * W, K + 1)
     cum = np.cumsum(hist, axis=1)[:, :K]  # (H W, K): C at each sorted query
     at = np.empty_like(cum)
     at[:, order] = cum
     return (at[:, 1:] - at[:, :1]).T.reshape(len(times), H, W)
+
+
+def _check_weights(weights: np.ndarray, count: int) -> np.ndarray:
+    w = np.asarray(weights, dtype=np.float64)
+    if w.shape != (count,):
+        raise ShapeError(f"weights must be (E,) = ({count},), one per event, got {w.shape}")
+    if not np.all(np.isfinite(w)):
+        raise ValueError("weights must be finite")
+    return w
+
+
+def _window_weights(
+    events: Events, weights: np.ndarray | None, t_start_us: int, t_end_us: int
+) -> np.ndarray | None:
+    """The weights of ``events.window(t_start, t_end)``'s events (None stays None)."""
+    if weights is None:
+        return None
+    w = _check_weights(weights, len(events))
+    i, j = events.index_range(int(t_start_us), int(t_end_us))
+    return w[i:j]
 
 
 @dataclass(frozen=True, eq=False)
@@ -201,7 +228,11 @@ class ExposureEvents:
 
 
 def prepare_exposure(
-    events: Events, t_start_us: int, t_end_us: int, t_ref_us: int | None = None
+    events: Events,
+    t_start_us: int,
+    t_end_us: int,
+    t_ref_us: int | None = None,
+    weights: np.ndarray | None = None,
 ) -> ExposureEvents:
     """Sort the events of ``[t_start, t_end)`` by pixel for exact integration.
 
@@ -209,16 +240,20 @@ def prepare_exposure(
         events: events on the image grid (any span; the exposure's are taken).
         t_start_us, t_end_us: the exposure, microseconds, ``t_start < t_end``.
         t_ref_us: the reference time ``f`` inside the exposure; default the middle.
+        weights: ``(E,)`` float weight of each of ``events``' polarities (sub-pixel
+            alignment); None: 1.
 
     Raises:
         EventsError: an empty or reversed exposure, or ``f`` outside it.
     """
     t_s, t_e, f = _check_times(t_start_us, t_end_us, t_ref_us)
+    w = _window_weights(events, weights, t_s, t_e)
     ev = events.window(t_s, t_e)
     H, W = ev.sensor_size
+    signed = ev.p.astype(np.float64) if w is None else ev.p * w  # (E,)
     pixel = _flat_pixel(ev)
     order = np.argsort(pixel, kind="stable")  # by pixel, time order kept inside each pixel
-    pixel, t, p = pixel[order], ev.t[order].astype(np.float64), ev.p[order].astype(np.float64)
+    pixel, t, p = pixel[order], ev.t[order].astype(np.float64), signed[order]
     new = np.r_[True, pixel[1:] != pixel[:-1]] if len(pixel) else np.zeros(0, bool)
     cum = np.cumsum(p)
     start_index = np.maximum.accumulate(np.where(new, np.arange(len(p)), 0))  # group start
@@ -228,7 +263,7 @@ def prepare_exposure(
     lead = np.full(H * W, float(t_e - t_s))
     lead[pixel[new]] = t[new] - t_s
     before = ev.t <= f
-    ref_level = np.bincount(_flat_pixel(ev)[before], weights=ev.p[before], minlength=H * W)
+    ref_level = np.bincount(_flat_pixel(ev)[before], weights=signed[before], minlength=H * W)
     return ExposureEvents(
         H, W, t_s, t_e, f, pixel, level, next_t - t, lead, ref_level.astype(np.float64)
     )
@@ -282,6 +317,7 @@ def exposure_mean_exp(
     t_ref_us: int | None = None,
     integration: str = "exact",
     num_steps: int = 64,
+    weights: np.ndarray | None = None,
 ) -> np.ndarray:
     """The EDI denominator ``(1/T) ∫ exp(c E(t)) dt`` per pixel, ``(H, W)`` float64.
 
@@ -290,16 +326,18 @@ def exposure_mean_exp(
         t_start_us, t_end_us: the exposure; ``t_ref_us`` the reference ``f`` (default middle).
         c: contrast, log units per event.
         integration: ``"exact"`` or ``"discrete"`` (``num_steps`` sub-interval centres).
+        weights: ``(E,)`` float weight of each event's polarity; None: 1.
     """
     if integration not in INTEGRATIONS:
         raise ValueError(f"integration must be one of {list(INTEGRATIONS)}, got {integration!r}")
     if integration == "exact":
-        return prepare_exposure(events, t_start_us, t_end_us, t_ref_us).mean_exp(c)
+        return prepare_exposure(events, t_start_us, t_end_us, t_ref_us, weights).mean_exp(c)
     t_s, t_e, f = _check_times(t_start_us, t_end_us, t_ref_us)
     if num_steps < 1:
         raise ValueError(f"num_steps must be >= 1, got {num_steps}")
     centres = t_s + (np.arange(num_steps) + 0.5) * (t_e - t_s) / num_steps
-    sums = event_sums(events.window(t_s, t_e), f, np.rint(centres).astype(np.int64))
+    w = _window_weights(events, weights, t_s, t_e)
+    sums = event_sums(events.window(t_s, t_e), f, np.rint(centres).astype(np.int64), w)
     return np.exp(c * sums).mean(axis=0)
 
 
@@ -325,11 +363,17 @@ def normalized_cross_correlation(a: np.ndarray, b: np.ndarray) -> float:
     return float((a * b).sum() / denom) if denom > 0 else 0.0
 
 
-def event_edge_image(events: Events, t_ref_us: int, half_width_us: int) -> np.ndarray:
-    """``(H, W)`` count of events within ``half_width_us`` of ``t_ref_us`` (where edges are)."""
-    near = events.window(int(t_ref_us) - int(half_width_us), int(t_ref_us) + int(half_width_us) + 1)
+def event_edge_image(
+    events: Events, t_ref_us: int, half_width_us: int, weights: np.ndarray | None = None
+) -> np.ndarray:
+    """``(H, W)`` count of events within ``half_width_us`` of ``t_ref_us`` (where edges are),
+    each counted by ``|weight|`` when ``weights`` (``(E,)``) are given."""
+    lo, hi = int(t_ref_us) - int(half_width_us), int(t_ref_us) + int(half_width_us) + 1
+    near = events.window(lo, hi)
+    w = _window_weights(events, weights, lo, hi)
     H, W = events.sensor_size
-    return np.bincount(_flat_pixel(near), minlength=H * W).reshape(H, W).astype(np.float64)
+    counts = np.bincount(_flat_pixel(near), None if w is None else np.abs(w), minlength=H * W)
+    return counts.reshape(H, W).astype(np.float64)
 
 
 @dataclass(frozen=True)
@@ -385,6 +429,7 @@ def estimate_contrast(
     gamma: float = DEFAULT_GAMMA,
     grid_points: int = 12,
     iterations: int = 20,
+    ratio: Callable[[float], np.ndarray] | None = None,
 ) -> float:
     """The contrast ``c`` in ``c_range`` whose latent image minimises ``energy``.
 
@@ -396,6 +441,8 @@ def estimate_contrast(
         exposure: :func:`prepare_exposure` of the aligned events.
         energy: the energy of the gray, re-encoded latent image.
         c_range: ``(c_min, c_max)``, ``0 < c_min < c_max``.
+        ratio: ``c -> (H, W)`` correction ``L(f) / B`` per pixel; default plain EDI's,
+            ``1 / exposure.mean_exp(c)``.
     """
     c_min, c_max = (float(v) for v in c_range)
     if not 0 < c_min < c_max:
@@ -403,7 +450,8 @@ def estimate_contrast(
     gray_linear = blurred_linear @ GRAY_WEIGHTS if blurred_linear.ndim == 3 else blurred_linear
 
     def cost(c: float) -> float:
-        return energy(to_gray(encode(gray_linear / exposure.mean_exp(c), gamma)))
+        correction = 1.0 / exposure.mean_exp(c) if ratio is None else ratio(c)
+        return energy(to_gray(encode(gray_linear * correction, gamma)))
 
     grid = np.geomspace(c_min, c_max, max(int(grid_points), 3))
     costs = np.array([cost(c) for c in grid])
@@ -442,6 +490,8 @@ def deblur(
     num_steps: int = 64,
     span_us: tuple[int, int] | None = None,
     max_log_correction: float | None = None,
+    weights: np.ndarray | None = None,
+    response: LinLogResponse | None = None,
 ) -> tuple[np.ndarray, float]:
     """Sharp frames from a blurred frame and the events of its exposure (EDI).
 
@@ -464,6 +514,13 @@ def deblur(
             moved to a wrong pixel (a disparity error, an occlusion) or noise give a pixel a
             correction far beyond what its blur allows; ``0.6`` (3 thresholds of 0.2) bounds
             them (``docs/applications.md``).
+        weights: ``(E,)`` float weight of each event's polarity, as
+            :func:`evstereo.apps.gather_events_to_left_subpixel` returns with its events;
+            None: every event counts 1.
+        response: the event sensor's lin-log response and the cameras' gain ratio
+            (:class:`evstereo.apps.edi_response.LinLogResponse`): EDI then solves each
+            pixel's latent intensity under that curve (exact integration only); None: a pure
+            log response (the EDI paper's model).
 
     Returns:
         ``frames`` ``(N, H, W)`` or ``(N, H, W, 3)`` float32 in ``[0, 1]``, and ``c``.
@@ -482,11 +539,22 @@ def deblur(
     check_coverage(events_span(events) if span_us is None else span_us, t_s, t_e)
     times = frame_times(t_s, t_e, num_frames)
     linear = linearize(image, gamma)
-    exposure = prepare_exposure(events, t_s, t_e, f)
+    exposure = prepare_exposure(events, t_s, t_e, f, weights)
+    if response is not None and integration != "exact":
+        raise ValueError("a lin-log response needs integration='exact'")
+
+    def correction(c_value: float) -> np.ndarray:
+        """``(H, W)`` the per-pixel ratio ``L(f) / B`` of contrast ``c_value``."""
+        if response is None:
+            return _bounded(1.0 / exposure.mean_exp(c_value), max_log_correction)
+        gray = to_gray(linear)
+        latent = latent_intensity(exposure, gray, c_value, response)
+        return _bounded(latent / np.maximum(gray, 1e-12), max_log_correction)
+
     if c is None:
         edge = None
         if energy != "tv":
-            edge = event_edge_image(events, f, max((t_e - t_s) // 8, 1))
+            edge = event_edge_image(events, f, max((t_e - t_s) // 8, 1), weights)
         tv_scale = total_variation(to_gray(image))
         c = estimate_contrast(
             linear,
@@ -494,19 +562,34 @@ def deblur(
             SharpnessEnergy(energy, edge, tv_scale, edge_weight),
             c_range=c_range,
             gamma=gamma,
+            ratio=correction if response is not None else None,
         )
     c = float(c)
-    if integration == "exact":
-        denom = exposure.mean_exp(c)
+    in_exposure = _window_weights(events, weights, t_s, t_e)
+    sums = event_sums(events.window(t_s, t_e), f, times, in_exposure)  # (N, H, W) from f
+    if response is not None:
+        ratio = correction(c)  # (H, W) L(f) / B
+        gray = to_gray(linear)
+        latent_gray = np.maximum(gray * ratio, 0.0)
+        frames_gray = frames_from_latent(latent_gray, sums, c, response)  # (N, H, W)
+        gains = frames_gray / np.maximum(gray, 1e-12)[None]  # L(t) / B per pixel
     else:
-        denom = exposure_mean_exp(events, t_s, t_e, c, t_ref_us=f, integration="discrete",
-                                  num_steps=num_steps)  # fmt: skip
-    if max_log_correction is not None:
-        if not max_log_correction > 0:
-            raise ValueError(f"max_log_correction must be > 0, got {max_log_correction}")
-        denom = np.clip(denom, np.exp(-max_log_correction), np.exp(max_log_correction))
-    latent = linear / (denom[..., None] if linear.ndim == 3 else denom)  # L(f), linear
-    gains = np.exp(c * event_sums(events.window(t_s, t_e), f, times))  # (N, H, W)
+        if integration == "exact":
+            denom = exposure.mean_exp(c)
+        else:
+            denom = exposure_mean_exp(events, t_s, t_e, c, t_ref_us=f, integration="discrete",
+                                      num_steps=num_steps, weights=weights)  # fmt: skip
+        ratio = _bounded(1.0 / denom, max_log_correction)
+        gains = ratio[None] * np.exp(c * sums)  # (N, H, W): L(t) / B
     if linear.ndim == 3:
         gains = gains[..., None]
-    return encode(latent[None] * gains, gamma), c
+    return encode(linear[None] * gains, gamma), c
+
+
+def _bounded(ratio: np.ndarray, max_log_correction: float | None) -> np.ndarray:
+    """``ratio`` clipped to ``[e^-m, e^m]`` (unchanged when ``m`` is None)."""
+    if max_log_correction is None:
+        return ratio
+    if not max_log_correction > 0:
+        raise ValueError(f"max_log_correction must be > 0, got {max_log_correction}")
+    return np.clip(ratio, np.exp(-max_log_correction), np.exp(max_log_correction))

@@ -80,6 +80,21 @@ class BlurCase:
         (x0, y0), (x1, y1) = self.pose_at(self.t_start_us), self.pose_at(self.t_end_us - 1)
         return float(np.hypot(x1 - x0, y1 - y0))
 
+    def content_mask(self) -> np.ndarray:
+        """``(H, W)`` bool: the left pixels that show the real image at every pose of the
+        exposure. Moving an image brings content in at its border, and
+        :func:`~evstereo.sim.moving_image.warp_image` fills it by reflection, which no camera
+        would record and for which the pair has no disparity: the benchmarks score inside
+        this mask (pure pans and shakes; a zoom keeps the whole frame)."""
+        H, W = self.pair.shape
+        inside = (self.path.t_us >= self.t_start_us) & (self.path.t_us < self.t_end_us)
+        dx, dy = self.path.dx[inside], self.path.dy[inside]
+        cols, rows = np.arange(W, dtype=np.float64), np.arange(H, dtype=np.float64)
+        # the content at x came from x - dx: real while 0 <= x - dx <= W - 1 for every pose
+        ok_x = (cols[None, :] - dx.max() >= 0) & (cols[None, :] - dx.min() <= W - 1)
+        ok_y = (rows[:, None] - dy.max() >= 0) & (rows[:, None] - dy.min() <= H - 1)
+        return np.asarray(ok_x & ok_y)
+
     def sharp_at(self, t_us: int) -> np.ndarray:
         """``(H, W, 3)`` float32 the left camera's sharp frame at ``t_us``."""
         return warp_image(self.pair.left, *self.pose_at(t_us))
