@@ -25,6 +25,7 @@ ORDER = [
     "edge_sgbm",
     "recon",
     "alignment",
+    "alignment_val",
     "edi_causes",
     "alignment_tuning",
     "landscape",

@@ -13,9 +13,22 @@ events, on blur-heavy synthetic data and on real stereo pairs.
   (:func:`evstereo.apps.interpolate`), against linear blending of the two; synthetic
   (``configs/sim/synth-interp-test.yaml``) and real.
 * Ablation (``causes``): what each fix of the alignment is worth with ground-truth disparity.
+* ``contrast``: the contrast search's settings against fixed values (true alignment).
+* ``sensitivity``: the true disparity spoiled in known ways (smooth noise, fattened foreground),
+  used over time, an oracle mask on the model's disparity, and EDI's ceiling (events of the
+  left view itself): how accurate a disparity must be for EDI to gain.
+
+Every row is scored in RGB PSNR, luminance PSNR (the event camera is monochrome) and SSIM; the
+real pairs on the pixels that show the real image throughout the exposure. c modes: ``searched``,
+``threshold`` (the simulator's, pure log response) and ``sensor`` (the threshold and the
+sensor's lin-log response, :class:`evstereo.apps.edi_response.LinLogResponse`).
+
+``--config configs/sim/synth-blur-val.yaml --name alignment_val --no-interpolation`` writes the
+validation page on which choices are made (``docs/results/alignment_val.*``).
 
 Alignment (``docs/applications.md``): ``ground_truth`` and ``predicted`` pull the events to the
-left grid (:func:`evstereo.apps.gather_events_to_left`) and leave out the left pixels the right
+left grid from the two right pixels around each partner
+(:func:`evstereo.apps.gather_events_to_left_subpixel`) and leave out the left pixels the right
 camera does not see (:func:`evstereo.apps.visible_in_right`); ``predicted_push`` moves each
 event by the predicted ``D^r`` (:func:`evstereo.apps.align_events`).
 
@@ -125,6 +138,7 @@ class CoveredFrame:
     d_true_left: np.ndarray | None = None  # (H, W) ground-truth D^l
     motion_px: float = float("nan")  # the fastest image motion during the exposure
     sequence: int = 0  # the sequence's index (its file seq_<index>.h5)
+    subframe_t_us: np.ndarray | None = None  # the right camera's sub-frame times
 
 
 def covered_frames(data: Path):
@@ -139,7 +153,8 @@ def covered_frames(data: Path):
         with h5py.File(path, "r") as f:
             frame_t = f["frame_t_us"][:]
             t_start, t_end = f["left/exposure_start_us"][:], f["left/exposure_end_us"][:]
-            last_t = int(f["right/subframe_t_us"][-1])
+            subframes = f["right/subframe_t_us"][:]
+            last_t = int(subframes[-1])
             speed = float(f.attrs.get("max_speed_px_s", np.nan))
             for k in range(len(frame_t)):
                 if t_start[k] < 0 or t_end[k] > last_t:
@@ -157,6 +172,7 @@ def covered_frames(data: Path):
                     d_true_left=f["disparity/left"][k],
                     motion_px=speed * (int(t_end[k]) - int(t_start[k])) * 1e-6,
                     sequence=int(path.stem.removeprefix("seq_")),
+                    subframe_t_us=subframes,
                 )
 
 
@@ -267,6 +283,45 @@ def time_resolved_sets(events, t_s, t_e, disparity_at) -> dict:
     }  # fmt: skip
 
 
+def ideal_sets(ideal_events, seen) -> dict:
+    """EDI's own ceiling: events of the *left* view itself (no alignment), and the same with
+    the left pixels the right camera does not see (``seen`` False) left without events."""
+    return {
+        "ideal: events of the left view itself (no alignment)": ((ideal_events, None), None, True),
+        "ideal, the pixels the right camera does not see left without events": (
+            (ideal_events.select(seen[ideal_events.y, ideal_events.x]), None), None, True),
+    }  # fmt: skip
+
+
+def rendered_left_events(config, frame: CoveredFrame):
+    """The events an event camera in the *left* camera's place would have recorded over the
+    same sub-frames (the simulator's photometry and preset, another seed)."""
+    from evstereo.events import Events
+    from evstereo.sim.dataset import sequence_seeds
+    from evstereo.sim.render import render_view
+    from evstereo.sim.scene import generate_scene
+    from evstereo.sim.simulator import EventSimulator
+
+    rig = config.make_rig()
+    rng, events_seed = sequence_seeds(config.seed, frame.sequence)
+    scene = generate_scene(config.family, rig, rng)
+    times = frame.subframe_t_us[frame.subframe_t_us <= frame.t_end]
+    sim = EventSimulator.from_preset(config.event_preset, rig.height, rig.width,
+                                     seed=events_seed + 1)  # fmt: skip
+    parts = []
+    for j, t_us in enumerate(times):
+        view = render_view(scene, rig, t_us * 1e-6, camera="left",
+                           supersample=config.right_supersample, color=False)  # fmt: skip
+        image = config.photometry.right_response(view.image)
+        if j == 0:
+            sim.reset(image, int(t_us))
+        else:
+            ev = sim.step(image, int(t_us))
+            if len(ev):
+                parts.append(ev)
+    return Events.concatenate(parts)
+
+
 def rendered_disparity(config, sequence: int):
     """``disparity_at(t_us, view)`` of a synthetic sequence, rendered again from its scene."""
     from evstereo.sim.dataset import sequence_seeds
@@ -345,10 +400,13 @@ def deblur_all(scores, causes, data_name, sharp, blurred, rows, cause_sets, t_s,
 
 
 def synthetic_deblurring(args, scores, causes, sensitivity, contrast, tmp, progress):
+    from evstereo.apps import visible_in_right
     from evstereo.config import load_config
     from evstereo.sim.dataset import SimConfig, generate_dataset
 
     config = dataclasses.replace(load_config(SimConfig, args.config), **OVERRIDES)
+    if args.seed is not None:  # the scenes are rendered again from the config (ideal events)
+        config = dataclasses.replace(config, seed=args.seed)
     data = Path(tmp) / "blur"
     generate_dataset(config, data, sequences=args.sequences, seed=args.seed)
     motions, errors, example = [], [], None
@@ -363,6 +421,8 @@ def synthetic_deblurring(args, scores, causes, sensitivity, contrast, tmp, progr
             fr.events.window(fr.t_start, fr.t_end), fr.blurred)  # fmt: skip
         spoiled.update(time_resolved_sets(fr.events, fr.t_start, fr.t_end,
                                           rendered_disparity(config, fr.sequence)))  # fmt: skip
+        spoiled.update(ideal_sets(rendered_left_events(config, fr),
+                                  visible_in_right(fr.d_true_left, fr.d_true)))  # fmt: skip
         deblur_all(scores, causes, "synthetic", fr.sharp, fr.blurred, rows, cause_sets,
                    fr.t_start, fr.t_end, fr.span, gain=config.right_gain / config.left_gain,
                    sensitivity=sensitivity, spoiled=spoiled, contrast=contrast)  # fmt: skip
@@ -383,7 +443,9 @@ def synthetic_deblurring(args, scores, causes, sensitivity, contrast, tmp, progr
 
 
 def real_deblurring(args, scores, causes, sensitivity, contrast, progress):
+    from evstereo.apps import visible_in_right
     from evstereo.eval.real_blur import build_blur_case
+    from evstereo.sim.moving_image import events_of_moving_image
 
     motions, errors = [], []
     scenes = [s for s in REAL_SCALES if (args.data / s).is_dir()]
@@ -401,6 +463,8 @@ def real_deblurring(args, scores, causes, sensitivity, contrast, progress):
             case.events.window(case.t_start_us, case.t_end_us), case.blurred)  # fmt: skip
         spoiled.update(time_resolved_sets(case.events, case.t_start_us, case.t_end_us,
                                           case.disparity_at))  # fmt: skip
+        spoiled.update(ideal_sets(events_of_moving_image(case.pair.left, case.path, seed=1),
+                                  visible_in_right(dl, dr)))  # fmt: skip
         deblur_all(scores, causes, "real", sharp, case.blurred, rows, cause_sets,
                    case.t_start_us, case.t_end_us, (0, case.t_end_us),
                    mask=case.content_mask(), sensitivity=sensitivity, spoiled=spoiled,
@@ -604,7 +668,8 @@ def write_results(out_dir: Path, result: dict, name: str = "alignment") -> None:
     lines = [
         "<!-- written by scripts/results_alignment.py; do not edit by hand -->",
         "",
-        "## Alignment: EDI and interpolation with unaligned, predicted and true-aligned events",
+        "## Alignment: EDI and interpolation with unaligned, predicted and true-aligned events"
+        + ("" if name == "alignment" else f" ({name}: the validation set, for choices)"),
         "",
         f"{result['metric']}; `PSNR Y` is the PSNR of the luminance alone (the event camera is "
         f"monochrome). Run time {result['seconds']} s on the shared 2-core machine under load.",

@@ -13,6 +13,8 @@ sensor's threshold ``c = 0.2`` and lin-log response), and then with one thing ch
 * the sensor model: EDI's pure log response instead of the lin-log one; ``log(I + b)``;
 * contrast: searched in the default range or a narrower one, instead of the threshold;
 * noise: the right events from the ``noisy`` preset, with and without the correction bound;
+* colour: moved onto the sharp luminance by a local linear colour model instead of EDI's
+  per-pixel ratio (the event camera is monochrome);
 * ``ideal``: events simulated from the *left* image itself along the same path (no alignment
   at all): what EDI can reach with this sensor, and the same with the pixels the right camera
   does not see left blurred (what holes alone cost); a sensor with threshold 0.1 beside 0.2.
@@ -52,6 +54,29 @@ def offset_deblur(blurred, events, weights, t_s, t_e, c, b):
     return encode((linearize(blurred) + b) / denom - b)
 
 
+def recoloured(blurred, latent_gray, radius=4, eps=1e-4):
+    """The colour of ``blurred`` moved onto a sharp linear luminance by a local linear colour
+    model (each channel ``a Y + b`` fitted in ``(2 radius + 1)^2`` windows of the blurred
+    frame, coefficients averaged as a guided filter does), instead of EDI's per-pixel ratio."""
+    import cv2
+
+    from evstereo.apps.edi import GRAY_WEIGHTS, encode, linearize
+
+    def box(a):
+        return cv2.blur(a, (2 * radius + 1, 2 * radius + 1), borderType=cv2.BORDER_REFLECT)
+
+    lin = linearize(blurred)
+    y = lin @ GRAY_WEIGHTS
+    mean_y, var_y = box(y), box(y * y) - box(y) ** 2
+    out = np.empty_like(lin)
+    for k in range(3):
+        mean_c = box(lin[..., k])
+        a = (box(y * lin[..., k]) - mean_y * mean_c) / (var_y + eps)
+        b = mean_c - a * mean_y
+        out[..., k] = box(a) * latent_gray + box(b)
+    return encode(out)
+
+
 def simulated(image, path, threshold, preset="clean", seed=1):
     """Events of ``image`` (sRGB) moving along ``path``, the preset at another threshold."""
     from evstereo.sim.moving_image import moving_frames, to_linear_luminance
@@ -71,6 +96,7 @@ def case_results(case, noisy) -> dict:
         gather_events_to_left_subpixel,
         visible_in_right,
     )
+    from evstereo.apps.edi import linearize
     from evstereo.apps.edi_response import LinLogResponse
     from evstereo.events import Events
 
@@ -100,6 +126,10 @@ def case_results(case, noisy) -> dict:
     sensitive_ideal = simulated(case.pair.left, case.path, SENSITIVE)
     sensitive_right = simulated(case.pair.right, case.path, SENSITIVE)
     reference = edi(truth)
+    gray_blurred = case.blurred @ np.array([0.299, 0.587, 0.114])
+    gray_events, gray_weights = truth
+    gray_sharp = deblur(gray_blurred, gray_events, t_s, t_e, c=THRESHOLD, span_us=(0, t_e),
+                        weights=gray_weights, response=sensor)[0][0]  # fmt: skip
     return {
         REFERENCE: reference,
         "the same, scored on every pixel (reflected border strip included)": (reference, "all"),
@@ -119,6 +149,9 @@ def case_results(case, noisy) -> dict:
         ),
         "c searched in [0.05, 0.8], lin-log response": edi(truth, c=None),
         "correction bounded to 0.6": edi(truth, max_log_correction=BOUND),
+        "colour from a local linear colour model instead of EDI's ratio": recoloured(
+            case.blurred, linearize(gray_sharp)
+        ),
         "noisy sensor": edi(aligned(noisy.events)),
         "noisy sensor, correction bounded to 0.6": edi(
             aligned(noisy.events), max_log_correction=BOUND

@@ -376,7 +376,7 @@ def run_demo(
                          "PSNR dB": q["psnr"], "PSNR Y dB": q["psnr_y"], "SSIM": q["ssim"]}
                     )  # fmt: skip
                 blurred_q = quality["blurred"]
-                for name, q in (("the model's alignment", quality["aligned"]),
+                for name, q in (("the model's disparity", quality["aligned"]),
                                 *((("the true disparity", gains["true"]),) if gains else ())):  # fmt: skip
                     notes.append(
                         f"Deblurring with the events aligned by {name} changes PSNR by "

@@ -57,6 +57,11 @@ where the sensor's threshold is known (calibrated with :mod:`evstereo.rig.thresh
 sensor's threshold, and PSNR-wise better: the per-pixel residue (up to ``c`` in log units) makes
 a smaller correction the safer one (``docs/applications.md``).
 
+Weights and response. Events pulled between two right pixels carry a weight each
+(:func:`evstereo.apps.gather_events_to_left_subpixel`); ``weights=`` counts each polarity by
+it. ``response=`` (:class:`evstereo.apps.edi_response.LinLogResponse`) replaces the pure log
+model by the sensor's lin-log curve (:mod:`evstereo.apps.edi_response`).
+
 Glossary: ``N`` frames, ``H``, ``W`` rows and columns, ``E`` events, ``K`` sub-intervals.
 """
 
