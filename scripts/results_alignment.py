@@ -485,7 +485,12 @@ def real_deblurring(args, scores, causes, sensitivity, contrast, progress):
 
 def interpolation_rows(args, tmp, progress):
     """PSNR/SSIM of the middle frame rebuilt from its two neighbours (synthetic and real)."""
-    from evstereo.apps import gather_events_to_left, interpolate, visible_in_right
+    from evstereo.apps import (
+        gather_events_to_left,
+        gather_events_to_left_subpixel,
+        interpolate,
+        visible_in_right,
+    )
     from evstereo.config import load_config
     from evstereo.sim.dataset import SimConfig, generate_dataset
 
@@ -496,15 +501,21 @@ def interpolation_rows(args, tmp, progress):
         blend = (1 - (t_mid - t0) / (t1 - t0)) * f0 + (t_mid - t0) / (t1 - t0) * f1
         score(scores, (name, "linear_blend", "-"), truth, blend, mask=mask)
         sets = {
-            "unaligned": events,
-            "ground_truth": gather_events_to_left(events, dl, visible=visible_in_right(dl, dr)),
-            "predicted": gather_events_to_left(
+            "unaligned": (events, None),
+            "ground_truth": gather_events_to_left_subpixel(
+                events, dl, visible=visible_in_right(dl, dr)
+            ),
+            "predicted": gather_events_to_left_subpixel(
                 events, d_pred_left, visible=visible_in_right(d_pred_left, d_pred_right)
             ),
-        }
-        for label, ev in sets.items():
+            "predicted_nearest": (gather_events_to_left(
+                events, d_pred_left, visible=visible_in_right(d_pred_left, d_pred_right)
+            ), None),
+        }  # fmt: skip
+        for label, (ev, weights) in sets.items():
             for mode, c in (("fitted", None), ("threshold", THRESHOLD)):
-                out, c_used = interpolate(f0, f1, t0, t1, ev, [t_mid], c=c, span_us=span)
+                out, c_used = interpolate(f0, f1, t0, t1, ev, [t_mid], c=c, span_us=span,
+                                          weights=weights)  # fmt: skip
                 score(scores, (name, label, mode), truth, out[0], c_used, mask)
 
     config = load_config(SimConfig, INTERP_CONFIG)

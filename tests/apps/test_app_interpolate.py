@@ -56,3 +56,17 @@ def test_errors(ideal_case):
         interpolate(np.zeros((8, 64)), f, 0, 1000, case.events, np.array([5]), c=0.2)
     with pytest.raises(EventsError, match="must cover"):
         interpolate(f, f, 0, 200_000, case.events, np.array([5]), c=0.2, span_us=span)
+
+
+def test_interpolate_weights_scale_each_events_step():
+    from evstereo.apps import interpolate
+    from evstereo.events import Events
+
+    ev = Events(x=[0, 0], y=[0, 0], t=[10, 30], p=[1, 1], height=1, width=1)
+    f0, f1 = np.array([[0.2]]), np.array([[0.2 * np.exp(0.4)]])
+    half, _ = interpolate(f0, f1, 0, 40, ev, [20], c=0.4, gamma=1.0, span_us=(0, 41),
+                          weights=np.array([0.5, 0.5]))  # fmt: skip
+    plain, _ = interpolate(f0, f1, 0, 40, ev, [20], c=0.2, gamma=1.0, span_us=(0, 41))
+    np.testing.assert_allclose(half, plain, rtol=1e-6)
+    with pytest.raises(ShapeError, match="one per event"):
+        interpolate(f0, f1, 0, 40, ev, [20], c=0.2, span_us=(0, 41), weights=np.ones(3))

@@ -44,12 +44,14 @@ def fit_contrast(
     *,
     saturation: tuple[float, float] = (0.02, 0.98),
     eps: float = 1e-3,
+    weights: np.ndarray | None = None,
 ) -> float:
     """The contrast ``c`` that best explains ``log L_1 - log L_0`` by the net event count.
 
     Args:
         frame0_linear, frame1_linear: ``(H, W)`` or ``(H, W, 3)`` linear intensities.
         events: the events between the two frames, on their grid.
+        weights: ``(E,)`` float weight of each event (sub-pixel alignment); None: 1.
 
     Raises:
         EmptyWindowError: no usable pixel (no events, or all saturated).
@@ -60,7 +62,14 @@ def fit_contrast(
     logs = np.log(np.stack([g0, g1]) + eps)
     bad = np.stack([(g < saturation[0]) | (g > saturation[1]) for g in (g0, g1)])
     logs[bad] = np.nan
-    on, off = count_events(events)
+    if weights is None:
+        on, off = count_events(events)
+    else:
+        H, W = events.sensor_size
+        flat = events.y.astype(np.int64) * W + events.x.astype(np.int64)
+        w = np.asarray(weights, dtype=np.float64)
+        on, off = (np.bincount(flat, np.where(sign * events.p > 0, w, 0.0), minlength=H * W)
+                   .reshape(H, W) for sign in (1, -1))  # fmt: skip
     zeros = np.zeros_like(on)
     return fit_contrast_threshold(logs, np.stack([zeros, on]), np.stack([zeros, off])).threshold
 
@@ -76,6 +85,7 @@ def interpolate(
     c: float | None = None,
     gamma: float = DEFAULT_GAMMA,
     span_us: tuple[int, int] | None = None,
+    weights: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float]:
     """Frames at ``times_us`` between two sharp frames, from the events between them.
 
@@ -89,6 +99,8 @@ def interpolate(
         gamma: the camera's response exponent (1 for linear frames).
         span_us: the half-open span ``[lo, hi)`` the events were recorded over (default:
             first event, last event + 1); it must cover ``[t0, t1)``.
+        weights: ``(E,)`` float weight of each event's polarity, as
+            :func:`evstereo.apps.gather_events_to_left_subpixel` returns; None: 1.
 
     Returns:
         ``frames`` ``(N, H, W)`` or ``(N, H, W, 3)`` float32 in ``[0, 1]``, and ``c``.
@@ -111,12 +123,20 @@ def interpolate(
         )
     check_coverage(events_span(events) if span_us is None else span_us, t0, t1)
     between = events.window(t0, t1 + 1)  # L(t1) includes the events at t1 (right-continuous)
+    w_between = None
+    if weights is not None:
+        w_all = np.asarray(weights, dtype=np.float64)
+        if w_all.shape != (len(events),):
+            raise ShapeError(f"weights must be (E,) = ({len(events)},), one per event, got "
+                             f"{w_all.shape}")  # fmt: skip
+        i, j = events.index_range(t0, t1 + 1)
+        w_between = w_all[i:j]
     lin0, lin1 = linearize(f0, gamma), linearize(f1, gamma)
     if c is None:
-        c = fit_contrast(lin0, lin1, between)
+        c = fit_contrast(lin0, lin1, between, weights=w_between)
     c = float(c)
-    forward = np.exp(c * event_sums(between, t0, times))  # (N, H, W): L(t) / L(t0)
-    backward = np.exp(c * event_sums(between, t1, times))  # (N, H, W): L(t) / L(t1)
+    forward = np.exp(c * event_sums(between, t0, times, w_between))  # (N, H, W): L(t) / L(t0)
+    backward = np.exp(c * event_sums(between, t1, times, w_between))  # (N, H, W): L(t) / L(t1)
     w = ((times - t0) / (t1 - t0)).reshape(-1, 1, 1)  # (N, 1, 1)
     if f0.ndim == 3:
         forward, backward, w = forward[..., None], backward[..., None], w[..., None]
