@@ -52,6 +52,8 @@ def test_demo_writes_the_report_with_every_panel(inputs, model_dir, tmp_path):
     ]  # fmt: skip
     assert 0 <= result.metrics[0]["EPE px"] < 64
     assert all(10 < row["PSNR dB"] < 60 for row in result.metrics[1:])
+    # the event camera is monochrome: the luminance PSNR is reported beside the RGB one
+    assert all(10 < row["PSNR Y dB"] < 60 for row in result.metrics[1:])
     psnr = {row["step"]: row["PSNR dB"] for row in result.metrics[1:]}
     # the blur-heavy default scene: true alignment sharpens it (a tiny untrained model may not)
     assert psnr["EDI, events aligned by the true disparity"] > psnr["blurred input"] + 1.0
