@@ -77,6 +77,45 @@ def recoloured(blurred, latent_gray, radius=4, eps=1e-4):
     return encode(out)
 
 
+def calibrated_pull(events, d_left, visible, thresholds, c=THRESHOLD):
+    """:func:`~evstereo.apps.gather_events_to_left_subpixel` with each event's weight also
+    scaled by its *source* pixel's own threshold over ``c`` (``thresholds`` = per-pixel
+    ``(C_on, C_off)``, each ``(H, W)``): EDI with every pixel's threshold calibrated."""
+    from evstereo.apps import gather_events_to_left
+    from evstereo.events import Events
+
+    on, off = thresholds
+    H, W = d_left.shape
+    x_r = np.arange(W)[None, :] - d_left
+    use = np.isfinite(x_r) & (np.floor(x_r + 0.5) >= 0) & (np.floor(x_r + 0.5) < W) & visible
+    x_r = np.clip(np.where(use, x_r, 0.0), 0.0, W - 1.0)
+    x0 = np.floor(x_r)
+    parts, weights = [], []
+    for source, share in ((x0, 1.0 - (x_r - x0)), (x0 + 1.0, x_r - x0)):
+        pulled = gather_events_to_left(
+            events, np.arange(W)[None, :] - source, visible=use & (share > 0)
+        )
+        src = source[pulled.y, pulled.x].astype(np.int64)
+        own = np.where(pulled.p > 0, on[pulled.y, src], off[pulled.y, src])
+        parts.append(pulled)
+        weights.append(share[pulled.y, pulled.x] * own / c)
+    x, y, t, p = (np.concatenate([getattr(e, k) for e in parts]) for k in "xytp")
+    order = np.argsort(t, kind="stable")
+    merged = Events(x=x[order], y=y[order], t=t[order], p=p[order], height=H, width=W)
+    return merged, np.concatenate(weights)[order]
+
+
+def right_thresholds(case, scale, preset="clean"):
+    """The per-pixel ``(C_on, C_off)`` of the simulator that made ``case.events`` (the seed
+    :func:`~evstereo.eval.real_blur.build_blur_case` gives it, at ``scale``)."""
+    from evstereo.eval.real_cases import case_seed
+    from evstereo.sim.simulator import EventSimulator
+
+    H, W = case.pair.shape
+    seed = case_seed(case.scene, "pan", preset, scale, 0)
+    return EventSimulator.from_preset(preset, H, W, seed=seed).thresholds
+
+
 def simulated(image, path, threshold, preset="clean", seed=1):
     """Events of ``image`` (sRGB) moving along ``path``, the preset at another threshold."""
     from evstereo.sim.moving_image import moving_frames, to_linear_luminance
@@ -149,6 +188,9 @@ def case_results(case, noisy) -> dict:
         ),
         "c searched in [0.05, 0.8], lin-log response": edi(truth, c=None),
         "correction bounded to 0.6": edi(truth, max_log_correction=BOUND),
+        "every pixel's own threshold known (an oracle calibration)": edi(
+            calibrated_pull(case.events, dl, seen, right_thresholds(case, SCALES[case.scene]))
+        ),
         "colour from a local linear colour model instead of EDI's ratio": recoloured(
             case.blurred, linearize(gray_sharp)
         ),
