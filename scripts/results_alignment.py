@@ -250,6 +250,9 @@ def alignments(events, d_left_true, d_right_true, d_left_pred, d_right_pred, exp
 
 
 SLICES = 16
+LUMINANCE_BOUND = (
+    "bound of luminance-only deblurring: the sharp luminance, the blurred colour ratios"
+)
 
 
 def time_resolved_sets(events, t_s, t_e, disparity_at) -> dict:
@@ -402,6 +405,7 @@ def deblur_all(scores, causes, data_name, sharp, blurred, rows, cause_sets, t_s,
 def synthetic_deblurring(args, scores, causes, sensitivity, contrast, tmp, progress):
     from evstereo.apps import visible_in_right
     from evstereo.config import load_config
+    from evstereo.eval.image_metrics import luminance_only_bound
     from evstereo.sim.dataset import SimConfig, generate_dataset
 
     config = dataclasses.replace(load_config(SimConfig, args.config), **OVERRIDES)
@@ -423,6 +427,8 @@ def synthetic_deblurring(args, scores, causes, sensitivity, contrast, tmp, progr
                                           rendered_disparity(config, fr.sequence)))  # fmt: skip
         spoiled.update(ideal_sets(rendered_left_events(config, fr),
                                   visible_in_right(fr.d_true_left, fr.d_true)))  # fmt: skip
+        score(sensitivity, ("synthetic", LUMINANCE_BOUND, "-"), fr.sharp,
+              luminance_only_bound(fr.blurred, fr.sharp))  # fmt: skip
         deblur_all(scores, causes, "synthetic", fr.sharp, fr.blurred, rows, cause_sets,
                    fr.t_start, fr.t_end, fr.span, gain=config.right_gain / config.left_gain,
                    sensitivity=sensitivity, spoiled=spoiled, contrast=contrast)  # fmt: skip
@@ -444,6 +450,7 @@ def synthetic_deblurring(args, scores, causes, sensitivity, contrast, tmp, progr
 
 def real_deblurring(args, scores, causes, sensitivity, contrast, progress):
     from evstereo.apps import visible_in_right
+    from evstereo.eval.image_metrics import luminance_only_bound
     from evstereo.eval.real_blur import build_blur_case
     from evstereo.sim.moving_image import events_of_moving_image
 
@@ -465,6 +472,8 @@ def real_deblurring(args, scores, causes, sensitivity, contrast, progress):
                                           case.disparity_at))  # fmt: skip
         spoiled.update(ideal_sets(events_of_moving_image(case.pair.left, case.path, seed=1),
                                   visible_in_right(dl, dr)))  # fmt: skip
+        score(sensitivity, ("real", LUMINANCE_BOUND, "-"), sharp,
+              luminance_only_bound(case.blurred, sharp), mask=case.content_mask())  # fmt: skip
         deblur_all(scores, causes, "real", sharp, case.blurred, rows, cause_sets,
                    case.t_start_us, case.t_end_us, (0, case.t_end_us),
                    mask=case.content_mask(), sensitivity=sensitivity, spoiled=spoiled,

@@ -137,6 +137,7 @@ def case_results(case, noisy) -> dict:
     )
     from evstereo.apps.edi import linearize
     from evstereo.apps.edi_response import LinLogResponse
+    from evstereo.eval.image_metrics import luminance_only_bound
     from evstereo.events import Events
 
     sensor = LinLogResponse()
@@ -204,6 +205,9 @@ def case_results(case, noisy) -> dict:
             aligned(sensitive_right), c=SENSITIVE
         ),
         "ideal: the left image's own events": ideal_image,
+        "bound of luminance-only deblurring: the sharp luminance, the blurred colour ratios": (
+            luminance_only_bound(case.blurred, case.sharp_at(f))
+        ),
         "ideal, the pixels the right camera does not see left blurred": np.where(
             seen[..., None], ideal_image, case.blurred
         ),

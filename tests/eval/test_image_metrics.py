@@ -46,3 +46,17 @@ def test_errors():
         image_quality(np.zeros((4, 4)), np.zeros((4, 5)))
     with pytest.raises(ShapeError, match="mask"):
         image_quality(np.zeros((8, 8)), np.zeros((8, 8)), np.zeros((8, 8), bool))
+
+
+def test_luminance_only_bound_restores_luminance_and_keeps_the_colour_ratios(rng):
+    from evstereo.eval.image_metrics import luminance_only_bound
+
+    sharp = rng.uniform(0.2, 0.45, (8, 8, 3))
+    blurred = sharp[:, ::-1] * 0.8 + 0.15  # another colour at each pixel, nothing clips
+    out = luminance_only_bound(blurred, sharp).astype(np.float64)
+    lin = lambda x: x**2.2  # noqa: E731
+    np.testing.assert_allclose(lin(out) @ LUMA_WEIGHTS, lin(sharp) @ LUMA_WEIGHTS, rtol=1e-4)
+    ratio = lin(out) / lin(blurred)  # one factor for the three channels
+    np.testing.assert_allclose(ratio, ratio[..., :1].repeat(3, axis=-1), rtol=1e-4)
+    with pytest.raises(ShapeError):
+        luminance_only_bound(blurred[..., 0], sharp[..., 0])

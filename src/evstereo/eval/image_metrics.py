@@ -72,3 +72,30 @@ def image_quality(
         "ssim": float(mean_ssim if mask is None else ssim_map[mask].mean()),
         "psnr_y": _psnr(luma(reference), luma(image), mask),
     }
+
+
+def luminance_only_bound(blurred: np.ndarray, sharp: np.ndarray, gamma: float = 2.2) -> np.ndarray:
+    """The best image a method can give that restores the luminance only and keeps the
+    blurred frame's colour ratios, as EDI with a monochrome event camera does: the sharp frame's
+    linear luminance with the blurred frame's per-pixel colour ratios.
+
+    Args:
+        blurred, sharp: ``(H, W, 3)`` float in ``[0, 1]``, encoded ``linear^(1/gamma)``.
+
+    Returns:
+        ``(H, W, 3)`` float32 in ``[0, 1]``.
+
+    Examples:
+        >>> b = np.full((2, 2, 3), 0.5)
+        >>> s = np.full((2, 2, 3), 0.7)
+        >>> bool(np.allclose(luminance_only_bound(b, s), 0.7))  # a gray scene: exact
+        True
+    """
+    b = np.power(np.clip(np.asarray(blurred, dtype=np.float64), 0.0, 1.0), gamma)
+    s = np.power(np.clip(np.asarray(sharp, dtype=np.float64), 0.0, 1.0), gamma)
+    if b.shape != s.shape or b.ndim != 3 or b.shape[2] != 3:
+        raise ShapeError(
+            f"blurred and sharp must be (H, W, 3) of one shape, got {b.shape}, {s.shape}"
+        )
+    ratio = (s @ LUMA_WEIGHTS) / np.maximum(b @ LUMA_WEIGHTS, 1e-12)
+    return np.power(np.clip(b * ratio[..., None], 0.0, 1.0), 1.0 / gamma).astype(np.float32)
