@@ -55,10 +55,13 @@ def test_event_samples_hold_no_ground_truth_unless_asked() -> None:
 
 
 def test_config_needs_one_source_and_a_crop() -> None:
-    with pytest.raises(ConfigError, match="one of data.train_dir"):
+    with pytest.raises(ConfigError, match="data.train_dir .a folder., data.generator, or both"):
         from_dict(DataConfig, {"right_input": "gray"})
-    with pytest.raises(ConfigError, match="one of data.train_dir"):
-        from_dict(DataConfig, {"train_dir": "x", "generator": "natural", "crop": (8, 8)})
+    with pytest.raises(ConfigError, match="generator_fraction"):
+        from_dict(
+            DataConfig,
+            {"train_dir": "x", "generator": "natural", "crop": (8, 8), "generator_fraction": 0},
+        )
     with pytest.raises(ConfigError, match="data.crop"):
         from_dict(DataConfig, {"generator": "natural"})
     with pytest.raises(ConfigError, match="generator"):
@@ -107,3 +110,33 @@ def test_a_short_run_on_generated_pairs(tmp_path: Path, mode: str, right: str) -
     result = train(config, run_dir=tmp_path / "run")
     assert result.steps == 2 and result.weights.is_file()
     assert 0 <= result.metrics["epe"] < 16 and result.metrics["n_valid"] > 0
+
+
+def test_mixed_samples_draw_each_source_by_the_seed(tiny_data: Path) -> None:
+    """With a folder and the generator, each item's source follows from its seed tuple, about
+    ``generator_fraction`` of them generated, and both give the same keys."""
+    from evstereo.train.data import MixedSamples, TrainSamples
+
+    data = from_dict(
+        DataConfig,
+        {
+            "train_dir": str(tiny_data),
+            "generator": "natural",
+            "generator_fraction": 0.5,
+            "right_input": "gray",
+            "crop": (24, 40),
+        },
+    )
+    folder = TrainSamples(tiny_data, data, left_channels=1, with_ground_truth=True, crop=data.crop)
+    generated = GeneratedSamples(
+        data, left_channels=1, with_ground_truth=True, seed=0, length=6, max_disp_px=16
+    )
+    mixed = MixedSamples(folder, generated, data.generator_fraction)
+    assert len(mixed) == len(folder) == 6
+    items = [mixed[(k % 6, (0, 0, 0, k))] for k in range(40)]
+    sources = [item["sequence"] == "natural" for item in items]
+    assert 10 <= sum(sources) <= 30
+    assert all(list(item) == list(items[0]) for item in items)
+    assert all(item["left"].shape == (1, 24, 40) for item in items)
+    again = mixed[(1, (0, 0, 0, 7))]
+    assert torch.equal(again["left"], items[7]["left"])

@@ -34,11 +34,14 @@ class DataConfig:
 
     Attributes:
         train_dir: a folder written by ``evstereo simulate`` (``index.json``, ``seq_*.h5``);
-            ``None`` with ``generator``.
+            ``None`` with ``generator`` alone.
         generator: ``"natural"`` draws a new pair for every training sample instead
             (:mod:`evstereo.sim.natural_pairs`), at the ``crop`` size: the right gray image
             (``right_input: gray``), or the events of that image moving along a random motion
             ending at its pose (``voxel``, ``recon``).
+        generator_fraction: with both ``train_dir`` and ``generator``, the share of samples
+            drawn by the generator (each sample's source is drawn from its seed); the rest
+            come from the folder.
         generator_val_samples: with ``generator`` and no ``val_dir``, evaluate on this many
             pairs of the generator drawn from seeds of their own (a validation split); 0 for
             no evaluation.
@@ -76,6 +79,7 @@ class DataConfig:
     train_dir: Path | None = None
     val_dir: Path | None = None
     generator: Literal["natural"] | None = None
+    generator_fraction: float = 1.0
     generator_val_samples: int = 0
     right_input: RightInputKind = "gray"
     left_frame: Literal["sharp", "blurred"] = "sharp"
@@ -95,8 +99,12 @@ class DataConfig:
 
     def __post_init__(self) -> None:
         check_right_input(self.right_input, "data.right_input")
-        if (self.train_dir is None) == (self.generator is None):
-            raise ConfigError("give one of data.train_dir (a folder) and data.generator")
+        if self.train_dir is None and self.generator is None:
+            raise ConfigError("give data.train_dir (a folder), data.generator, or both")
+        if not 0.0 < self.generator_fraction <= 1.0:
+            raise ConfigError(
+                f"data.generator_fraction must be in (0, 1], got {self.generator_fraction}"
+            )
         if self.generator is not None:
             if self.crop is None:
                 raise ConfigError("data.generator draws pairs at data.crop's size: set data.crop")

@@ -28,6 +28,7 @@ from evstereo.train.config import DataConfig
 __all__ = [
     "LUMA_WEIGHTS",
     "GeneratedSamples",
+    "MixedSamples",
     "StepSampler",
     "TrainSamples",
     "check_no_ground_truth",
@@ -204,6 +205,30 @@ class GeneratedSamples(Dataset):
         sample["sequence"] = self.data.generator
         sample["frame_index"] = int(index)
         return sample
+
+
+class MixedSamples(Dataset):
+    """Folder samples and generated ones in one training stream: item ``(index, seed_tuple)``
+    comes from the generator with probability ``fraction`` (drawn from the seed tuple, so a
+    resumed run sees the same mix), else from the folder. Both give the same keys.
+
+    Args:
+        folder: the folder's samples (its length is the epoch's).
+        generated: the generator's samples.
+        fraction: the generated share, in (0, 1].
+    """
+
+    def __init__(self, folder: TrainSamples, generated: GeneratedSamples, fraction: float):
+        self.folder, self.generated, self.fraction = folder, generated, float(fraction)
+
+    def __len__(self) -> int:
+        return len(self.folder)
+
+    def __getitem__(self, item: tuple[int, tuple[int, ...]]) -> dict[str, Any]:
+        index, seeds = item
+        if np.random.default_rng([*seeds, 0x313]).random() < self.fraction:
+            return self.generated[item]
+        return self.folder[item]
 
 
 def _crop(

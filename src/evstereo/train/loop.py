@@ -56,6 +56,7 @@ from evstereo.train.config import TrainConfig, resume_config, with_model
 from evstereo.train.data import (
     VAL_SEED_OFFSET,
     GeneratedSamples,
+    MixedSamples,
     StepSampler,
     TrainSamples,
     make_train_loader,
@@ -210,8 +211,9 @@ def _run(
     supervised = config.mode == "supervised"
     data = config.data
     left_channels = model_cfg.left_modality.channels
+    generated = None
     if data.generator is not None:
-        train_set = GeneratedSamples(
+        generated = GeneratedSamples(
             data,
             left_channels=left_channels,
             with_ground_truth=supervised,
@@ -219,7 +221,7 @@ def _run(
             length=10_000,
             max_disp_px=model_cfg.max_disp_px,
         )
-    else:
+    if data.train_dir is not None:
         train_set = TrainSamples(
             data.train_dir,
             data,
@@ -227,6 +229,10 @@ def _run(
             with_ground_truth=supervised,
             crop=data.crop,
         )
+        if generated is not None:
+            train_set = MixedSamples(train_set, generated, data.generator_fraction)
+    else:
+        train_set = generated
     sampler = StepSampler(
         len(train_set),
         data.batch_size,
