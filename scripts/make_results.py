@@ -20,6 +20,7 @@ from evstereo.fileio import write_text_atomic  # noqa: E402
 
 ORDER = [
     "real",
+    "transfer",
     "table1",
     "sgbm",
     "edge_sgbm",
