@@ -18,7 +18,8 @@ benchmark scales of each scene), beside SGBM on the same pair and the constant.
 
 The rule that picks the shipped ``default`` is stated on the page and reads validation columns
 only: the lowest mean over the two validation splits of the EPE relative to the model shipped
-before (``default``'s own figures).
+before (``default``'s own figures); a margin inside the seed spread of one-seed rows
+(:data:`SEED_SPREAD`) is reported as such and replaces nothing.
 """
 
 from __future__ import annotations
@@ -56,6 +57,9 @@ from evstereo.train.data import VAL_SEED_OFFSET, GeneratedSamples  # noqa: E402
 
 NATURAL_VAL_PAIRS = 64
 BASELINE = "default"
+SEED_SPREAD = 0.10
+"""The relative EPE difference two seeds of one config gave in the one-seed Table 1 sweep (about
+10-12 %): a smaller margin between one-seed rows is not a finding."""
 
 
 def natural_val() -> GeneratedSamples:
@@ -177,6 +181,22 @@ def page(result: dict) -> str:
         ),
         "",
     ]
+    picked = next((r for r in rows if r["model"] == result.get("picked")), None)
+    if picked is not None and picked["model"] != BASELINE:
+        margin = 1.0 - picked["val_score"]
+        lines += [
+            f"Its margin over `{BASELINE}` is {100 * margin:.1f} % of the validation EPE; "
+            + (
+                f"that is within the spread of two seeds of one config (about "
+                f"{100 * SEED_SPREAD:.0f} %), and every row here is one seed, so the rule's "
+                f"pick is not a finding and `{BASELINE}` is not replaced on it: means over "
+                "seeds decide."
+                if margin < SEED_SPREAD
+                else f"more than the spread of two seeds of one config (about "
+                f"{100 * SEED_SPREAD:.0f} %)."
+            ),
+            "",
+        ]
     gray = [r for r in rows if r["kind"] == "intensity"]
     if gray:
         lines += [

@@ -67,7 +67,7 @@ def test_wrong_types_and_values():
         from_dict(TrainConfig, {**base, "mode": "unsupervised"})
     with pytest.raises(ConfigError, match="batch_size"):
         from_dict(TrainConfig, {**base, "data": {"train_dir": "d", "batch_size": 0}})
-    with pytest.raises(ConfigError, match="required key 'train_dir'"):
+    with pytest.raises(ConfigError, match="data.train_dir .a folder., data.generator, or both"):
         from_dict(TrainConfig, {"data": {}, "model": TINY})
 
 

@@ -1,0 +1,57 @@
+"""scripts/results_transfer.py: the shipping rule reads the validation columns only, and the page
+says when a pick is inside the seed spread."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def transfer():
+    spec = importlib.util.spec_from_file_location(
+        "results_transfer", ROOT / "scripts" / "results_transfer.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def row(name, natural, target, test, real):
+    return {
+        "model": name,
+        "kind": "events",
+        "natural_val": natural,
+        "target_val": target,
+        "target_test": test,
+        "real": real,
+        "real_constant": 2.5,
+        "real_sgbm_voxel": 1.3,
+    }
+
+
+def test_the_rule_ignores_test_and_real_columns(transfer) -> None:
+    rows = [
+        row("default", 10.0, 3.0, 2.0, 3.0),
+        row("a", 8.0, 3.3, 9.0, 9.0),  # score (0.8 + 1.1) / 2 = 0.95
+        row("b", 9.0, 3.3, 0.1, 0.1),  # score (0.9 + 1.1) / 2 = 1.00: best test and real
+    ]
+    assert transfer.pick(rows) == "a"
+    assert rows[1]["val_score"] == pytest.approx(0.95)
+    assert rows[2]["val_score"] == pytest.approx(1.0)
+    assert transfer.pick([row("x", 1, 1, 1, 1)]) is None, "no default to compare with"
+
+
+def test_the_page_says_a_small_margin_is_not_a_finding(transfer) -> None:
+    rows = [row("default", 10.0, 3.0, 2.0, 3.0), row("a", 8.0, 3.3, 9.0, 9.0)]
+    result = {"rows": rows, "picked": transfer.pick(rows), "script": "s", "machine": "m"}
+    text = transfer.page(result)
+    assert "It picks `a`." in text
+    assert "5.0 %" in text and "is not replaced" in text
+    rows = [row("default", 10.0, 3.0, 2.0, 3.0), row("a", 5.0, 2.0, 9.0, 9.0)]
+    result = {"rows": rows, "picked": transfer.pick(rows), "script": "s", "machine": "m"}
+    assert "is not replaced" not in transfer.page(result)
