@@ -92,32 +92,6 @@ evaluate:
 """
 
 
-def tiny_gray_run(folder: Path, seed: int) -> Path:
-    """A tiny untrained net with a one-channel image right input (what a pre-trained
-    intensity-intensity net is), the weights a baseline row evaluates on a reconstruction."""
-    import torch
-
-    from evstereo.stereo import AANetOptions, Modality, StereoConfig, build
-    from evstereo.stereo.weights import WEIGHTS_NAME, save_stereo_weights
-
-    torch.manual_seed(seed)
-    net = build(
-        StereoConfig(
-            max_disp_px=16,
-            right_modality=Modality("image", 1),
-            stem_width=4,
-            widths=(4, 4, 4),
-            feature_width=4,
-            refinement_scales=(2,),
-            refinement_width=4,
-            aanet=AANetOptions(num_fusions=1, num_deformable=0),
-        )
-    )
-    card = {"command": "pytest", "data": {"right_input": "gray"}, "seed": seed, "metrics": {}}
-    save_stereo_weights(net, folder / WEIGHTS_NAME, card)
-    return folder
-
-
 @pytest.fixture(scope="module")
 def script():
     spec = importlib.util.spec_from_file_location(
@@ -152,7 +126,7 @@ def world(tmp_path_factory):
     )
     (configs / "base.yaml").write_text(EVAL_ONLY, encoding="utf-8")
     for seed in (0, 1):
-        tiny_gray_run(root / "runs" / "gpre" / f"seed{seed}", seed=50 + seed)
+        tiny_stereo_run(root / "runs" / "gpre" / f"seed{seed}", seed=50 + seed, right_input="gray")
     test, val = tiny_set(root / "test", 11), tiny_set(root / "val", 12)
     return {
         "root": root,
