@@ -11,11 +11,10 @@ from hypothesis import strategies as st
 from evstereo.sim.natural_pairs import (
     NaturalPairConfig,
     NaturalPairs,
-    TexturePool,
     draw_natural_pair,
     draw_right_events,
 )
-from evstereo.sim.textures import luminance
+from evstereo.sim.textures import TexturePool, luminance, texture_square
 
 
 @pytest.fixture(scope="module")
@@ -125,3 +124,16 @@ def test_the_event_camera_sees_the_scene_without_frame_noise(pool) -> None:
         assert pair.right_scene.shape == pair.right.shape
         diffs.append(np.abs(pair.right - pair.right_scene).mean())
     assert 0 < max(diffs) < 0.03
+
+
+def test_pool_textures_are_fixed_by_the_seed_and_kinds_are_checked() -> None:
+    a, b = TexturePool(3, per_kind=2, size=16), TexturePool(3, per_kind=2, size=16)
+    assert all(
+        np.array_equal(x, y)
+        for kind in a.textures
+        for x, y in zip(a.textures[kind], b.textures[kind], strict=True)
+    )
+    drawn = a.draw(np.random.default_rng(0), "photo")
+    assert drawn.shape == (16, 16, 3) and 0.0 <= drawn.min() and drawn.max() <= 1.0
+    with pytest.raises(ValueError, match="unknown texture kind"):
+        texture_square(np.random.default_rng(0), "flat")

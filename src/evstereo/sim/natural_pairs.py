@@ -35,7 +35,7 @@ import numpy as np
 
 from evstereo.events.container import Events
 from evstereo.sim.moving_image import MOTIONS, events_of_moving_image, trajectory
-from evstereo.sim.textures import fbm_noise, luminance, photo_texture, procedural_texture
+from evstereo.sim.textures import TexturePool, fbm_noise, luminance, texture_square
 
 TEXTURE_KINDS: tuple[str, ...] = ("procedural", "photo", "flat", "fine")
 """The texture families of a surface."""
@@ -329,48 +329,6 @@ def _texture(rng, config, H, W, *, allow_flat, pool=None):
     y0 = int(rng.integers(0, tex.shape[0] - H + 1))
     x0 = int(rng.integers(0, tex.shape[1] - W + 1))
     return np.ascontiguousarray(np.clip(tex[y0 : y0 + H, x0 : x0 + W], 0.0, 1.0), np.float32)
-
-
-def texture_square(rng: np.random.Generator, kind: str, size: int = 192) -> np.ndarray:
-    """A ``(size, size, 3)`` float32 linear-radiance texture of ``kind`` (not ``"flat"``)."""
-    if kind == "procedural":
-        return procedural_texture(rng, size)
-    if kind == "photo":
-        return photo_texture(rng, size)
-    if kind == "fine":  # fine 1/f-like noise of low contrast, as on walls, wood or fabric
-        colour = rng.uniform(0.05, 0.8, 3).astype(np.float32)
-        detail = fbm_noise(rng, size, octaves=6, persistence=0.8)
-        return (colour * (0.75 + 0.5 * detail)[..., None]).astype(np.float32)
-    raise ValueError(f"unknown texture kind {kind!r}; known kinds are {list(TEXTURE_KINDS)}")
-
-
-class TexturePool:
-    """Textures made once and reused with a random rotation, flip and tint: drawing a
-    procedural texture or resampling a photograph costs milliseconds, reusing one
-    microseconds. The pool is a function of its seed alone.
-
-    Args:
-        seed: the pool's seed.
-        per_kind: textures made per kind.
-        size: their side, texels.
-    """
-
-    def __init__(self, seed: int, *, per_kind: int = 48, size: int = 192) -> None:
-        rng = np.random.default_rng([int(seed), 0x7E7])
-        self.textures = {
-            kind: [texture_square(rng, kind, size) for _ in range(per_kind)]
-            for kind in TEXTURE_KINDS
-            if kind != "flat"
-        }
-
-    def draw(self, rng: np.random.Generator, kind: str) -> np.ndarray:
-        """One texture of ``kind``, turned, flipped and tinted at random."""
-        choices = self.textures[kind]
-        square = np.rot90(choices[int(rng.integers(0, len(choices)))], int(rng.integers(0, 4)))
-        if rng.random() < 0.5:
-            square = square[:, ::-1]
-        tint = rng.uniform(0.6, 1.4, 3).astype(np.float32)
-        return np.clip(square * tint, 0.0, 1.0).astype(np.float32)
 
 
 def _shading(rng, H, W):

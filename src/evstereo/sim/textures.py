@@ -172,6 +172,51 @@ def photo_texture(rng: np.random.Generator, size: int = 256, name: str | None = 
     return np.clip(crop * tint * scale, 0.0, 1.0).astype(np.float32)
 
 
+POOL_KINDS: tuple[str, ...] = ("procedural", "photo", "fine")
+"""The texture kinds :func:`texture_square` makes and :class:`TexturePool` holds."""
+
+
+def texture_square(rng: np.random.Generator, kind: str, size: int = 192) -> np.ndarray:
+    """A ``(size, size, 3)`` float32 linear-radiance texture of ``kind`` (:data:`POOL_KINDS`:
+    a procedural pattern, a photograph, or fine low-contrast 1/f-like noise)."""
+    if kind == "procedural":
+        return procedural_texture(rng, size)
+    if kind == "photo":
+        return photo_texture(rng, size)
+    if kind == "fine":  # fine 1/f-like noise of low contrast, as on walls, wood or fabric
+        colour = rng.uniform(0.05, 0.8, 3).astype(np.float32)
+        detail = fbm_noise(rng, size, octaves=6, persistence=0.8)
+        return (colour * (0.75 + 0.5 * detail)[..., None]).astype(np.float32)
+    raise ValueError(f"unknown texture kind {kind!r}; known kinds are {list(POOL_KINDS)}")
+
+
+class TexturePool:
+    """Textures made once and reused with a random rotation, flip and tint: drawing a
+    procedural texture or resampling a photograph costs milliseconds, reusing one
+    microseconds. The pool is a function of its seed alone.
+
+    Args:
+        seed: the pool's seed.
+        per_kind: textures made per kind.
+        size: their side, texels.
+    """
+
+    def __init__(self, seed: int, *, per_kind: int = 48, size: int = 192) -> None:
+        rng = np.random.default_rng([int(seed), 0x7E7])
+        self.textures = {
+            kind: [texture_square(rng, kind, size) for _ in range(per_kind)] for kind in POOL_KINDS
+        }
+
+    def draw(self, rng: np.random.Generator, kind: str) -> np.ndarray:
+        """One texture of ``kind``, turned, flipped and tinted at random."""
+        choices = self.textures[kind]
+        square = np.rot90(choices[int(rng.integers(0, len(choices)))], int(rng.integers(0, 4)))
+        if rng.random() < 0.5:
+            square = square[:, ::-1]
+        tint = rng.uniform(0.6, 1.4, 3).astype(np.float32)
+        return np.clip(square * tint, 0.0, 1.0).astype(np.float32)
+
+
 def luminance(rgb: np.ndarray) -> np.ndarray:
     """Linear (Rec. 709) luminance ``0.2126 R + 0.7152 G + 0.0722 B`` of ``(..., 3)`` radiance.
 
