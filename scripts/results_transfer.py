@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import re
 import shlex
 import sys
 from pathlib import Path
@@ -126,6 +127,15 @@ def gray_row(name: str, data_root: Path, real_dir: Path) -> dict:
     return row
 
 
+def seed_groups(rows: list[dict]) -> dict[str, list[dict]]:
+    """Rows of one config (names equal once a ``-seed<K>`` suffix is removed), for the configs
+    with two or more."""
+    groups: dict[str, list[dict]] = {}
+    for r in rows:
+        groups.setdefault(re.sub(r"-seed\d+$", "", r["model"]), []).append(r)
+    return {k: v for k, v in groups.items() if len(v) > 1}
+
+
 def fmt(value) -> str:
     return "—" if value is None else f"{value:.3f}"
 
@@ -197,6 +207,30 @@ def page(result: dict) -> str:
             ),
             "",
         ]
+    groups = seed_groups([r for r in rows if r["kind"] == "events"])
+    if groups:
+        lines += [
+            "### Seeds of one config",
+            "",
+            "Runs of one config that differ only in `--set seed=K` (folder `<run>-seed<K>`): the "
+            "mean ± standard deviation over them, and the largest relative spread of their "
+            "columns.",
+            "",
+            "| config | seeds | natural-val | target-val | target-test | real | spread |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for name, members in groups.items():
+            cells, spreads = [], []
+            for key in ("natural_val", "target_val", "target_test", "real"):
+                values = np.array([m[key] for m in members])
+                cells.append(f"{values.mean():.3f} ± {values.std(ddof=1):.3f}")
+                spreads.append((values.max() - values.min()) / values.mean())
+            lines.append(
+                f"| `{name}` | {len(members)} | "
+                + " | ".join(cells)
+                + f" | {100 * max(spreads):.1f} % |"
+            )
+        lines.append("")
     gray = [r for r in rows if r["kind"] == "intensity"]
     if gray:
         lines += [

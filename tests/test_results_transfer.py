@@ -55,3 +55,16 @@ def test_the_page_says_a_small_margin_is_not_a_finding(transfer) -> None:
     rows = [row("default", 10.0, 3.0, 2.0, 3.0), row("a", 5.0, 2.0, 9.0, 9.0)]
     result = {"rows": rows, "picked": transfer.pick(rows), "script": "s", "machine": "m"}
     assert "is not replaced" not in transfer.page(result)
+
+
+def test_seeds_of_one_config_are_grouped(transfer) -> None:
+    rows = [
+        row("default", 10.0, 3.0, 2.0, 3.0),
+        row("runs/a", 8.0, 3.3, 3.0, 2.0),
+        row("runs/a-seed1", 9.0, 3.5, 3.2, 2.2),
+    ]
+    assert list(transfer.seed_groups(rows)) == ["runs/a"]
+    result = {"rows": rows, "picked": transfer.pick(rows), "script": "s", "machine": "m"}
+    text = transfer.page(result)
+    assert "| `runs/a` | 2 | 8.500 ± 0.707 |" in text
+    assert "11.8 %" in text  # (9 - 8) / 8.5, the largest relative spread
