@@ -171,3 +171,29 @@ def test_align_pull_needs_a_left_disparity(files, capsys):
     keep = raw.x < 62
     np.testing.assert_array_equal(aligned.x, raw.x[keep] + 2)
     np.testing.assert_array_equal(aligned.t, raw.t[keep])
+
+
+def test_deblur_with_the_lin_log_response(files, capsys):
+    """``--response lin-log`` solves EDI under the sensor's curve: the log model's frame where
+    the scene is above the knee (all of this one at the default knee), another below it; it is
+    recorded in deblur.json; a bad knee or response is one line, exit 2."""
+    base = ["deblur", "--image", str(files / "blurred.png"), "--events",
+            str(files / "events.h5"), "--t-start-us", "20000", "--t-end-us", "80000",
+            "--c", "0.2"]  # fmt: skip
+    assert main([*base, "--out", str(files / "log")]) == 0
+    assert main([*base, "--response", "lin-log", "--out", str(files / "ll")]) == 0
+    summary = json.loads((files / "ll" / "deblur.json").read_text())
+    assert summary["response"] == "lin-log" and summary["knee"] == pytest.approx(20 / 255)
+    assert main([*base, "--response", "lin-log", "--knee", "0.95", "--out", str(files / "hi")]) == 0
+    from evstereo.viz import read_png
+
+    log_frame, default_knee, high_knee = (
+        read_png(files / name / "frame_000.png").astype(float) for name in ("log", "ll", "hi")
+    )
+    assert np.array_equal(log_frame, default_knee)
+    assert np.abs(log_frame - high_knee).max() > 2
+    capsys.readouterr()
+    assert main([*base, "--response", "lin-log", "--knee", "2", "--out", str(files / "k")]) == 2
+    assert "--knee / --sensor-gain" in capsys.readouterr().err
+    assert main([*base, "--response", "exp", "--out", str(files / "r")]) == 2
+    assert "--response must be log or lin-log" in capsys.readouterr().err

@@ -90,6 +90,25 @@ def deblur(
             "a wrong disparity misplaced); default unbounded.",
         ),
     ] = None,
+    response: Annotated[
+        str,
+        typer.Option(
+            "--response",
+            help="The event sensor's response: log (the EDI paper's) or lin-log (linear below "
+            "--knee, as the simulator and v2e).",
+        ),
+    ] = "log",
+    knee: Annotated[
+        float, typer.Option("--knee", help="lin-log: the knee intensity in (1/255, 1].")
+    ] = 20.0 / 255.0,
+    sensor_gain: Annotated[
+        float,
+        typer.Option(
+            "--sensor-gain",
+            help="lin-log: the event sensor's intensity per unit of the image's linear "
+            "luminance (the cameras' gain ratio).",
+        ),
+    ] = 1.0,
 ) -> None:
     """Deblur an image with the events of its exposure (EDI).
 
@@ -101,6 +120,16 @@ def deblur(
 
     if frames < 1:
         raise ConfigError(f"--frames must be >= 1, got {frames}")
+    if response not in ("log", "lin-log"):
+        raise ConfigError(f"--response must be log or lin-log, got {response!r}")
+    curve = None
+    if response == "lin-log":
+        from evstereo.apps.edi_response import LinLogResponse
+
+        try:
+            curve = LinLogResponse(knee=knee, gain=sensor_gain)
+        except ValueError as exc:
+            raise ConfigError(f"--knee / --sensor-gain: {exc}") from exc
     check_output_folder(out)
     blurred = load_frame(image)
     window, span = read_events_covering(events, t_start_us, t_end_us)
@@ -116,6 +145,7 @@ def deblur(
         energy=energy,
         span_us=span,
         max_log_correction=max_log_correction,
+        response=curve,
     )
     times = frame_times(t_start_us, t_end_us, frames)
     write_frames(
@@ -124,7 +154,8 @@ def deblur(
         times,
         {"command": "deblur", "c": c_used, "searched": c is None, "energy": energy,
          "gamma": gamma, "t_start_us": t_start_us, "t_end_us": t_end_us,
-         "max_log_correction": max_log_correction},
+         "max_log_correction": max_log_correction, "response": response,
+         "knee": knee if curve else None, "sensor_gain": sensor_gain if curve else None},
     )  # fmt: skip
     typer.echo(
         f"deblurred with c = {c_used:.4f} ({len(window)} events); wrote {frames} frames to {out}"
