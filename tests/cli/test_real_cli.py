@@ -24,6 +24,22 @@ def test_eval_real_on_a_written_scene(tmp_path: Path, capsys: pytest.CaptureFixt
     assert main([*argv, "--full", "--models", "constant"]) == 2
 
 
+def test_eval_real_pretrain_row_takes_a_run(tmp_path: Path) -> None:
+    """``--pretrain RUN`` scores that intensity-intensity net in the pretrain-gray rows; an
+    event net there is one line, exit 2."""
+    from evstereo.testing import tiny_stereo_run
+
+    write_scene(tmp_path / "data" / "middlebury2003-teddy")
+    out = tmp_path / "real.json"
+    argv = ["eval", "real", "--data", str(tmp_path / "data"), "--quick", "--models"]
+    gray = tiny_stereo_run(tmp_path / "gray", right_input="gray")
+    assert main([*argv, "pretrain-gray", "--pretrain", str(gray), "--json", str(out)]) == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert [r["model"] for r in rows] == ["pretrain-gray"] * 2
+    voxel = tiny_stereo_run(tmp_path / "voxel")
+    assert main([*argv, "pretrain-gray", "--pretrain", str(voxel)]) == 2
+
+
 def test_info_model(capsys: pytest.CaptureFixture) -> None:
     assert main(["info", "--model", "default", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)

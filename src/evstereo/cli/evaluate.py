@@ -105,7 +105,16 @@ def eval_real(
         typer.Option(
             "--models",
             help="Comma-separated rows: shipped model names or run folders, sgbm-voxel, "
-            "sgbm-recon, edge-sgbm, constant, sgbm-intensity, adapted (default: all).",
+            "sgbm-recon, edge-sgbm, constant, sgbm-intensity, pretrain-gray, adapted "
+            "(default: all).",
+        ),
+    ] = None,
+    pretrain: Annotated[
+        str | None,
+        typer.Option(
+            "--pretrain",
+            help="The intensity-intensity net of the pretrain-gray row (a run folder; "
+            "default the shipped pretrain-gray).",
         ),
     ] = None,
     quick: Annotated[
@@ -149,7 +158,9 @@ def eval_real(
     grid = BenchmarkGrid.quick() if quick else BenchmarkGrid.standard()
     if full:
         grid = BenchmarkGrid(scales=BenchmarkGrid.full().scales, adapt_presets=("clean",))
-    result = run_real_benchmark(data, models=names, grid=grid, adapter=adapter, device=device)
+    result = run_real_benchmark(
+        data, models=names, grid=grid, adapter=adapter, device=device, pretrain_model=pretrain
+    )
     result = {"command": command_line(), **result}
     if json_out is not None:
         write_text_atomic(json_out, json.dumps(result, indent=2, allow_nan=True) + "\n")
