@@ -680,6 +680,15 @@ def summary_lines(result: dict) -> list[str]:
     return lines
 
 
+def _psnr_and_gains(row: dict, rows: list[dict]) -> str:
+    """``PSNR | gain | PSNR Y | gain Y`` cells of ``row`` against its data's blurred input."""
+    base = next(b for b in rows if b["data"] == row["data"] and b["events"] == "blurred_input")
+    return (
+        f"{row['psnr']:.2f} | {row['psnr'] - base['psnr']:+.2f} | {row['psnr_y']:.2f} | "
+        f"{row['psnr_y'] - base['psnr_y']:+.2f}"
+    )
+
+
 def write_results(out_dir: Path, result: dict, name: str = "alignment") -> None:
     from evstereo.fileio import write_text_atomic
 
@@ -729,21 +738,14 @@ def write_results(out_dir: Path, result: dict, name: str = "alignment") -> None:
               "", "| data | c | PSNR (dB) | gain (dB) | PSNR Y (dB) | gain Y (dB) | mean c | frames |",
               "|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in result.get("contrast", []):
-        base = next(b for b in result["rows"]
-                    if b["data"] == r["data"] and b["events"] == "blurred_input")  # fmt: skip
-        lines.append(f"| {r['data']} | {r['events']} | {r['psnr']:.2f} | "
-                     f"{r['psnr'] - base['psnr']:+.2f} | {r['psnr_y']:.2f} | "
-                     f"{r['psnr_y'] - base['psnr_y']:+.2f} | {r['c_mean']:.3f} | "
-                     f"{r['frames']} |")  # fmt: skip
+        lines.append(f"| {r['data']} | {r['events']} | {_psnr_and_gains(r, result['rows'])} | "
+                     f"{r['c_mean']:.3f} | {r['frames']} |")  # fmt: skip
     lines += ["", "### How accurate the disparity must be (the truth spoiled or used over time; lin-log, c = 0.2)", "",
               "| data | disparity | PSNR (dB) | gain (dB) | PSNR Y (dB) | gain Y (dB) | frames |",
               "|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in result.get("sensitivity", []):
-        base = next(b for b in result["rows"]
-                    if b["data"] == r["data"] and b["events"] == "blurred_input")  # fmt: skip
-        lines.append(f"| {r['data']} | {r['events']} | {r['psnr']:.2f} | "
-                     f"{r['psnr'] - base['psnr']:+.2f} | {r['psnr_y']:.2f} | "
-                     f"{r['psnr_y'] - base['psnr_y']:+.2f} | {r['frames']} |")  # fmt: skip
+        lines.append(f"| {r['data']} | {r['events']} | {_psnr_and_gains(r, result['rows'])} | "
+                     f"{r['frames']} |")  # fmt: skip
     if result["interpolation"]:
         lines += ["", "### Interpolation: the middle frame from its two neighbours", "",
                   "| data | events | c | PSNR (dB) | PSNR Y (dB) | SSIM | frames |",
