@@ -49,9 +49,9 @@ from evstereo.eval.real_benchmark import (  # noqa: E402
     run_real_benchmark,
     summary,
 )
-from evstereo.eval.real_cases import DEFAULT_SCALES, build_case  # noqa: E402
+from evstereo.eval.real_cases import DEFAULT_SCALES  # noqa: E402
 from evstereo.fileio import write_text_atomic  # noqa: E402
-from evstereo.images import LUMA_WEIGHTS  # noqa: E402
+from evstereo.images import gray_of  # noqa: E402
 from evstereo.pipeline import StereoPipeline, shipped_stereo_names  # noqa: E402
 from evstereo.train.config import DataConfig  # noqa: E402
 from evstereo.train.data import VAL_SEED_OFFSET, GeneratedSamples  # noqa: E402
@@ -107,11 +107,9 @@ def gray_row(name: str, data_root: Path, real_dir: Path) -> dict:
         full = read_middlebury(real_dir / scene)
         for scale in scales:
             pair = rescale_pair(full, scale)
-            case = build_case(real_dir / scene, "pan", "clean", scale, pair=full)
-            right = (pair.right @ np.asarray(LUMA_WEIGHTS, np.float32)).astype(np.float32)
             truth = pair.disparity_left
-            net_m = case_metrics(net.disparity(pair.left, right), truth)
-            sgbm_m = case_metrics(intensity_sgbm(case), truth)
+            net_m = case_metrics(net.disparity(pair.left, gray_of(pair.right)), truth)
+            sgbm_m = case_metrics(intensity_sgbm(pair), truth)
             const = np.full(truth.shape, np.nanmean(truth[truth > 0]), np.float32)
             H, W = pair.shape
             pairs.append(

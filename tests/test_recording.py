@@ -7,14 +7,12 @@ import dataclasses
 
 import numpy as np
 import pytest
-import torch
 
 from evstereo.errors import ConfigError, FormatError, ShapeError
 from evstereo.events import Events, read, write
 from evstereo.pipeline import StereoPipeline
 from evstereo.recording import DsecRecording, FolderRecording, predict_recording
-from evstereo.stereo import AANetOptions, Modality, StereoConfig, build
-from evstereo.train.export import WEIGHTS_NAME, save_stereo_weights
+from evstereo.testing import tiny_stereo_run
 from evstereo.viz import read_disparity_png, read_png, save_png
 
 H, W = 24, 40
@@ -24,22 +22,7 @@ pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def tiny_run(folder, bins: int = 3, window_ms: float = 20) -> None:
-    torch.manual_seed(0)
-    net = build(
-        StereoConfig(
-            max_disp_px=16,
-            right_modality=Modality("voxel", bins),
-            stem_width=4,
-            widths=(4, 4, 4),
-            feature_width=4,
-            refinement_scales=(2,),
-            refinement_width=4,
-            aanet=AANetOptions(num_fusions=1, num_deformable=0),
-        )
-    )
-    data = {"right_input": "voxel", "num_bins": bins, "window_ms": window_ms}
-    card = {"command": "pytest", "data": data, "seed": 0, "metrics": {}}
-    save_stereo_weights(net, folder / WEIGHTS_NAME, card)
+    tiny_stereo_run(folder, num_bins=bins, window_ms=window_ms)
 
 
 @pytest.fixture(scope="module")

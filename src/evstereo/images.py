@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 LUMA_WEIGHTS = (0.299, 0.587, 0.114)
@@ -18,3 +19,16 @@ def to_gray(rgb: torch.Tensor) -> torch.Tensor:
     """
     w = torch.tensor(LUMA_WEIGHTS, dtype=rgb.dtype, device=rgb.device).view(3, 1, 1)
     return (rgb * w).sum(dim=-3, keepdim=True)
+
+
+def gray_of(rgb: np.ndarray) -> np.ndarray:
+    """``(H, W, 3)`` RGB array to ``(H, W)`` float32 luminance (:data:`LUMA_WEIGHTS`), in the
+    input's scale.
+
+    Examples:
+        >>> gray_of(np.ones((2, 3, 3))).tolist()[0]
+        [1.0, 1.0, 1.0]
+    """
+    return (np.asarray(rgb, np.float32)[..., :3] @ np.asarray(LUMA_WEIGHTS, np.float32)).astype(
+        np.float32
+    )

@@ -42,7 +42,7 @@ from evstereo.errors import ConfigError, EmptyWindowError, FormatError, ShapeErr
 from evstereo.events import detect_format, read
 from evstereo.events.io import DsecEventsFile
 from evstereo.fileio import write_text_atomic
-from evstereo.images import LUMA_WEIGHTS
+from evstereo.images import gray_of
 from evstereo.progress import track
 from evstereo.rig.frames import IMAGE_SUFFIXES, read_timestamps
 from evstereo.viz import colorize_disparity, contact_sheet, read_png, save_png, write_disparity_png
@@ -119,7 +119,7 @@ def read_image_pair(
         )
     gray = other.astype(np.float32) / float(np.iinfo(other.dtype).max)
     if gray.ndim == 3:
-        gray = gray[..., :3] @ np.asarray(LUMA_WEIGHTS, np.float32)
+        gray = gray_of(gray)
     return image, np.ascontiguousarray(gray, np.float32)
 
 

@@ -34,11 +34,19 @@ def random_events(
     )
 
 
-def tiny_stereo_run(folder: str | Path, *, seed: int = 0, right_input: str = "voxel") -> Path:
-    """Write the run folder of a tiny untrained AANet-style net fed the voxel grid (5 bins,
-    16 px range; ``model.safetensors`` and its card) and return ``folder``: a model that every
-    command taking ``--model RUN`` loads in a fraction of a second. ``right_input="gray"``
-    makes an intensity-intensity net instead (right input the right gray image).
+def tiny_stereo_run(
+    folder: str | Path,
+    *,
+    seed: int = 0,
+    right_input: str = "voxel",
+    num_bins: int = 5,
+    window_ms: float | None = None,
+) -> Path:
+    """Write the run folder of a tiny untrained AANet-style net fed the voxel grid
+    (``num_bins`` bins, 16 px range; ``model.safetensors`` and its card, which records
+    ``window_ms`` when given) and return ``folder``: a model that every command taking
+    ``--model RUN`` loads in a fraction of a second. ``right_input="gray"`` makes an
+    intensity-intensity net instead (right input the right gray image).
 
     Examples:
         >>> import tempfile
@@ -55,7 +63,9 @@ def tiny_stereo_run(folder: str | Path, *, seed: int = 0, right_input: str = "vo
     net = build(
         StereoConfig(
             max_disp_px=16,
-            right_modality=Modality("voxel", 5) if right_input == "voxel" else Modality("image", 1),
+            right_modality=Modality("voxel", num_bins)
+            if right_input == "voxel"
+            else Modality("image", 1),
             stem_width=4,
             widths=(4, 4, 4),
             feature_width=4,
@@ -65,6 +75,11 @@ def tiny_stereo_run(folder: str | Path, *, seed: int = 0, right_input: str = "vo
         )
     )
     run = Path(folder)
-    card = {"command": "pytest", "data": {"right_input": right_input}, "seed": seed, "metrics": {}}
+    data: dict = {"right_input": right_input}
+    if right_input == "voxel" and (num_bins != 5 or window_ms is not None):
+        data["num_bins"] = num_bins
+    if window_ms is not None:
+        data["window_ms"] = window_ms
+    card = {"command": "pytest", "data": data, "seed": seed, "metrics": {}}
     save_stereo_weights(net, run / WEIGHTS_NAME, card)
     return run

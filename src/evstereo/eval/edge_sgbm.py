@@ -42,11 +42,12 @@ import cv2
 import numpy as np
 import torch
 
-from evstereo.errors import ConfigError, EmptyWindowError, ShapeError
+from evstereo.errors import ConfigError, ShapeError
 from evstereo.eval.sgbm import SGBM_DEFAULT_MAX_DISP_PX, SgbmMatcher, fill_invalid_horizontal
 from evstereo.events.container import Events
 from evstereo.events.representations import to_count_image
 from evstereo.inputs import ModelInputs
+from evstereo.inputs.front_end import checked_window
 
 EventImage = Literal["count", "time-surface"]
 EVENT_IMAGES: tuple[str, ...] = ("count", "time-surface")
@@ -277,19 +278,12 @@ class EdgeSgbm:
                 f"the left image is {H}x{W} but the event sensor is {events.height}x"
                 f"{events.width}; rectify the pair to one size first (`evstereo rectify`)"
             )
-        window_us = round(float(window_ms if window_ms is not None else self.window_ms) * 1e3)
-        if window_us <= 0:
-            raise ConfigError(f"window_ms must be > 0, got {window_ms}")
-        if t_end_us is None:
-            if len(events) == 0:
-                raise EmptyWindowError("the event stream is empty; there is nothing to match")
-            t_end_us = int(events.t[-1]) + 1
-        if len(events.window(int(t_end_us) - window_us, int(t_end_us))) == 0:
-            raise EmptyWindowError(
-                f"no events in the window [{int(t_end_us) - window_us}, {int(t_end_us)}) us "
-                "(set --t-end-us / --window-ms)"
-            )
-        left8, right8 = self.images(image, events, int(t_end_us), window_us)
+        t_end, window_us = checked_window(
+            events,
+            window_ms=window_ms if window_ms is not None else self.window_ms,
+            t_end_us=t_end_us,
+        )
+        left8, right8 = self.images(image, events, t_end, window_us)
         d_left = self._finish(self.matcher.match(left8, right8))
         if not both:
             return d_left, None

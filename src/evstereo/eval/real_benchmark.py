@@ -38,14 +38,14 @@ from typing import Any
 
 import numpy as np
 
-from evstereo.data.middlebury import read_middlebury
+from evstereo.data.middlebury import StereoPair, read_middlebury
 from evstereo.errors import ConfigError
 from evstereo.eval.matcher import Matcher, build_matcher
 from evstereo.eval.metrics import stereo_metrics
 from evstereo.eval.real_cases import DEFAULT_PRESETS, DEFAULT_SCALES, RealCase, build_case
 from evstereo.eval.sgbm import SgbmMatcher
 from evstereo.eval.sgbm_stereo import SgbmStereo
-from evstereo.images import LUMA_WEIGHTS
+from evstereo.images import gray_of
 from evstereo.pipeline import StereoPipeline, shipped_stereo_names, shipped_stereo_path
 from evstereo.progress import make_progress
 from evstereo.sim.moving_image import MOTIONS
@@ -115,9 +115,9 @@ def case_metrics(prediction: np.ndarray, truth: np.ndarray) -> dict[str, float]:
     }
 
 
-def intensity_sgbm(case: RealCase, max_disp_px: float = 48) -> np.ndarray:
-    """SGBM on the real intensity pair of ``case``: ``(H, W)`` float32, NaN holes."""
-    return SgbmMatcher(max_disp_px=max_disp_px, fill=False).match(case.left, case.pair.right)
+def intensity_sgbm(pair: StereoPair, max_disp_px: float = 48) -> np.ndarray:
+    """SGBM on a real intensity pair (a case's ``pair``): ``(H, W)`` float32, NaN holes."""
+    return SgbmMatcher(max_disp_px=max_disp_px, fill=False).match(pair.left, pair.right)
 
 
 def build_matchers(
@@ -237,10 +237,9 @@ def evaluate_case(
         if name == "constant":
             prediction = np.full(truth.shape, np.nanmean(truth[truth > 0]), np.float32)
         elif name == "sgbm-intensity":
-            prediction = intensity_sgbm(case)
+            prediction = intensity_sgbm(case.pair)
         elif name == PRETRAIN_GRAY and name in matchers:
-            right = (case.pair.right @ np.asarray(LUMA_WEIGHTS, np.float32)).astype(np.float32)
-            prediction = matchers[name].disparity(case.left, right)
+            prediction = matchers[name].disparity(case.left, gray_of(case.pair.right))
         elif name in matchers:
             prediction = matchers[name].disparity(case.left, case.events, t_end_us=case.t_end_us)
         else:

@@ -45,6 +45,21 @@ def event_windows(
         ConfigError: a window that is not positive.
         EmptyWindowError: no event in the last window.
     """
+    t_end, window_us = checked_window(events, window_ms=window_ms, t_end_us=t_end_us)
+    grids = voxel_windows(events, t_end, window_us, int(history) + 1, int(num_bins))
+    return torch.from_numpy(grids), float(window_us)
+
+
+def checked_window(
+    events: Events, *, window_ms: float, t_end_us: int | None = None
+) -> tuple[int, int]:
+    """``(t_end, window_us)`` of the window ``[t_end - window, t_end)`` a matcher reads, in
+    microseconds; ``t_end`` defaults to just after the last event.
+
+    Raises:
+        ConfigError: a window that is not positive.
+        EmptyWindowError: no event in the window.
+    """
     window_us = round(float(window_ms) * 1e3)
     if window_us <= 0:
         raise ConfigError(f"window_ms must be > 0, got {window_ms}")
@@ -53,15 +68,13 @@ def event_windows(
             raise EmptyWindowError("the event stream is empty; there is nothing to match")
         t_end_us = int(events.t[-1]) + 1
     t_end = int(t_end_us)
-    window = events.window(t_end - window_us, t_end)
-    if len(window) == 0:
+    if len(events.window(t_end - window_us, t_end)) == 0:
         raise EmptyWindowError(
             f"no events in the window [{t_end - window_us}, {t_end}) us; the stream spans "
             f"[{int(events.t[0]) if len(events) else 0}, "
             f"{int(events.t[-1]) if len(events) else 0}] us (set --t-end-us / --window-ms)"
         )
-    grids = voxel_windows(events, t_end, window_us, int(history) + 1, int(num_bins))
-    return torch.from_numpy(grids), float(window_us)
+    return t_end, window_us
 
 
 class RightInput:

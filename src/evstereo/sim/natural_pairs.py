@@ -6,7 +6,7 @@ with busy textures. Real scenes have many occluding surfaces of all sizes (the d
 model's scale-invariant occlusions), large weakly textured regions, thin structures, slanted
 and curved surfaces, and two cameras that never agree on brightness. A net pre-trained on the
 former learns cues the latter lack. This generator draws the latter from a seed, fast enough
-to give every training step new pairs (a few milliseconds per 96x128 pair).
+to give every training step new pairs.
 
 Geometry. Rectified rig, ``x_r = x_l - d``. Each surface ``k`` has a disparity field
 ``d_k(x, y) = a + b·(x - cx) + c·(y - cy) + q·((x - cx)² + (y - cy)²)/W`` in *left-view*
