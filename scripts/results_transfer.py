@@ -52,25 +52,28 @@ from evstereo.eval.real_benchmark import (  # noqa: E402
 from evstereo.eval.real_cases import DEFAULT_SCALES  # noqa: E402
 from evstereo.fileio import write_text_atomic  # noqa: E402
 from evstereo.images import gray_of  # noqa: E402
-from evstereo.pipeline import StereoPipeline, shipped_stereo_names  # noqa: E402
+from evstereo.modelcard import read_card, sha256_of  # noqa: E402
+from evstereo.pipeline import StereoPipeline, resolve_weights, shipped_stereo_names  # noqa: E402
 from evstereo.train.config import DataConfig  # noqa: E402
 from evstereo.train.data import VAL_SEED_OFFSET, GeneratedSamples  # noqa: E402
 
 NATURAL_VAL_PAIRS = 64
-BASELINE = "default"
+BASELINES = {"events": "default", "intensity": "pretrain-gray"}
+"""The model of each kind shipped before: the rule's reference."""
 SEED_SPREAD = 0.10
 """The relative EPE difference two seeds of one config gave in the one-seed Table 1 sweep (about
 10-12 %): a smaller margin between one-seed rows is not a finding."""
 
 
-def natural_val() -> GeneratedSamples:
-    """The natural validation pairs, with the voxel windows every front end needs."""
-    data = from_dict(
-        DataConfig,
-        {"generator": "natural", "right_input": "recon", "recon_history": 5, "crop": (96, 128)},
-    )
+def natural_val(right_input: str = "recon") -> GeneratedSamples:
+    """The natural validation pairs: with the voxel windows every front end needs, or (right
+    input ``gray``) the right image itself, for the intensity-intensity nets. Both are the
+    same pairs (the validation seeds of a run with seed 0)."""
+    fields = {"generator": "natural", "right_input": right_input, "crop": (96, 128)}
+    if right_input != "gray":
+        fields["recon_history"] = 5
     return GeneratedSamples(
-        data,
+        from_dict(DataConfig, fields),
         left_channels=3,
         with_ground_truth=True,
         seed=VAL_SEED_OFFSET,
@@ -97,6 +100,7 @@ def event_row(name: str, data_root: Path, real_dir: Path, natural) -> dict:
 def gray_row(name: str, data_root: Path, real_dir: Path) -> dict:
     """The columns of an intensity-intensity net: synthetic splits and the real pairs."""
     row = {"model": name, "kind": "intensity"}
+    row["natural_val"] = evaluate_stereo(name, natural_val("gray"))["epe"]
     row["target_val"] = evaluate_stereo(name, data_root / "synth-target-val")["epe"]
     row["target_test"] = evaluate_stereo(name, data_root / "synth-target-test")["epe"]
     net = build_matchers(["pretrain-gray"], pretrain_model=name)["pretrain-gray"]
@@ -125,6 +129,13 @@ def gray_row(name: str, data_root: Path, real_dir: Path) -> dict:
     return row
 
 
+def previous_rows(path: Path) -> dict[str, dict]:
+    """The rows of an earlier ``transfer.json`` by model (none when it does not exist)."""
+    if not path.is_file():
+        return {}
+    return {r["model"]: r for r in json.loads(path.read_text())["rows"]}
+
+
 def seed_groups(rows: list[dict]) -> dict[str, list[dict]]:
     """Rows of one config (names equal once a ``-seed<K>`` suffix is removed), for the configs
     with two or more."""
@@ -138,18 +149,67 @@ def fmt(value) -> str:
     return "—" if value is None else f"{value:.3f}"
 
 
-def pick(rows: list[dict]) -> str | None:
-    """The rule: the event model with the lowest mean over the validation splits of its EPE
-    relative to ``default``'s (the model shipped before)."""
-    base = next((r for r in rows if r["model"] == BASELINE), None)
-    events = [r for r in rows if r["kind"] == "events"]
-    if base is None or not events:
+def pick(rows: list[dict], kind: str = "events") -> str | None:
+    """The rule: the row of ``kind`` with the lowest mean over the validation splits of its
+    EPE relative to the model of that kind shipped before (:data:`BASELINES`); adds each row's
+    ``val_score``."""
+    base = next((r for r in rows if r["model"] == BASELINES[kind]), None)
+    candidates = [r for r in rows if r["kind"] == kind and not is_ceiling(r)]
+    if base is None or not candidates:
         return None
-    for r in events:
+    for r in candidates:
         r["val_score"] = 0.5 * (
             r["natural_val"] / base["natural_val"] + r["target_val"] / base["target_val"]
         )
-    return min(events, key=lambda r: r["val_score"])["model"]
+    return min(candidates, key=lambda r: r["val_score"])["model"]
+
+
+def is_ceiling(row: dict) -> bool:
+    """An event net trained with the ground truth of simulated pairs: the ceiling of the
+    self-supervised rows, shown beside them and never shipped as ``default`` by the rule."""
+    return row["kind"] == "events" and row.get("mode") == "supervised"
+
+
+def pick_lines(rows: list[dict], picked: str | None, kind: str) -> list[str]:
+    """What the rule's pick of ``kind`` means, in the page's words."""
+    baseline = BASELINES[kind]
+    lines = [
+        "`val score`: the mean over the two validation splits of the EPE relative to "
+        f"`{baseline}` (the model shipped before); the rule ships the lowest. "
+        + (f"It picks `{picked}`." if picked else "No row to pick from."),
+        "",
+    ]
+    row = next((r for r in rows if r["model"] == picked), None)
+    if row is None or row["model"] == baseline:
+        return lines
+    margin = 1.0 - row["val_score"]
+    lines += [
+        f"Its margin over `{baseline}` is {100 * margin:.1f} % of the validation EPE; "
+        + (
+            f"that is within the spread of two seeds of one config (about "
+            f"{100 * SEED_SPREAD:.0f} %), and every row here is one seed, so the rule's "
+            f"pick is not a finding and `{baseline}` is not replaced on it: means over "
+            "seeds decide."
+            if margin < SEED_SPREAD
+            else f"more than the spread of two seeds of one config (about "
+            f"{100 * SEED_SPREAD:.0f} %)."
+        ),
+        "",
+    ]
+    return lines
+
+
+def reuse_lines(rows: list[dict]) -> list[str]:
+    """A sentence naming the rows kept from an earlier run (``--reuse``), if any."""
+    kept = [f"`{r['model']}`" for r in rows if r.get("reused")]
+    if not kept:
+        return []
+    return [
+        "Kept from an earlier run of this script, their weights unchanged (same sha256): "
+        + ", ".join(kept)
+        + ".",
+        "",
+    ]
 
 
 def page(result: dict) -> str:
@@ -159,6 +219,7 @@ def page(result: dict) -> str:
         "",
         f"Written by `{result['script']}` (do not edit). Every row is one seed. EPE in pixels.",
         "",
+        *reuse_lines(rows),
         "Validation columns choose; `target-test` and `real` are read once and choose nothing. "
         "`natural-val`: 64 natural pairs with events from the validation seeds of "
         "`evstereo.sim.natural_pairs`; `target-val` and `target-test`: the synthetic scenes' "
@@ -173,36 +234,19 @@ def page(result: dict) -> str:
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in (r for r in rows if r["kind"] == "events"):
+        label = f"`{r['model']}`" + (" (supervised: the ceiling)" if is_ceiling(r) else "")
         lines.append(
-            f"| `{r['model']}` | {fmt(r['natural_val'])} | {fmt(r['target_val'])} | "
+            f"| {label} | {fmt(r['natural_val'])} | {fmt(r['target_val'])} | "
             f"{fmt(r.get('val_score'))} | {fmt(r['target_test'])} | {fmt(r['real'])} | "
             f"{fmt(r['real_constant'])} | {fmt(r['real_sgbm_voxel'])} |"
         )
-    lines += [
-        "",
-        "`val score`: the mean over the two validation splits of the EPE relative to "
-        f"`{BASELINE}` (the model shipped before); the rule ships the lowest. "
-        + (
-            f"It picks `{result['picked']}`."
-            if result.get("picked")
-            else "No event row to pick from."
-        ),
-        "",
-    ]
-    picked = next((r for r in rows if r["model"] == result.get("picked")), None)
-    if picked is not None and picked["model"] != BASELINE:
-        margin = 1.0 - picked["val_score"]
+    lines += ["", *pick_lines(rows, result.get("picked"), "events")]
+    if any(is_ceiling(r) for r in rows):
         lines += [
-            f"Its margin over `{BASELINE}` is {100 * margin:.1f} % of the validation EPE; "
-            + (
-                f"that is within the spread of two seeds of one config (about "
-                f"{100 * SEED_SPREAD:.0f} %), and every row here is one seed, so the rule's "
-                f"pick is not a finding and `{BASELINE}` is not replaced on it: means over "
-                "seeds decide."
-                if margin < SEED_SPREAD
-                else f"more than the spread of two seeds of one config (about "
-                f"{100 * SEED_SPREAD:.0f} %)."
-            ),
+            "A row marked *supervised* was fine-tuned with the ground-truth disparity of "
+            "simulated pairs (the paper's *upper* bound, on this generator's pairs): it shows "
+            "what the net and the simulated events allow when the loss is not the limit, and "
+            "the rule does not ship it (the library's models learn without ground truth).",
             "",
         ]
     groups = seed_groups([r for r in rows if r["kind"] == "events"])
@@ -231,6 +275,24 @@ def page(result: dict) -> str:
         lines.append("")
     gray = [r for r in rows if r["kind"] == "intensity"]
     if gray:
+        lines += [
+            "### Intensity-intensity nets",
+            "",
+            "Validation columns choose, as for the event models: `natural-val` is the same 64 "
+            "natural pairs with the right image instead of events; `target-val` and "
+            "`target-test` the synthetic scenes' gray pairs; `real` the mean over the real "
+            "intensity pairs below, read once, choosing nothing.",
+            "",
+            "| net | natural-val | target-val | val score | target-test | real |",
+            "|---|---|---|---|---|---|",
+        ]
+        for r in gray:
+            real = np.mean([p["net"] for p in r["real_pairs"]]) if r["real_pairs"] else None
+            lines.append(
+                f"| `{r['model']}` | {fmt(r['natural_val'])} | {fmt(r['target_val'])} | "
+                f"{fmt(r.get('val_score'))} | {fmt(r['target_test'])} | {fmt(real)} |"
+            )
+        lines += ["", *pick_lines(rows, result.get("picked_intensity"), "intensity")]
         lines += [
             "### Intensity-intensity nets on the real intensity pairs",
             "",
@@ -262,16 +324,27 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--data-root", type=Path, default=ROOT / "data")
     parser.add_argument("--runs", nargs="*", default=[], help="candidate run folders")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results")
+    parser.add_argument(
+        "--reuse",
+        action="store_true",
+        help="keep the rows of the last transfer.json whose weights are unchanged (same "
+        "sha256); the evaluation itself is assumed unchanged since",
+    )
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     natural = natural_val()
+    earlier = previous_rows(args.out / "transfer.json") if args.reuse else {}
     rows = []
     for name in [*shipped_stereo_names(), *args.runs]:
-        pipe = StereoPipeline.load(name)
-        if pipe.inputs.right == "gray":
+        sha = sha256_of(resolve_weights(name))
+        if earlier.get(name, {}).get("weights_sha256") == sha:
+            rows.append({**earlier[name], "reused": True})
+        elif StereoPipeline.load(name).inputs.right == "gray":
             rows.append(gray_row(name, args.data_root, args.data))
         else:
             rows.append(event_row(name, args.data_root, args.data, natural))
+        rows[-1]["weights_sha256"] = sha
+        rows[-1]["mode"] = read_card(resolve_weights(name)).get("mode", "self_supervised")
         print(json.dumps(rows[-1]))
     given = argv if argv is not None else sys.argv[1:]
     shown, skip = [], False
@@ -281,12 +354,15 @@ def main(argv: list[str] | None = None) -> int:
     result = {
         "rows": rows,
         "picked": pick(rows),
+        "picked_intensity": pick(rows, "intensity"),
         "script": "uv run python scripts/results_transfer.py " + shlex.join(shown),
         "machine": f"Python {platform.python_version()}, {platform.machine()}",
     }
     write_text_atomic(args.out / "transfer.json", json.dumps(result, indent=2) + "\n")
     write_text_atomic(args.out / "transfer.md", page(result))
-    print(f"picked {result['picked']}; wrote {args.out / 'transfer.md'}")
+    print(
+        f"picked {result['picked']} and {result['picked_intensity']}; wrote {args.out / 'transfer.md'}"
+    )
     return 0
 
 
