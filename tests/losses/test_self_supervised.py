@@ -125,6 +125,38 @@ def test_total_is_the_weighted_sum_of_the_terms(pair):
     assert loss.passes(5) == 6 and loss.term_weights(5)["cc"] == pytest.approx(0.0125)
 
 
+def test_a_loss_image_replaces_the_right_input_in_gd_and_sm_only(pair):
+    """``loss_right`` (data.loss_recon's reconstruction) is what L_gd and L_sm compare; the
+    net's passes, L_cc's and L_itn's included, still get the voxel grid it reads."""
+    left, image = pair
+    voxel = torch.rand(1, 5, H, W, generator=torch.Generator().manual_seed(3))
+    d_left, d_right = torch.full((1, 1, H, W), 2.2), torch.full((1, 1, H, W), 1.9)
+    first, second = torch.full_like(d_left, 2.0), torch.full_like(d_left, 2.5)
+    cfg = LossConfig(scales=(1, 2))
+    seen = []
+
+    class Recording(ScriptedNet):
+        def __call__(self, what, first, second, *kinds):
+            seen.append((first, second))
+            return super().__call__(what, first, second, *kinds)
+
+    net = Recording((d_left, d_right), (first, second), (first,), (second,))
+    out = SelfSupervisedLoss(cfg)(
+        net, left, voxel, left_kind="image", right_kind="voxel", loss_right=image
+    )
+    assert seen[0][1] is voxel, "the net reads the voxel grid, not the loss image"
+    assert all(t is not image for inputs in seen for t in inputs), "no pass reads it"
+    gd = gradient_consistency_multiscale(left, image, d_left, d_right, scales=(1, 2))
+    sm = 0.5 * (edge_aware_smoothness(d_left, left) + edge_aware_smoothness(d_right, image))
+    torch.testing.assert_close(out["gd"], gd)
+    torch.testing.assert_close(out["sm"], sm)
+    plain = SelfSupervisedLoss(cfg)(
+        ScriptedNet((d_left, d_right), (first, second), (first,), (second,)), left, voxel
+    )
+    assert not torch.allclose(plain["gd"], out["gd"]), "without it L_gd sees the voxel grid"
+    torch.testing.assert_close(plain["cc"], out["cc"])
+
+
 def test_terms_with_zero_weight_make_no_passes(pair):
     left, right = pair
     d = torch.full((1, 1, H, W), 2.0)

@@ -68,10 +68,25 @@ def test_config_needs_one_source_and_a_crop() -> None:
         from_dict(DataConfig, {"generator": "clouds", "crop": (8, 8)})
 
 
-@pytest.mark.parametrize("mode,right", [("supervised", "gray"), ("self_supervised", "voxel")])
-def test_a_short_run_on_generated_pairs(tmp_path: Path, mode: str, right: str) -> None:
-    from evstereo.train import train
+@pytest.mark.parametrize(
+    "mode,right,loss_recon",
+    [("supervised", "gray", None), ("self_supervised", "voxel", None)]
+    + [("self_supervised", "voxel", "firenet")],
+)
+def test_a_short_run_on_generated_pairs(
+    tmp_path: Path, monkeypatch, mode: str, right: str, loss_recon: str | None
+) -> None:
+    from evstereo.train import loop, train
 
+    images = []
+
+    def recorded(view, batch):
+        images.append(real_loss_image(view, batch))
+        return images[-1]
+
+    real_loss_image = loop.loss_image
+    monkeypatch.setattr(loop, "loss_image", recorded)
+    loss_data = {} if loss_recon is None else {"loss_recon": loss_recon, "loss_recon_history": 1}
     config = from_dict(
         TrainConfig,
         {
@@ -82,6 +97,7 @@ def test_a_short_run_on_generated_pairs(tmp_path: Path, mode: str, right: str) -
                 "right_input": right,
                 "crop": (32, 48),
                 "batch_size": 2,
+                **loss_data,
             },
             "model": {
                 "name": "aanet",
@@ -110,6 +126,28 @@ def test_a_short_run_on_generated_pairs(tmp_path: Path, mode: str, right: str) -
     result = train(config, run_dir=tmp_path / "run")
     assert result.steps == 2 and result.weights.is_file()
     assert 0 <= result.metrics["epe"] < 16 and result.metrics["n_valid"] > 0
+    if loss_recon is None:
+        assert images == [], "no reconstruction for the losses unless asked"
+    else:
+        assert [tuple(i.shape) for i in images] == [(2, 1, 32, 48)] * 2
+        assert all(not i.requires_grad and torch.isfinite(i).all() for i in images)
+
+
+def test_loss_recon_needs_a_voxel_net_a_learned_reconstructor_and_self_supervision() -> None:
+    base = {"generator": "natural", "crop": (8, 8), "right_input": "voxel"}
+    config = from_dict(DataConfig, {**base, "loss_recon": "firenet", "loss_recon_history": 3})
+    assert config.history_windows == 3 and config.recon_history == 0
+    with pytest.raises(ConfigError, match="needs data.right_input 'voxel'"):
+        from_dict(DataConfig, {**base, "right_input": "recon", "loss_recon": "firenet"})
+    with pytest.raises(ConfigError, match="one of \\['e2vid', 'firenet'\\]"):
+        from_dict(DataConfig, {**base, "loss_recon": "filter"})
+    with pytest.raises(ConfigError, match="loss_recon_history must be >= 0 and needs"):
+        from_dict(DataConfig, {**base, "loss_recon_history": 2})
+    with pytest.raises(ConfigError, match="mode 'supervised' has none"):
+        from_dict(
+            TrainConfig,
+            {"data": {**base, "loss_recon": "firenet"}, "init_from": {"path": "w.safetensors"}},
+        )
 
 
 def test_mixed_samples_draw_each_source_by_the_seed(tiny_data: Path) -> None:

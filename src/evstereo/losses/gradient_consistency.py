@@ -309,11 +309,12 @@ class GradientConsistencyLoss(nn.Module):
 
 def gradient_consistency_term(inputs: TermInputs) -> torch.Tensor:
     """L_gd of the self-supervised objective: :func:`gradient_consistency_multiscale` of both
-    views with the loss config's scales, rho, threshold, form, mask and SSIM window."""
+    views (the right one as :attr:`TermInputs.right_image`) with the loss config's scales, rho,
+    threshold, form, mask and SSIM window."""
     cfg = inputs.config
     return gradient_consistency_multiscale(
         inputs.left,
-        inputs.right,
+        inputs.right_image,
         inputs.disparity_left,
         inputs.disparity_right,
         scales=cfg.scales,

@@ -213,6 +213,7 @@ class SelfSupervisedLoss(nn.Module):
         step: int = 0,
         left_kind: str = "image",
         right_kind: str = "recon",
+        loss_right: torch.Tensor | None = None,
     ) -> dict[str, torch.Tensor]:
         """Run the net and evaluate the objective.
 
@@ -221,6 +222,8 @@ class SelfSupervisedLoss(nn.Module):
             left: ``(N, C, H, W)`` I^l; right: ``(N, C', H, W)`` the right modality.
             step: training step (0-based), for the weight schedule.
             left_kind, right_kind: the modality kinds of ``left`` and ``right``.
+            loss_right: ``(N, C, H, W)`` the right image L_gd and L_sm compare instead of
+                ``right`` (:attr:`~evstereo.losses.terms.TermInputs.loss_right`), or None.
 
         Returns:
             ``{<term>..., "total"}`` scalar tensors.
@@ -235,6 +238,7 @@ class SelfSupervisedLoss(nn.Module):
             config=self.config,
             left_kind=left_kind,
             right_kind=right_kind,
+            loss_right=loss_right,
         )
         return self.terms(inputs, step=step)
 

@@ -96,9 +96,10 @@ class SmoothnessLoss(nn.Module):
 
 def smoothness_term(inputs: TermInputs) -> torch.Tensor:
     """L_sm of the self-supervised objective: the mean over both views of
-    :func:`edge_aware_smoothness` (``D^l`` against ``I^l``, ``D^r`` against ``I^r``)."""
+    :func:`edge_aware_smoothness` (``D^l`` against ``I^l``, ``D^r`` against ``I^r``, the
+    right view as :attr:`TermInputs.right_image`)."""
     norm = inputs.config.smoothness_normalisation
     return 0.5 * (
         edge_aware_smoothness(inputs.disparity_left, inputs.left, normalisation=norm)
-        + edge_aware_smoothness(inputs.disparity_right, inputs.right, normalisation=norm)
+        + edge_aware_smoothness(inputs.disparity_right, inputs.right_image, normalisation=norm)
     )

@@ -49,6 +49,9 @@ class TermInputs:
             right)``, pixels.
         config: the :class:`~evstereo.losses.LossConfig`.
         left_kind, right_kind: the modality kinds of ``left`` and ``right``.
+        loss_right: ``(N, C, H, W)`` an image of the right view that the image-comparing
+            terms (L_gd, L_sm) use instead of ``right`` (a reconstruction of the voxel grid
+            the net reads: ``data.loss_recon``), or None.
     """
 
     net: StereoPasses
@@ -59,6 +62,12 @@ class TermInputs:
     config: Any
     left_kind: str
     right_kind: str
+    loss_right: torch.Tensor | None = None
+
+    @property
+    def right_image(self) -> torch.Tensor:
+        """The right view the image-comparing terms see: ``loss_right``, else ``right``."""
+        return self.right if self.loss_right is None else self.loss_right
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,9 @@ from evstereo.inputs import RightInputKind, check_right_input, right_modality
 from evstereo.losses import LossConfig
 from evstereo.stereo import StereoConfig, config_from_name
 
+LEARNED_RECONSTRUCTORS: tuple[str, ...] = ("e2vid", "firenet")
+"""The reconstructors with shipped learned weights (``data.loss_recon``)."""
+
 
 @dataclass(frozen=True)
 class DataConfig:
@@ -67,6 +70,13 @@ class DataConfig:
             ``window_ms`` long, just before the frame's own) that the recurrent reconstructor
             steps through from its initial state before the frame's window; 0 reconstructs
             every frame from a fresh state on its own window alone.
+        loss_recon: a reconstructor (``firenet``, ``e2vid``; its shipped weights, frozen)
+            whose image of the right events stands in for the net's right input in the terms
+            that compare images (L_gd and L_sm) of a self-supervised run on the voxel grid; the
+            net still reads the voxel grid, and nothing of the reconstructor ships with it.
+            ``None``: the terms see the net's own right input.
+        loss_recon_history: the earlier windows ``loss_recon`` steps through before the
+            frame's own (as ``recon_history``).
         crop: ``(height, width)`` random training crop in pixels, or ``None`` for full frames.
         batch_size: samples per step and process (the global batch is this times the world
             size).
@@ -90,6 +100,8 @@ class DataConfig:
     num_bins: int = 5
     window_ms: float = 50.0
     recon_history: int = 0
+    loss_recon: str | None = None
+    loss_recon_history: int = 0
     crop: tuple[int, int] | None = None
     batch_size: int = 4
     workers: int = 0
@@ -132,10 +144,29 @@ class DataConfig:
                 f"data.right_input 'recon' and a learned data.recon (e2vid, firenet), not "
                 f"{self.right_input!r} / {self.recon!r}"
             )
+        if self.loss_recon is not None and (
+            self.right_input != "voxel" or self.loss_recon not in LEARNED_RECONSTRUCTORS
+        ):
+            raise ConfigError(
+                "data.loss_recon shows the losses a learned reconstruction of the voxel grid "
+                f"the net reads: it needs data.right_input 'voxel' and one of "
+                f"{list(LEARNED_RECONSTRUCTORS)}, not {self.right_input!r} / {self.loss_recon!r}"
+            )
+        if self.loss_recon_history < 0 or (self.loss_recon_history and self.loss_recon is None):
+            raise ConfigError(
+                f"data.loss_recon_history must be >= 0 and needs data.loss_recon, got "
+                f"{self.loss_recon_history} with loss_recon {self.loss_recon!r}"
+            )
         if self.crop is not None and min(self.crop) < 1:
             raise ConfigError(f"data.crop must be positive (height, width), got {self.crop}")
         if self.val_max_samples is not None and self.val_max_samples < 1:
             raise ConfigError(f"data.val_max_samples must be >= 1, got {self.val_max_samples}")
+
+    @property
+    def history_windows(self) -> int:
+        """The earlier event windows each sample carries: for the net's reconstructor
+        (``recon_history``) or the losses' (``loss_recon_history``)."""
+        return max(self.recon_history, self.loss_recon_history)
 
 
 @dataclass(frozen=True)
@@ -300,6 +331,10 @@ class TrainConfig:
             raise ConfigError(f"eval_every must be >= 0, got {self.eval_every}")
         if self.threads is not None and self.threads < 1:
             raise ConfigError(f"threads must be >= 1, got {self.threads}")
+        if self.mode != "self_supervised" and self.data.loss_recon is not None:
+            raise ConfigError(
+                f"data.loss_recon changes the self-supervised losses; mode {self.mode!r} has none"
+            )
         if self.mode == "self_supervised" and self.data.right_input == "gray":
             raise ConfigError(
                 "mode 'self_supervised' reads no ground truth, and the right gray frame is "

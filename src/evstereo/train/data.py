@@ -79,7 +79,7 @@ class TrainSamples(Dataset):
             with_ground_truth=with_ground_truth,
             num_bins=data.num_bins,
             window_ms=data.window_ms,
-            history_windows=data.recon_history,
+            history_windows=data.history_windows,
             sequences=data.sequences if subset else None,
             frames=data.frames if subset else None,
         )
@@ -130,7 +130,7 @@ class GeneratedSamples(Dataset):
     """Training or validation samples drawn by a generator (``data.generator``), with the
     keys of :class:`TrainSamples`: ``left`` ``(C_l, H, W)``; the right input: ``right_gray``
     ``(1, H, W)``, or ``right_voxel`` ``(B, H, W)`` (and ``right_voxel_history``
-    ``(K, B, H, W)`` with ``data.recon_history``) of the events of the right image moving
+    ``(K, B, H, W)`` with ``data.history_windows``) of the events of the right image moving
     into its pose (:func:`~evstereo.sim.natural_pairs.draw_right_events`); with ground truth
     ``disparity_left`` / ``disparity_right`` ``(1, H, W)`` (pixels); ``sequence`` (the
     generator's name) and ``frame_index`` (the item).
@@ -187,7 +187,7 @@ class GeneratedSamples(Dataset):
         if self.data.right_input == "gray":
             sample["right_gray"] = torch.from_numpy(pair.right[None].copy())
         else:
-            windows = self.data.recon_history + 1
+            windows = self.data.history_windows + 1
             seeds = item[1] if isinstance(item, tuple) else ()
             rng = np.random.default_rng([self.source.seed, int(index), *seeds, 0xE7])
             # a lead-in of one window before the windows the net reads
@@ -197,7 +197,7 @@ class GeneratedSamples(Dataset):
                 voxel_windows(events, t_end, self.window_us, windows, self.data.num_bins)
             )
             sample["right_voxel"] = grids[-1]
-            if self.data.recon_history:
+            if self.data.history_windows:
                 sample[HISTORY_KEY] = grids[:-1]
         if self.with_ground_truth:
             sample["disparity_left"] = torch.from_numpy(pair.disparity_left[None].copy())

@@ -23,9 +23,10 @@ import torch
 from torch import nn
 
 from evstereo.config import from_dict, save_config, to_dict
+from evstereo.data.synthetic import HISTORY_KEY
 from evstereo.errors import ConfigError, TrainingError
 from evstereo.eval import predict_frames, score_frames
-from evstereo.inputs import RightInput
+from evstereo.inputs import ModelInputs, RightInput
 from evstereo.losses import SelfSupervisedLoss
 from evstereo.pipeline import StereoPipeline
 from evstereo.recon.weights import save_weights
@@ -99,6 +100,28 @@ def _seed_everything(seed: int) -> None:
 
 def _describe(terms: dict[str, torch.Tensor]) -> str:
     return ", ".join(f"{k}={float(v.detach()):.6g}" for k, v in terms.items())
+
+
+def loss_view_of(data: Any, *, left_channels: int, device: torch.device) -> RightInput | None:
+    """The frozen reconstructor of ``data.loss_recon`` as a front end (None without one)."""
+    if data.loss_recon is None:
+        return None
+    inputs = ModelInputs(
+        left_channels=left_channels,
+        right="recon",
+        num_bins=data.num_bins,
+        window_ms=data.window_ms,
+        recon=data.loss_recon,
+        recon_history=data.loss_recon_history,
+    )
+    return RightInput(inputs, device=device)
+
+
+def loss_image(view: RightInput, batch: dict[str, Any]) -> torch.Tensor:
+    """``(N, 1, H, W)`` the losses' reconstruction of the batch's right voxel grids (after
+    their history windows), without gradients."""
+    with torch.no_grad():
+        return view.right_from_voxel(batch["right_voxel"], history=batch.get(HISTORY_KEY))
 
 
 def evaluate(
@@ -275,6 +298,7 @@ def _run(
         )
         val_loader = make_val_loader(val_set, batch_size=data.batch_size, limit=None)
     right_input = RightInput.from_config(data, left_channels=left_channels, device=device)
+    loss_view = loss_view_of(data, left_channels=left_channels, device=device)
     recon_net = right_input.trainable
     if recon_net is not None and checkpoint is not None:
         if "reconstructor" not in checkpoint:
@@ -362,6 +386,7 @@ def _run(
                     step=step - 1,
                     left_kind=left_kind,
                     right_kind=right_kind,
+                    loss_right=None if loss_view is None else loss_image(loss_view, batch),
                 )
             total = terms["total"]
             if any_true(not bool(torch.isfinite(total.detach())), ctx):

@@ -96,6 +96,7 @@ def self_supervised_step(
     step: int,
     left_kind: str,
     right_kind: str,
+    loss_right: torch.Tensor | None = None,
 ) -> dict[str, torch.Tensor]:
     """Loss terms of one self-supervised step: ``{"gd", "sm", "cc", "itn", "total"}``.
 
@@ -109,12 +110,22 @@ def self_supervised_step(
         loss: the objective and its schedule.
         step: the 0-based step (for the weight schedule).
         left_kind, right_kind: the modality kinds of ``left`` and ``right``.
+        loss_right: the right image of L_gd and L_sm when it is not ``right`` (the
+            ``data.loss_recon`` reconstruction), or None.
 
     Raises:
         TrainingError: the batch holds a ground-truth key.
     """
     check_no_ground_truth(batch)
-    return loss(net, left, right, step=step, left_kind=left_kind, right_kind=right_kind)
+    return loss(
+        net,
+        left,
+        right,
+        step=step,
+        left_kind=left_kind,
+        right_kind=right_kind,
+        loss_right=loss_right,
+    )
 
 
 def forward_passes(loss: SelfSupervisedLoss, step: int) -> int:
