@@ -52,9 +52,10 @@ ROW_NOTES = {
     "constant": "the mean true disparity of the case everywhere: the floor",
     "sgbm-intensity": "SGBM on the real intensity pair (no events), holes left out: the "
     "reference; its figures are over the pixels it covered",
-    PRETRAIN_GRAY: "the intensity-intensity pre-trained net (shipped `pretrain-gray`, the "
-    "backbone `default` is fine-tuned from) on the real intensity pair, no events: the "
-    "backbone's own transfer",
+    PRETRAIN_GRAY: "the intensity-intensity pre-trained net (shipped `pretrain-gray`, "
+    "pre-trained on natural stereo pairs drawn on the fly; `default`'s own backbone was "
+    "pre-trained on the `synth-pretrain` scenes instead) on the real intensity pair, no "
+    "events: how far a backbone trained on synthetic scenes transfers",
     ADAPTED: "`default` adapted by `evstereo adapt` (self-supervised, no ground truth) on the "
     "`pan` events of the same scene, scale and preset, evaluated on this motion",
 }

@@ -16,10 +16,11 @@ Rows: the shipped models (``default``, ``firenet``, ...) and each run folder giv
 The intensity-intensity nets (right input gray) get the real intensity pairs instead (both
 benchmark scales of each scene), beside SGBM on the same pair and the constant.
 
-The rule that picks the shipped ``default`` is stated on the page and reads validation columns
-only: the lowest mean over the two validation splits of the EPE relative to the model shipped
-before (``default``'s own figures); a margin inside the seed spread of one-seed rows
-(:data:`SEED_SPREAD`) is reported as such and replaces nothing.
+The rule that picks the shipped ``default`` (and, among the intensity-intensity nets, the
+shipped ``pretrain-gray``) is stated on the page and reads validation columns only: the lowest
+mean over the two validation splits of the EPE relative to the shipped model of that kind; a
+margin inside the seed spread of one-seed rows (:data:`SEED_SPREAD`) is reported as such and
+replaces nothing. Supervised event nets are shown as the ceiling and never picked.
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ from evstereo.train.data import VAL_SEED_OFFSET, GeneratedSamples  # noqa: E402
 
 NATURAL_VAL_PAIRS = 64
 BASELINES = {"events": "default", "intensity": "pretrain-gray"}
-"""The model of each kind shipped before: the rule's reference."""
+"""The shipped model of each kind: the rule's reference."""
 SEED_SPREAD = 0.10
 """The relative EPE difference two seeds of one config gave in the one-seed Table 1 sweep (about
 10-12 %): a smaller margin between one-seed rows is not a finding."""
@@ -151,7 +152,7 @@ def fmt(value) -> str:
 
 def pick(rows: list[dict], kind: str = "events") -> str | None:
     """The rule: the row of ``kind`` with the lowest mean over the validation splits of its
-    EPE relative to the model of that kind shipped before (:data:`BASELINES`); adds each row's
+    EPE relative to the shipped model of that kind (:data:`BASELINES`); adds each row's
     ``val_score``."""
     base = next((r for r in rows if r["model"] == BASELINES[kind]), None)
     candidates = [r for r in rows if r["kind"] == kind and not is_ceiling(r)]
@@ -175,7 +176,7 @@ def pick_lines(rows: list[dict], picked: str | None, kind: str) -> list[str]:
     baseline = BASELINES[kind]
     lines = [
         "`val score`: the mean over the two validation splits of the EPE relative to "
-        f"`{baseline}` (the model shipped before); the rule ships the lowest. "
+        f"`{baseline}` (the shipped model of its kind); the rule ships the lowest. "
         + (f"It picks `{picked}`." if picked else "No row to pick from."),
         "",
     ]
