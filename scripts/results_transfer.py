@@ -337,7 +337,8 @@ def main(argv: list[str] | None = None) -> int:
     earlier = previous_rows(args.out / "transfer.json") if args.reuse else {}
     rows = []
     for name in [*shipped_stereo_names(), *args.runs]:
-        sha = sha256_of(resolve_weights(name))
+        weights = resolve_weights(name)
+        sha = sha256_of(weights)
         if earlier.get(name, {}).get("weights_sha256") == sha:
             rows.append({**earlier[name], "reused": True})
         elif StereoPipeline.load(name).inputs.right == "gray":
@@ -345,7 +346,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             rows.append(event_row(name, args.data_root, args.data, natural))
         rows[-1]["weights_sha256"] = sha
-        rows[-1]["mode"] = read_card(resolve_weights(name)).get("mode", "self_supervised")
+        rows[-1]["mode"] = read_card(weights).get("mode", "self_supervised")
         print(json.dumps(rows[-1]))
     given = argv if argv is not None else sys.argv[1:]
     shown, skip = [], False

@@ -25,10 +25,8 @@ from evstereo.config import from_dict, load_config, to_dict
 from evstereo.errors import ConfigError
 from evstereo.inputs import RightInputKind, check_right_input, right_modality
 from evstereo.losses import LossConfig
+from evstereo.recon import learned_reconstructors
 from evstereo.stereo import StereoConfig, config_from_name
-
-LEARNED_RECONSTRUCTORS: tuple[str, ...] = ("e2vid", "firenet")
-"""The reconstructors with shipped learned weights (``data.loss_recon``)."""
 
 
 @dataclass(frozen=True)
@@ -144,13 +142,14 @@ class DataConfig:
                 f"data.right_input 'recon' and a learned data.recon (e2vid, firenet), not "
                 f"{self.right_input!r} / {self.recon!r}"
             )
+        learned = learned_reconstructors()
         if self.loss_recon is not None and (
-            self.right_input != "voxel" or self.loss_recon not in LEARNED_RECONSTRUCTORS
+            self.right_input != "voxel" or self.loss_recon not in learned
         ):
             raise ConfigError(
                 "data.loss_recon shows the losses a learned reconstruction of the voxel grid "
                 f"the net reads: it needs data.right_input 'voxel' and one of "
-                f"{list(LEARNED_RECONSTRUCTORS)}, not {self.right_input!r} / {self.loss_recon!r}"
+                f"{list(learned)}, not {self.right_input!r} / {self.loss_recon!r}"
             )
         if self.loss_recon_history < 0 or (self.loss_recon_history and self.loss_recon is None):
             raise ConfigError(

@@ -53,7 +53,7 @@ from evstereo.runs.logging import MetricsLogger, TrainProgress, truncate_metrics
 from evstereo.stereo import StereoNet, build
 from evstereo.stereo.weights import RECON_WEIGHTS_NAME, WEIGHTS_NAME, save_stereo_weights
 from evstereo.train import stereo_steps
-from evstereo.train.config import TrainConfig, resume_config, with_model
+from evstereo.train.config import DataConfig, TrainConfig, resume_config, with_model
 from evstereo.train.data import (
     VAL_SEED_OFFSET,
     GeneratedSamples,
@@ -102,7 +102,9 @@ def _describe(terms: dict[str, torch.Tensor]) -> str:
     return ", ".join(f"{k}={float(v.detach()):.6g}" for k, v in terms.items())
 
 
-def loss_view_of(data: Any, *, left_channels: int, device: torch.device) -> RightInput | None:
+def loss_view_of(
+    data: DataConfig, *, left_channels: int, device: torch.device
+) -> RightInput | None:
     """The frozen reconstructor of ``data.loss_recon`` as a front end (None without one)."""
     if data.loss_recon is None:
         return None
