@@ -47,7 +47,13 @@ from evstereo.eval.table1 import (  # noqa: E402
     train_command,
     train_plan,
 )
-from evstereo.eval.table1_read import METRICS, paper_figure, row_sentence, seed_summary  # noqa: E402
+from evstereo.eval.table1_read import (  # noqa: E402
+    METRICS,
+    explanation,
+    paper_figure,
+    row_reading,
+    seed_summary,
+)
 from evstereo.fileio import atomic_paths  # noqa: E402
 
 DEFAULTS = {
@@ -358,8 +364,11 @@ def main(argv: list[str] | None = None) -> int:
             paper_figure(r["name"], r["recon"], r["network"]) if r["name"] in PAPER_ROWS else None
         )
         r["paper"] = None if figure is None else {"figures": figure.text, "note": figure.note}
+    whys = {shown(c.path): c.row.why for c in configs.values()}
     for r in rows:
-        r["sentence"] = row_sentence(r, rows)
+        reading = row_reading(r, rows)
+        r["sentence"], r["verdict"] = reading.sentence, reading.verdict
+        r["why"] = explanation(whys.get(r["config"] or "", {}), reading.verdict)
     command = script_command(args)
     payload = {
         "dataset": args.test,

@@ -85,6 +85,9 @@ def evaluate_seed(
     if not Path(data).is_dir():
         return {"status": "missing", "reason": f"{split} set {data} absent"}
     config = configs[stem]
+    needed = None if config.evaluate is None else config.evaluate.recon_weights
+    if needed is not None and not (ROOT / needed).is_file():
+        return {"status": "missing", "reason": f"reconstruction weights {needed} absent"}
     key = {
         "weights_sha256": sha256(folder / WEIGHTS),
         "data_dir": str(data),

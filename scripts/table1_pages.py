@@ -87,7 +87,7 @@ def table1_page(p: dict[str, Any]) -> str:
     for r in rows:
         lines.append(
             f"- **{r['name']}, {_front(r)}, {NET.get(r['network'], r['network'])}** "
-            f"(`{r['label']}`): {r['sentence']}"
+            f"(`{r['label']}`): {r['sentence']}" + (f" {r['why']}" if r.get("why") else "")
         )
     lines += ["", "### The issue's goals, as measured", "", *goal_lines(rows)]
     if p["missing_cells"]:

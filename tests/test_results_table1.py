@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -72,7 +73,12 @@ CONFIGS = {
         losses="gd+sm+cc+itn",
         features="modality_specific",
         parent="warm",
-        extra='  paper_row: "all*"\ninit_from: {path: runs/warm/seed0/model.safetensors}\n',
+        extra=(
+            '  paper_row: "all*"\n  why:\n    agrees: "tiny nets decide nothing."\n'
+            '    disagrees: "tiny nets decide nothing."\n'
+            '    undecided: "tiny nets decide nothing."\n'
+            "init_from: {path: runs/warm/seed0/model.safetensors}\n"
+        ),
     ),
 }
 
@@ -172,9 +178,12 @@ def test_tables_hold_seed_means_and_the_paper_column(script, world, tmp_path):
     assert star["paper"] is None  # the paper has no voxel-grid rows
     assert rows[("sgbm", "voxel")]["seeds"] == [] and rows[("sgbm", "voxel")]["epe"] > 0
     assert "The paper has this row below gd+sm*" in star["sentence"]
+    assert star["verdict"] in ("agrees", "disagrees", "undecided")
+    assert star["why"] == "Why we think so: tiny nets decide nothing."
     md = (out / "table1.md").read_text(encoding="utf-8")
     assert f"{star['epe']:.2f} ± {star['epe_std']:.2f}" in md
     assert "0.712 / 0.123 / 0.027 / 0.015" in md and "await training" not in md
+    assert "Why we think so: tiny nets decide nothing." in md
     sweep = (out / "sweep.md").read_text(encoding="utf-8")
     assert "pre" in sweep and json.loads((out / "table1.json").read_text())["sweep"][0][
         "seeds"
@@ -215,6 +224,25 @@ def test_a_sweep_row_whose_figures_are_written_is_not_erased(script, world, tmp_
         assert "pre.yaml" in capsys.readouterr().err
     finally:
         (runs / "pre-seed1-away").rename(runs / "pre" / "seed1")
+
+
+def test_a_row_whose_reconstruction_weights_are_absent_is_reported(script, world, tmp_path, capsys):
+    configs = tmp_path / "configs"
+    shutil.copytree(world["root"] / "configs", configs)
+    long = EVAL_ONLY.replace("baseline tiny", "long firenet").replace(
+        '  paper_row: "baseline"\n', ""
+    )
+    long = long.replace("recon: filter\n", "recon: firenet\n")
+    long += "  recon_weights: runs/nowhere/m.safetensors\n"
+    (configs / "fl.yaml").write_text(long, encoding="utf-8")
+    args = [*world["args"]]
+    args[args.index("--configs") + 1] = str(configs)
+    out = tmp_path / "out"
+    assert script.main([*args, "--out", str(out), "--allow-missing"]) == 0
+    sweep = json.loads((out / "table1.json").read_text(encoding="utf-8"))["sweep"]
+    row = next(r for r in sweep if r["label"] == "long firenet")
+    assert row["status"] == "not run" and row["seeds"] == []
+    assert "reconstruction weights runs/nowhere/m.safetensors absent" in row["reason"]
 
 
 def test_plan_prints_each_seed_after_its_parent(script, world, capsys):

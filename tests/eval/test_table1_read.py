@@ -5,10 +5,13 @@ from __future__ import annotations
 import pytest
 
 from evstereo.eval.table1_read import (
+    VERDICTS,
     compare,
+    explanation,
     fmt_mean,
     goal_lines,
     paper_figure,
+    row_reading,
     row_sentence,
     seed_summary,
 )
@@ -98,3 +101,38 @@ def test_goal_lines():
     )
     rows[1] = row("gd+sm*", 7.0)
     assert "does not hold in the seed means" in "\n".join(goal_lines(rows))
+
+
+def test_each_reading_carries_the_verdict_its_sentence_states():
+    rows = [
+        row("baseline", 12.0),
+        row("gd+sm*", 4.0),
+        row("all*", 3.95),
+        row("upper", 1.0, recon="gray"),
+        row("sgbm", 7.0, None),
+        row("edge-sgbm", 5.0, None, recon="voxel", network="edge-sgbm"),
+        row("all", None),
+    ]
+    verdicts = [row_reading(r, rows).verdict for r in rows]
+    assert verdicts == [
+        "disagrees",
+        "agrees",
+        "undecided",
+        "not met",
+        "not met",
+        "not read",
+        "not run",
+    ]
+    assert set(verdicts) <= set(VERDICTS)
+    assert "above the paper's range" in row_reading(rows[0], rows).sentence
+
+
+def test_explanation_shows_only_the_one_written_for_the_verdict():
+    why = {"agrees": "the losses do what the paper says.", "disagrees": "small nets."}
+    assert explanation(why, "agrees") == "Why we think so: the losses do what the paper says."
+    assert explanation(why, "disagrees") == "Why we think so: small nets."
+    other = explanation(why, "undecided")
+    assert "No explanation written for the verdict 'undecided'" in other
+    assert "agrees, disagrees" in other and "small nets" not in other
+    assert explanation({}, "not run") == "" and explanation({}, "not read") == ""
+    assert "No explanation written" in explanation({}, "met")

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import shlex
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -67,6 +67,10 @@ class RowSpec:
         seeds: the seeds to train and report (mean and standard deviation over them).
         paper_row: the paper's row this config stands for, or ``None`` for a sweep row.
         about: one sentence on what the row is.
+        why: the explanation of the row's reading, by verdict (keys among
+            :data:`evstereo.eval.table1_read.VERDICTS`: ``agrees``, ``disagrees``,
+            ``undecided``, ``met``, ``not met``, ...); the page shows the one for the verdict
+            the figures give, so a sentence written for one outcome never stands beside another.
     """
 
     label: str
@@ -78,8 +82,16 @@ class RowSpec:
     seeds: tuple[int, ...] = (0,)
     paper_row: PaperRow | None = None
     about: str = ""
+    why: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        from evstereo.eval.table1_read import VERDICTS
+
+        unknown = sorted(set(self.why) - set(VERDICTS))
+        if unknown:
+            raise ConfigError(f"row.why has keys {unknown}; a key is one of {list(VERDICTS)}")
+        if any(not isinstance(v, str) or not v.strip() for v in self.why.values()):
+            raise ConfigError("row.why maps each verdict to a non-empty sentence")
         if not self.label.strip():
             raise ConfigError("row.label must not be empty")
         if not self.seeds or len(set(self.seeds)) != len(self.seeds):

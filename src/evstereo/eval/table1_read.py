@@ -138,19 +138,40 @@ def _said(relation: str, other: str) -> str:
     }[relation]
 
 
-def _order_sentence(
+VERDICTS = ("agrees", "disagrees", "undecided", "met", "not met", "not read", "not run")
+"""What a row's sentence concludes (:func:`row_reading`): against the paper's order or range
+(``agrees``, ``disagrees``, ``undecided`` within the seed spread), against the issue's goal
+(``met``, ``not met``), nothing to read it against (``not read``), or no figures (``not run``).
+A config's ``row.why`` gives its explanation per verdict, so that an explanation written for one
+outcome is never shown beside another."""
+
+
+@dataclass(frozen=True)
+class Reading:
+    """A row read against its neighbours: the sentence and its verdict (one of
+    :data:`VERDICTS`)."""
+
+    sentence: str
+    verdict: str
+
+
+def _order_reading(
     row: Mapping[str, Any], other: Mapping[str, Any] | None, want: str, paper_says: str
-) -> str:
+) -> Reading:
     """Ours against ``other``, where the paper has this row ``want`` (below/above) it."""
     if other is None or other.get("epe") is None:
         missing = "no such row here" if other is None else "it is not measured"
-        return f"The paper has this row {paper_says}; {missing}, so that order is not read here."
+        return Reading(
+            f"The paper has this row {paper_says}; {missing}, so that order is not read here.",
+            "not read",
+        )
     relation = compare(row, other)
     verdict = {want: "agrees"}.get(relation, "undecided" if relation == "level" else "disagrees")
-    return (
+    return Reading(
         f"The paper has this row {paper_says}; ours ({fmt_mean(row['epe'], row['epe_std'])}) is "
         f"{_said(relation, other['label'] + ' (' + fmt_mean(other['epe'], other['epe_std']) + ')')}: "
-        f"{verdict}."
+        f"{verdict}.",
+        verdict,
     )
 
 
@@ -161,7 +182,13 @@ def _ratio(a: Mapping[str, Any] | None, b: Mapping[str, Any] | None) -> float | 
 
 
 def row_sentence(row: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> str:
-    """One sentence on a row of the table, generated from the figures of ``rows``.
+    """The sentence of :func:`row_reading`."""
+    return row_reading(row, rows).sentence
+
+
+def row_reading(row: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> Reading:
+    """One sentence on a row of the table, generated from the figures of ``rows``, and its
+    verdict.
 
     Args:
         row: a table row (``name``, ``label``, ``recon``, ``network``, ``epe``, ``epe_std``,
@@ -169,7 +196,9 @@ def row_sentence(row: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> s
         rows: every row of the table (the row's neighbours are looked up there).
     """
     if row.get("epe") is None:
-        return f"Not run yet ({row.get('reason', 'no figures')}): nothing to compare."
+        return Reading(
+            f"Not run yet ({row.get('reason', 'no figures')}): nothing to compare.", "not run"
+        )
 
     def find(name: str, recon: str | None = None, network: str | None = None) -> Any:
         for r in rows:
@@ -186,30 +215,37 @@ def row_sentence(row: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> s
             where = "below"
         elif row["epe"] > fig.epe_high:
             where = "above"
-        verdict = "agrees" if where == "inside" else "differs"
-        return (
+        verdict = "agrees" if where == "inside" else "disagrees"
+        return Reading(
             f"Ours ({fmt_mean(row['epe'], row['epe_std'])}) is {where} the paper's range of "
-            f"baselines ({fig.text}): {verdict}."
+            f"baselines ({fig.text}): {verdict}.",
+            verdict,
         )
     if name == "gd+sm*":
-        return _order_sentence(row, find("baseline"), "below", "far below its baseline")
+        return _order_reading(row, find("baseline"), "below", "far below its baseline")
     if name == "all":
-        return _order_sentence(row, find("all*"), "above", "above all* (shared features lose)")
+        return _order_reading(row, find("all*"), "above", "above all* (shared features lose)")
     if name == "all*":
-        sentence = _order_sentence(row, find("gd+sm*"), "below", "below gd+sm*")
+        reading = _order_reading(row, find("gd+sm*"), "below", "below gd+sm*")
         fig = paper_figure("all*", row["recon"], row["network"])
         if fig is not None and fig.epe_low == fig.epe_high:
-            sentence += f" The paper's own figure for this cell is {fig.epe_low:.3f}."
-        return sentence
+            tail = f" The paper's own figure for this cell is {fig.epe_low:.3f}."
+            return Reading(reading.sentence + tail, reading.verdict)
+        return reading
     if name == "upper" and row["recon"] == "gray":
         best = _best_all_star(rows, row["network"])
         if best is None:
-            return "The bound of this net's rows; no all* row of this net is measured yet."
+            return Reading(
+                "The bound of this net's rows; no all* row of this net is measured yet.",
+                "not read",
+            )
         ratio = _ratio(best, row)
-        return (
+        verdict = "met" if ratio is not None and ratio <= ALL_STAR_OVER_UPPER else "not met"
+        return Reading(
             f"The best all* of this net ({best['label']}) is {ratio:.2f}x this bound (goal: at "
-            f"most {ALL_STAR_OVER_UPPER}x; the paper's E2VID + DeepPruner is "
-            f"{0.913 / 0.712:.2f}x its bound)."
+            f"most {ALL_STAR_OVER_UPPER}x: {verdict}; the paper's E2VID + DeepPruner is "
+            f"{0.913 / 0.712:.2f}x its bound).",
+            verdict,
         )
     if name == "upper":
         ratio = _ratio(find("all*"), row)
@@ -221,7 +257,10 @@ def row_sentence(row: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> s
                 "self-supervised losses leave"
             )
         )
-        return f"No counterpart in the paper (supervised on the {row['recon']} input); {tail}."
+        return Reading(
+            f"No counterpart in the paper (supervised on the {row['recon']} input); {tail}.",
+            "not read",
+        )
     if name in ("sgbm", "edge-sgbm"):
         candidates = [
             r
@@ -231,19 +270,37 @@ def row_sentence(row: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> s
             and (name == "edge-sgbm" or r["recon"] == row["recon"])
         ]
         if not candidates:
-            return "No counterpart in the paper; no all* on this input is measured yet."
+            return Reading(
+                "No counterpart in the paper; no all* on this input is measured yet.", "not read"
+            )
         best = min(candidates, key=lambda r: r["epe"])
         ratio = _ratio(best, row)
         if name == "edge-sgbm":  # a floor on the raw events, no goal of its own
-            return (
-                f"No counterpart in the paper; the best all* ({best['label']}) is {ratio:.2f}x it."
+            return Reading(
+                f"No counterpart in the paper; the best all* ({best['label']}) is {ratio:.2f}x it.",
+                "not read",
             )
         goal = "met" if ratio is not None and ratio <= ALL_STAR_OVER_SGBM else "not met"
-        return (
+        return Reading(
             f"No counterpart in the paper; {best['label']} is {ratio:.2f}x this floor (goal: at "
-            f"most {ALL_STAR_OVER_SGBM}x: {goal})."
+            f"most {ALL_STAR_OVER_SGBM}x: {goal}).",
+            goal,
         )
-    return ""
+    return Reading("", "not read")
+
+
+def explanation(why: Mapping[str, str], verdict: str) -> str:
+    """The row's explanation for ``verdict`` from its config's ``row.why``, or a note that
+    none is written for this outcome (an explanation of another outcome is never shown)."""
+    if verdict in ("not run", "not read") and verdict not in why:
+        return ""
+    if verdict in why:
+        return f"Why we think so: {why[verdict]}"
+    written = ", ".join(sorted(why)) or "none"
+    return (
+        f"(No explanation written for the verdict '{verdict}'; the config's row.why has: "
+        f"{written}.)"
+    )
 
 
 def _best_all_star(rows: Sequence[Mapping[str, Any]], network: str) -> Mapping[str, Any] | None:
