@@ -32,7 +32,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "scripts"))
 
-from table1_eval import classical_inputs, evaluate_classical, evaluate_seed  # noqa: E402
+from table1_eval import (  # noqa: E402
+    classical_inputs,
+    evaluate_classical,
+    evaluate_constant,
+    evaluate_seed,
+)
 from table1_pages import sweep_page, table1_page  # noqa: E402
 
 from evstereo.errors import EvStereoError  # noqa: E402
@@ -206,7 +211,42 @@ def classical_rows(
         if not ok:
             row["reason"] = result["reason"]
         rows.append(row)
+    rows.append(constant_row(args, runs))
     return rows
+
+
+def constant_row(args: argparse.Namespace, runs: Path) -> dict[str, Any]:
+    """The constant floor: the validation set's mean true disparity at every test pixel."""
+    result = evaluate_constant(args.test, args.val, runs, args.refresh)
+    ok = result["status"] == "ok"
+    value = f"{result['value']:.2f} px" if ok else "the validation set's mean true disparity"
+    row = {
+        "name": "constant",
+        "label": f"constant ({value})",
+        "config": None,
+        "recon": "none",
+        "network": "constant",
+        "features": "none",
+        "losses": "none (not learned)",
+        "parent": None,
+        **{k: result.get(k) if ok else None for k in METRICS},
+        **{f"{k}_std": None for k in METRICS},
+        "val_epe": None,
+        "val_epe_std": None,
+        "seeds": [],
+        "seeds_planned": [],
+        "status": "ok" if ok else "not run",
+        "per_seed": [],
+        "missing": [] if ok else [{"seed": None, "reason": result["reason"]}],
+        "commands": [],
+        "command": shlex.join(["uv", "run", "python", "scripts/results_table1.py"]),
+        "train_minutes": None,
+        "about": "one disparity everywhere: the validation set's mean true disparity (the test "
+        "set chooses nothing); the floor every learned row must beat",
+    }
+    if not ok:
+        row["reason"] = result["reason"]
+    return row
 
 
 def lost_figures(rows: list[dict[str, Any]], written: Path) -> list[str]:

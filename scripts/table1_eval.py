@@ -175,3 +175,82 @@ def evaluate_classical(
     with atomic_paths(cache) as (tmp,):
         tmp.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
     return out
+
+
+class ConstantMatcher:
+    """The floor a learned row must beat: one disparity (pixels) at every pixel of every frame.
+
+    Attributes:
+        value: the disparity, pixels (the validation set's mean true disparity, so that the
+            test set chooses nothing).
+    """
+
+    def __init__(self, value: float) -> None:
+        from evstereo.inputs import ModelInputs
+
+        self.value = float(value)
+        self.name = "constant"
+        self.max_disp_px = self.value
+        self.inputs = ModelInputs(right="voxel")
+        self.right_label = f"none (the disparity {self.value:.3f} px everywhere)"
+
+    def describe(self) -> str:
+        return f"constant {self.value:.3f} px"
+
+    def disparity_batch(self, batch: Any) -> Any:
+        """``(N, 1, H, W)`` float32, every pixel :attr:`value`."""
+        import torch
+
+        left = batch["left"]
+        return torch.full((left.shape[0], 1, *left.shape[-2:]), self.value, dtype=torch.float32)
+
+    def disparity(self, left: Any, events: Any, **_: Any) -> Any:
+        import numpy as np
+
+        return np.full(left.shape[:2], self.value, np.float32)
+
+
+def mean_true_disparity(data: str) -> float:
+    """Mean of the valid (finite, > 0) left ground-truth disparity over a data set's frames,
+    pixels."""
+    import numpy as np
+
+    from evstereo.data import SyntheticStereo
+
+    dataset = SyntheticStereo(data, with_ground_truth=True)
+    total, count = 0.0, 0
+    for k in range(len(dataset)):
+        truth = dataset[k]["disparity_left"].numpy()
+        valid = np.isfinite(truth) & (truth > 0)
+        total += float(truth[valid].sum(dtype=np.float64))
+        count += int(valid.sum())
+    return total / count
+
+
+def evaluate_constant(test: str, val: str, runs: Path, refresh: bool) -> dict[str, Any]:
+    """The :class:`ConstantMatcher` floor at the validation set's mean true disparity, on the
+    test set (cached under ``<runs>/classical/constant.json``)."""
+    from evstereo.eval.stereo_eval import evaluate_stereo
+
+    for split, data in (("test", test), ("validation", val)):
+        if not Path(data).is_dir():
+            return {"status": "missing", "reason": f"{split} set {data} absent"}
+    key = {"name": "constant", "data_dir": str(test), "value_from": str(val)}
+    cache = runs / "classical" / "constant.json"
+    if cache.is_file() and not refresh:
+        cached = json.loads(cache.read_text(encoding="utf-8"))
+        if cached.get("key") == key:
+            return cached
+    value = mean_true_disparity(val)
+    result = evaluate_stereo(ConstantMatcher(value), test)
+    out = {
+        "status": "ok",
+        "key": key,
+        "value": value,
+        **{k: float(result[k]) for k in METRICS},
+        "n_frames": int(result["n_frames"]),
+    }
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_paths(cache) as (tmp,):
+        tmp.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+    return out

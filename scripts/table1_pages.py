@@ -13,8 +13,15 @@ FRONT = {
     "e2vid": "E2VID",
     "voxel": "voxel grid",
     "filter": "filter",
+    "none": "none",
 }
-NET = {"aanet": "AANet", "deeppruner": "DeepPruner", "sgbm": "—", "edge-sgbm": "—"}
+NET = {
+    "aanet": "AANet",
+    "deeppruner": "DeepPruner",
+    "sgbm": "—",
+    "edge-sgbm": "—",
+    "constant": "—",
+}
 
 
 def _figures(r: dict[str, Any]) -> list[str]:
@@ -26,7 +33,7 @@ def _figures(r: dict[str, Any]) -> list[str]:
 
 
 def _seeds(r: dict[str, Any]) -> str:
-    if r["network"] in ("sgbm", "edge-sgbm"):
+    if r["network"] in ("sgbm", "edge-sgbm", "constant"):
         return "—"
     have = ", ".join(str(s) for s in r["seeds"]) or "none"
     return have if r["seeds"] == r["seeds_planned"] else f"{have} of {r['seeds_planned']}"
@@ -58,7 +65,8 @@ def table1_page(p: dict[str, Any]) -> str:
         f"the run folder `{p['run_layout']}`. The rows are the configs under `configs/table1/` "
         "with a `paper_row` in their `row:` block; the other configs are the sweep "
         "([sweep.md](sweep.md)). SGBM and edge-sgbm are floors on the same inputs "
-        "(deterministic, no seeds). The paper's column is Gu et al. (2022), GPU-scale nets on "
+        "and `constant` the floor of no input at all, the validation set's mean true disparity "
+        "at every pixel (deterministic, no seeds). The paper's column is Gu et al. (2022), GPU-scale nets on "
         "their synthetic data, as the paper gives it (rates as fractions), a range where the "
         "paper gives one for a group of rows: it is the paper's, not measured here.",
         "",

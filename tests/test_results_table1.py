@@ -161,6 +161,7 @@ def test_tables_hold_seed_means_and_the_paper_column(script, world, tmp_path):
         ("baseline", "filter"),
         ("sgbm", "voxel"),
         ("edge-sgbm", "voxel"),
+        ("constant", "none"),
     }
     base = rows[("baseline", "filter")]  # evaluation only: the parent's two seeds, recon input
     assert base["seeds"] == [0, 1] and base["epe_std"] is not None
@@ -177,6 +178,9 @@ def test_tables_hold_seed_means_and_the_paper_column(script, world, tmp_path):
     assert rows[("upper", "gray")]["paper"]["figures"] == "0.712 / 0.123 / 0.027 / 0.015"
     assert star["paper"] is None  # the paper has no voxel-grid rows
     assert rows[("sgbm", "voxel")]["seeds"] == [] and rows[("sgbm", "voxel")]["epe"] > 0
+    constant = rows[("constant", "none")]
+    assert constant["epe"] > 0 and constant["seeds"] == [] and "constant (" in constant["label"]
+    assert "measured learned rows are below it" in constant["sentence"]
     assert "The paper has this row below gd+sm*" in star["sentence"]
     assert star["verdict"] in ("agrees", "disagrees", "undecided")
     assert star["why"] == "Why we think so: tiny nets decide nothing."

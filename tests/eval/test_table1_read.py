@@ -136,3 +136,10 @@ def test_explanation_shows_only_the_one_written_for_the_verdict():
     assert "agrees, disagrees" in other and "small nets" not in other
     assert explanation({}, "not run") == "" and explanation({}, "not read") == ""
     assert "No explanation written" in explanation({}, "met")
+
+
+def test_the_constant_floor_counts_the_learned_rows_below_it():
+    rows = [row("gd+sm*", 4.0), row("all*", 2.0), row("constant", 3.0, None, recon="none")]
+    reading = row_reading(rows[2], rows)
+    assert "1 of the 2 measured learned rows are below it" in reading.sentence
+    assert reading.verdict == "not read"

@@ -26,6 +26,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from evstereo.eval.table1 import PAPER_ROWS
+
 METRICS = ("epe", "bad1", "bad3", "bad5")
 ALL_STAR_OVER_UPPER = 1.15
 """Goal: all* at most this times ``upper`` (intensity-intensity, same net) for the best front end."""
@@ -285,6 +287,14 @@ def row_reading(row: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> Re
             f"No counterpart in the paper; {best['label']} is {ratio:.2f}x this floor (goal: at "
             f"most {ALL_STAR_OVER_SGBM}x: {goal}).",
             goal,
+        )
+    if name == "constant":
+        learned = [r for r in rows if r["name"] in PAPER_ROWS and r.get("epe") is not None]
+        below = [r for r in learned if r["epe"] < row["epe"]]
+        return Reading(
+            f"No counterpart in the paper; the floor every learned row must beat: "
+            f"{len(below)} of the {len(learned)} measured learned rows are below it.",
+            "not read",
         )
     return Reading("", "not read")
 
