@@ -408,7 +408,7 @@ def main(argv: list[str] | None = None) -> int:
     for r in rows:
         reading = row_reading(r, rows)
         r["sentence"], r["verdict"] = reading.sentence, reading.verdict
-        r["why"] = explanation(whys.get(r["config"] or "", {}), reading.verdict)
+        r["why"] = explanation(whys[r["config"]], reading.verdict) if r["config"] else ""
     command = script_command(args)
     payload = {
         "dataset": args.test,

@@ -15,6 +15,9 @@ row:
   seeds: [0, 1, 2]
   paper_row: "all"
   about: "all (shared features) from `pretrain (full, longer)`, with the FireNet reconstruction run recurrently over the 5 windows of 50 ms before each frame's own (`data.recon_history: 5`) instead of from a fresh state on one window"
+  why:
+    agrees: "One feature branch must serve both modalities, so the event view is read with filters learnt on intensity, as in the paper."
+    disagrees: "With shared features the same losses did better than with features per modality: at this scale the split branches start from one pre-trained branch and 250 steps do not let them part usefully."
 name: table1-all-pf-h5
 mode: self_supervised
 data:

@@ -12,6 +12,10 @@ row:
   seeds: [0, 1, 2]
   paper_row: "all*"
   about: "all* (full pretrain) from gd+sm* (full pretrain, 5-window history)"
+  why:
+    agrees: "L_cc (the two views' disparities must agree after warping) and L_itn (the two modalities of one view must give zero disparity) constrain the event branch where L_gd has no edge to match, as in the paper; ours stays above the paper's own figure, which we put on the CPU-scale nets and budget."
+    undecided: "L_cc and L_itn ran 250 steps from gd+sm*'s weights; at that length their effect is inside the seed spread, so this table cannot say whether they help on this input."
+    disagrees: "L_cc and L_itn pulled this input's net away from its warm-up: the ramp or their weights do not suit this front end at the CPU scale."
 name: table1-all-star-pf-h5
 mode: self_supervised
 data:

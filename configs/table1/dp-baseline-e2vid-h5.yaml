@@ -12,6 +12,9 @@ row:
   seeds: [0, 1, 2]
   paper_row: "baseline"
   about: "E2VID reconstruction after 5 earlier windows + the pre-trained DeepPruner-style net, no fine-tuning"
+  why:
+    disagrees: "The test frames are small (128x160) and so are their disparities: the constant row, which reads no input, is itself below the paper's lowest baseline, so every EPE here is on a smaller scale than the paper's. Against that floor the baseline is where the paper puts it: a net trained on intensity pairs reads the reconstruction as little better than no input."
+    agrees: "A net trained on intensity pairs reads the reconstruction as little better than no input (compare the constant row), as in the paper."
 evaluate:
   right_input: recon
   recon: e2vid

@@ -14,6 +14,9 @@ row:
   seeds: [0, 1, 2]
   paper_row: "gd+sm*"
   about: "gd+sm* (DeepPruner) with the FireNet reconstruction run recurrently over the 5 windows of 50 ms before each frame's own (`data.recon_history: 5`) instead of from a fresh state on one window"
+  why:
+    agrees: "L_gd compares the gradients of the left frame with those of the warped right input and teaches the event branch where edges match, as in the paper; the step is much smaller than the paper's (its L_gd + L_sm rows sit at about a third of its baselines), which we put on the CPU scale: nets of CPU size, 500 steps on 96x128 crops of simple layered scenes."
+    undecided: "At this scale L_gd + L_sm move the net off its baseline by less than the seed spread: the CPU-scale budget (500 steps on 96x128 crops) gives the losses little room."
 name: table1-dp-gd+sm-star-h5
 mode: self_supervised
 data:
