@@ -102,23 +102,24 @@ _PIPELINES: dict = {}
 
 
 def predicted_disparity(source, left, right_gray, events, t_us, window_ms=WINDOW_MS):
-    """``(D^r, D^l or None, label)`` of a disparity source: ``model:<name>`` (the stereo
-    pipeline on the events of ``[t - window, t)``) or ``sgbm`` (needs the right gray frame)."""
+    """``(D^r, D^l or None, label)`` of a disparity source: ``model:<name>`` (a stereo model,
+    or ``edge-sgbm``, on the events of ``[t - window, t)``) or ``sgbm`` (needs the right gray
+    frame)."""
     from evstereo.apps.edi import to_gray
 
     if source == "sgbm":
         gray_right = np.power(np.clip(right_gray / 0.8, 0, 1), 1 / 2.2)
         return sgbm_right_disparity(to_gray(left), gray_right), None, "OpenCV StereoSGBM"
     if source.startswith("model:"):
-        from evstereo.pipeline import StereoPipeline
+        from evstereo.eval.matcher import build_matcher
 
         name = source.removeprefix("model:")
         if name not in _PIPELINES:
-            _PIPELINES[name] = StereoPipeline.load(name)
-        pipe = _PIPELINES[name]
+            _PIPELINES[name] = build_matcher(name)
+        matcher = _PIPELINES[name]
         window = events.window(t_us - round(window_ms * 1e3), t_us)
-        d_left, d_right = pipe.predict(left, window, t_end_us=t_us, window_ms=window_ms)
-        return d_right, d_left, f"stereo model {name} ({pipe.describe()})"
+        d_left, d_right = matcher.predict(left, window, t_end_us=t_us, window_ms=window_ms)
+        return d_right, d_left, f"{name} ({matcher.describe()})"
     raise ValueError(f"--disparity-source must be sgbm or model:<name>, got {source!r}")
 
 
@@ -597,7 +598,7 @@ def main(argv=None) -> int:
     parser.add_argument("--no-interpolation", action="store_true",
                         help="leave out the interpolation table")  # fmt: skip
     parser.add_argument("--seed", type=int, default=None, help="default: the config's")
-    parser.add_argument("--disparity-source", default="model:default", help="model:<name>")
+    parser.add_argument("--disparity-source", default="model:default", help="sgbm, or model:<name> (a stereo model, or edge-sgbm)")
     parser.add_argument("--data", type=Path, default=None,
                         help="a folder of Middlebury scenes (real pairs); none: synthetic only")  # fmt: skip
     parser.add_argument("--blur-px", type=float, default=16.0, help="pan during the exposure")

@@ -1,0 +1,48 @@
+"""scripts/results_alignment.py's disparity sources: edge-sgbm beside the stereo models."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from evstereo.testing import random_events
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def script():
+    spec = importlib.util.spec_from_file_location(
+        "results_alignment", ROOT / "scripts" / "results_alignment.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("results_alignment", module)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_edge_sgbm_is_a_disparity_source_with_both_views(script):
+    from evstereo.eval.edge_sgbm import EdgeSgbm
+
+    rng = np.random.default_rng(0)
+    events = random_events(rng, n=4000, height=48, width=64, span_us=60_000)
+    left = rng.random((48, 64, 3)).astype(np.float32)
+    d_right, d_left, label = script.predicted_disparity(
+        "model:edge-sgbm", left, None, events, 55_000
+    )
+    assert d_left.shape == d_right.shape == (48, 64)
+    assert label.startswith("edge-sgbm (")
+    direct_left, direct_right = EdgeSgbm().predict(
+        left, events.window(5_000, 55_000), t_end_us=55_000, window_ms=50.0
+    )
+    np.testing.assert_array_equal(d_left, direct_left)
+    np.testing.assert_array_equal(d_right, direct_right)
+
+
+def test_an_unknown_source_is_refused(script):
+    with pytest.raises(ValueError, match="must be sgbm or model:<name>"):
+        script.predicted_disparity("magic", None, None, None, 0)
