@@ -598,7 +598,11 @@ def main(argv=None) -> int:
     parser.add_argument("--no-interpolation", action="store_true",
                         help="leave out the interpolation table")  # fmt: skip
     parser.add_argument("--seed", type=int, default=None, help="default: the config's")
-    parser.add_argument("--disparity-source", default="model:default", help="sgbm, or model:<name> (a stereo model, or edge-sgbm)")
+    parser.add_argument(
+        "--disparity-source",
+        default="model:default",
+        help="sgbm, or model:<name> (a stereo model, or edge-sgbm)",
+    )
     parser.add_argument("--data", type=Path, default=None,
                         help="a folder of Middlebury scenes (real pairs); none: synthetic only")  # fmt: skip
     parser.add_argument("--blur-px", type=float, default=16.0, help="pan during the exposure")

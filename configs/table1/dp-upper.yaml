@@ -12,7 +12,7 @@ row:
   paper_row: "upper"
   about: "upper bound of the DeepPruner rows: gray-gray input, `pretrain (DeepPruner)` fine-tuned with ground truth on the target train split"
   why:
-    "not met": "The self-supervised rows stop where their losses leave them, not where the input does: the upper rows on the event inputs show what supervision reaches on the same input, and in the transfer runs (docs/results/transfer.md) all* started from the supervised net moved away from the truth. The paper's nets are GPU-scale and trained far longer; ours are CPU-size, a few hundred steps per stage."
+    "not met": "The self-supervised rows stop where their losses leave them: in the transfer runs (docs/results/transfer.md) all* started from a net fine-tuned with ground truth on events moved away from the truth, and the upper rows on the event inputs (supervised on the same input) measure how much of the gap is the input's. The paper's nets are GPU-scale and trained far longer; ours are CPU-size, a few hundred steps per stage."
     met: "The self-supervised losses bring the best event input within the goal of this bound."
 name: table1-dp-upper
 mode: supervised

@@ -12,7 +12,7 @@ row:
   paper_row: "all*"
   about: "voxel* from voxel-gd+sm* (full pretrain)"
   why:
-    agrees: "L_cc (the two views' disparities must agree after warping) and L_itn (the two modalities of one view must give zero disparity) constrain the event branch where L_gd has no edge to match, as in the paper; ours stays above the paper's own figure, which we put on the CPU-scale nets and budget."
+    agrees: "L_cc (the two views' disparities must agree after warping) and L_itn (the two modalities of one view must give zero disparity) constrain the event branch where L_gd has no edge to match, as the paper finds for its reconstruction rows; the paper has no voxel-grid row to compare with."
     undecided: "L_cc and L_itn ran 250 steps from gd+sm*'s weights; at that length their effect is inside the seed spread, so this table cannot say whether they help on this input."
     disagrees: "L_cc and L_itn pulled this input's net away from its warm-up: the ramp or their weights do not suit this front end at the CPU scale."
 name: table1-voxel-star-pf

@@ -143,3 +143,14 @@ def test_the_constant_floor_counts_the_learned_rows_below_it():
     reading = row_reading(rows[2], rows)
     assert "1 of the 2 measured learned rows are below it" in reading.sentence
     assert reading.verdict == "not read"
+
+
+def test_the_best_front_end_is_the_one_lowest_on_validation():
+    low_test = {**row("all*", 1.0, recon="firenet"), "val_epe": 3.0}
+    low_val = {**row("all*", 2.0, recon="voxel"), "val_epe": 1.0}
+    upper = row("upper", 1.0, recon="gray")
+    rows = [low_test, low_val, upper]
+    assert "(all* (voxel)) is 2.00x this bound" in row_reading(upper, rows).sentence
+    assert "2.00 for the best front end on validation (all* (voxel)" in "\n".join(
+        goal_lines(rows)
+    )

@@ -244,7 +244,8 @@ def row_reading(row: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> Re
         ratio = _ratio(best, row)
         verdict = "met" if ratio is not None and ratio <= ALL_STAR_OVER_UPPER else "not met"
         return Reading(
-            f"The best all* of this net ({best['label']}) is {ratio:.2f}x this bound (goal: at "
+            f"The all* of this net lowest on validation ({best['label']}) is {ratio:.2f}x this "
+            f"bound (goal: at "
             f"most {ALL_STAR_OVER_UPPER}x: {verdict}; the paper's E2VID + DeepPruner is "
             f"{0.913 / 0.712:.2f}x its bound).",
             verdict,
@@ -275,11 +276,12 @@ def row_reading(row: Mapping[str, Any], rows: Sequence[Mapping[str, Any]]) -> Re
             return Reading(
                 "No counterpart in the paper; no all* on this input is measured yet.", "not read"
             )
-        best = min(candidates, key=lambda r: r["epe"])
+        best = min(candidates, key=_by_validation)
         ratio = _ratio(best, row)
         if name == "edge-sgbm":  # a floor on the raw events, no goal of its own
             return Reading(
-                f"No counterpart in the paper; the best all* ({best['label']}) is {ratio:.2f}x it.",
+                f"No counterpart in the paper; the all* lowest on validation ({best['label']}) is "
+                f"{ratio:.2f}x it.",
                 "not read",
             )
         goal = "met" if ratio is not None and ratio <= ALL_STAR_OVER_SGBM else "not met"
@@ -313,9 +315,16 @@ def explanation(why: Mapping[str, str], verdict: str) -> str:
     )
 
 
+def _by_validation(row: Mapping[str, Any]) -> float:
+    """The key that picks the "best" of several rows: the validation EPE (the test figure only
+    for a row without one), so that the test set chooses nothing."""
+    return float(row["val_epe"] if row.get("val_epe") is not None else row["epe"])
+
+
 def _best_all_star(rows: Sequence[Mapping[str, Any]], network: str) -> Mapping[str, Any] | None:
+    """The all* row of ``network`` with the lowest validation EPE (see :func:`_by_validation`)."""
     measured = [r for r in rows if r["name"] == "all*" and r["network"] == network and r.get("epe")]
-    return min(measured, key=lambda r: r["epe"]) if measured else None
+    return min(measured, key=_by_validation) if measured else None
 
 
 def goal_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
@@ -339,7 +348,7 @@ def goal_lines(rows: Sequence[Mapping[str, Any]]) -> list[str]:
         else:
             met = "met" if ratio <= ALL_STAR_OVER_UPPER else "not met"
             lines.append(
-                f"- all* / upper ({network}): {ratio:.2f} for the best front end "
+                f"- all* / upper ({network}): {ratio:.2f} for the best front end on validation "
                 f"({best['label']}; goal at most {ALL_STAR_OVER_UPPER}): {met}."
             )
     for sgbm in (r for r in rows if r["name"] == "sgbm"):
