@@ -16,6 +16,7 @@ row:
   paper_row: "all"
   about: "all (shared features) from `pretrain (full, longer)`, with the FireNet reconstruction run recurrently over the 5 windows of 50 ms before each frame's own (`data.recon_history: 5`) instead of from a fresh state on one window"
   why:
+    undecided: "At this scale shared or split features are within the seed spread of each other: the split branches start as copies of one pre-trained branch, and 250 steps do not let them part far."
     agrees: "One feature branch must serve both modalities, so the event view is read with filters learnt on intensity, as in the paper."
     disagrees: "With shared features the same losses did better than with features per modality: at this scale the split branches start from one pre-trained branch and 250 steps do not let them part usefully."
 name: table1-all-pf-h5

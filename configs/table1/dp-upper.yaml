@@ -12,7 +12,7 @@ row:
   paper_row: "upper"
   about: "upper bound of the DeepPruner rows: gray-gray input, `pretrain (DeepPruner)` fine-tuned with ground truth on the target train split"
   why:
-    "not met": "The self-supervised rows stop where their losses leave them: in the transfer runs (docs/results/transfer.md) all* started from a net fine-tuned with ground truth on events moved away from the truth, and the upper rows on the event inputs (supervised on the same input) measure how much of the gap is the input's. The paper's nets are GPU-scale and trained far longer; ours are CPU-size, a few hundred steps per stage."
+    "not met": "The supervised bounds on the event inputs (the upper rows on FireNet, E2VID and the voxel grid: ground truth on the same input) say how much of the gap to this row is the input's: where all* ends close to its input's bound, the event input as a CPU-size net reads it (50 ms of events, or their reconstruction), not the self-supervised losses, is what falls short of a sharp intensity view. The paper's nets are GPU-scale and trained far longer."
     met: "The self-supervised losses bring the best event input within the goal of this bound."
 name: table1-dp-upper
 mode: supervised
