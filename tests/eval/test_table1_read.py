@@ -151,6 +151,4 @@ def test_the_best_front_end_is_the_one_lowest_on_validation():
     upper = row("upper", 1.0, recon="gray")
     rows = [low_test, low_val, upper]
     assert "(all* (voxel)) is 2.00x this bound" in row_reading(upper, rows).sentence
-    assert "2.00 for the best front end on validation (all* (voxel)" in "\n".join(
-        goal_lines(rows)
-    )
+    assert "2.00 for the best front end on validation (all* (voxel)" in "\n".join(goal_lines(rows))
