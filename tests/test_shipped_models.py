@@ -25,12 +25,16 @@ def test_the_default_model_ships():
     assert not [n for n in names if "." in n], "a model's own reconstructor is not a model"
 
 
-def table1_seed(label, seed):
-    """The test figures docs/results/table1.json holds for seed ``seed`` of the row ``label``."""
+def table1_seed(label, seed, sha256):
+    """The test figures docs/results/table1.json holds for seed ``seed`` of the row ``label``
+    when that seed's weights are the shipped ones (``sha256``); None for another run of the
+    same config (a model shipped from an earlier run of its row) or a row the table lacks."""
     payload = json.loads(TABLE1.read_text(encoding="utf-8"))
     for row in [*payload["rows"], *payload.get("sweep", [])]:
         if row.get("label") == label:
-            return next((s for s in row.get("per_seed", []) if s["seed"] == seed), None)
+            for s in row.get("per_seed", []):
+                if s["seed"] == seed and s.get("weights_sha256") == sha256:
+                    return s
     return None
 
 
@@ -51,7 +55,7 @@ def test_a_shipped_model_predicts_and_says_which_split_chose_it(name, rng):
         assert selection["split"] == "test" and "before the validation split" in selection["note"]
         label = card["table1_row"]["name"]
         assert (ROOT / card["table1_row"]["config"]).is_file()
-    measured = None if label is None else table1_seed(label, card["seed"])
+    measured = None if label is None else table1_seed(label, card["seed"], card["sha256"])
     if measured is not None:  # the table holds that run: same figures
         assert math.isclose(measured["epe"], benchmark["epe"], rel_tol=1e-9)
     height, width = 40, 56
