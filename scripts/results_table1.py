@@ -169,63 +169,17 @@ def classical_command(name: str, spec: dict[str, Any], data: str) -> str:
     return shlex.join(parts)
 
 
-def classical_rows(
-    configs: dict[str, Table1Config], stems: list[str], args: argparse.Namespace, runs: Path
-) -> list[dict[str, Any]]:
-    """SGBM on each paper front end's right input, and edge-sgbm (deterministic: no seeds)."""
-    specs = [("sgbm", s) for s in classical_inputs(configs, stems)]
-    specs.append(("edge-sgbm", {"recon": "voxel"}))
-    rows = []
-    for name, spec in specs:
-        result = evaluate_classical(name, spec, runs, args.test, args.refresh)
-        ok = result["status"] == "ok"
-        history = spec.get("recon_history", 0)
-        what = (
-            "left log-gradient against the right event-count image"
-            if name == "edge-sgbm"
-            else f"right input {spec['right']}" + (f" after {history} windows" if history else "")
-        )
-        row = {
-            "name": name,
-            "label": f"{name} ({what})",
-            "config": None,
-            "recon": spec["recon"],
-            "network": name,
-            "features": "none",
-            "losses": "none (not learned)",
-            "parent": None,
-            **{k: result.get(k) if ok else None for k in METRICS},
-            **{f"{k}_std": None for k in METRICS},
-            "val_epe": None,
-            "val_epe_std": None,
-            "seeds": [],
-            "seeds_planned": [],
-            "status": "ok" if ok else "not run",
-            "per_seed": [],
-            "missing": [] if ok else [{"seed": None, "reason": result["reason"]}],
-            "commands": [],
-            "command": classical_command(name, spec, args.test),
-            "train_minutes": None,
-            "about": f"OpenCV {name}, {what}; deterministic (no seeds)",
-        }
-        if not ok:
-            row["reason"] = result["reason"]
-        rows.append(row)
-    rows.append(constant_row(args, runs))
-    return rows
-
-
-def constant_row(args: argparse.Namespace, runs: Path) -> dict[str, Any]:
-    """The constant floor: the validation set's mean true disparity at every test pixel."""
-    result = evaluate_constant(args.test, args.val, runs, args.refresh)
+def floor_row(
+    name: str, label: str, recon: str, result: dict[str, Any], command: str, about: str
+) -> dict[str, Any]:
+    """A row of a non-learned floor (SGBM, edge-sgbm, constant): deterministic, no seeds."""
     ok = result["status"] == "ok"
-    value = f"{result['value']:.2f} px" if ok else "the validation set's mean true disparity"
     row = {
-        "name": "constant",
-        "label": f"constant ({value})",
+        "name": name,
+        "label": label,
         "config": None,
-        "recon": "none",
-        "network": "constant",
+        "recon": recon,
+        "network": name,
         "features": "none",
         "losses": "none (not learned)",
         "parent": None,
@@ -239,14 +193,48 @@ def constant_row(args: argparse.Namespace, runs: Path) -> dict[str, Any]:
         "per_seed": [],
         "missing": [] if ok else [{"seed": None, "reason": result["reason"]}],
         "commands": [],
-        "command": shlex.join(["uv", "run", "python", "scripts/results_table1.py"]),
+        "command": command,
         "train_minutes": None,
-        "about": "one disparity everywhere: the validation set's mean true disparity (the test "
-        "set chooses nothing); the floor every learned row must beat",
+        "about": about,
     }
     if not ok:
         row["reason"] = result["reason"]
     return row
+
+
+def classical_rows(
+    configs: dict[str, Table1Config], stems: list[str], args: argparse.Namespace, runs: Path
+) -> list[dict[str, Any]]:
+    """SGBM on each paper front end's right input, edge-sgbm and the constant floor."""
+    specs = [("sgbm", s) for s in classical_inputs(configs, stems)]
+    specs.append(("edge-sgbm", {"recon": "voxel"}))
+    rows = []
+    for name, spec in specs:
+        result = evaluate_classical(name, spec, runs, args.test, args.refresh)
+        history = spec.get("recon_history", 0)
+        what = (
+            "left log-gradient against the right event-count image"
+            if name == "edge-sgbm"
+            else f"right input {spec['right']}" + (f" after {history} windows" if history else "")
+        )
+        command = classical_command(name, spec, args.test)
+        about = f"OpenCV {name}, {what}; deterministic (no seeds)"
+        rows.append(floor_row(name, f"{name} ({what})", spec["recon"], result, command, about))
+    rows.append(constant_row(args, runs))
+    return rows
+
+
+def constant_row(args: argparse.Namespace, runs: Path) -> dict[str, Any]:
+    """The constant floor: the validation set's mean true disparity at every test pixel."""
+    result = evaluate_constant(args.test, args.val, runs, args.refresh)
+    ok = result["status"] == "ok"
+    value = f"{result['value']:.2f} px" if ok else "the validation set's mean true disparity"
+    about = (
+        "one disparity everywhere: the validation set's mean true disparity (the test set "
+        "chooses nothing); the floor every learned row must beat"
+    )
+    command = shlex.join(["uv", "run", "python", "scripts/results_table1.py"])
+    return floor_row("constant", f"constant ({value})", "none", result, command, about)
 
 
 def lost_figures(rows: list[dict[str, Any]], written: Path) -> list[str]:
