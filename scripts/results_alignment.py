@@ -98,7 +98,7 @@ def sgbm_right_disparity(left_gray: np.ndarray, right_gray: np.ndarray, max_disp
     return d
 
 
-_PIPELINES: dict = {}
+_MATCHERS: dict = {}
 
 
 def predicted_disparity(source, left, right_gray, events, t_us, window_ms=WINDOW_MS):
@@ -114,9 +114,9 @@ def predicted_disparity(source, left, right_gray, events, t_us, window_ms=WINDOW
         from evstereo.eval.matcher import build_matcher
 
         name = source.removeprefix("model:")
-        if name not in _PIPELINES:
-            _PIPELINES[name] = build_matcher(name)
-        matcher = _PIPELINES[name]
+        if name not in _MATCHERS:
+            _MATCHERS[name] = build_matcher(name)
+        matcher = _MATCHERS[name]
         window = events.window(t_us - round(window_ms * 1e3), t_us)
         d_left, d_right = matcher.predict(left, window, t_end_us=t_us, window_ms=window_ms)
         return d_right, d_left, f"{name} ({matcher.describe()})"

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +21,22 @@ WEIGHTS = "model.safetensors"
 def sha256(path: Path) -> str:
     """Hex SHA-256 of a file's bytes."""
     return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def cached(
+    cache: Path, key: dict[str, Any], refresh: bool, compute: Callable[[], dict[str, Any]]
+) -> dict[str, Any]:
+    """The figures stored in ``cache`` when its ``key`` is ``key`` (and not ``refresh``), else
+    ``{"status": "ok", "key": key, **compute()}``, written to ``cache`` first."""
+    if cache.is_file() and not refresh:
+        stored = json.loads(cache.read_text(encoding="utf-8"))
+        if stored.get("key") == key:
+            return stored
+    out = {"status": "ok", "key": key, **compute()}
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_paths(cache) as (tmp,):
+        tmp.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
+    return out
 
 
 def std_ratio_recorder() -> Any:
@@ -93,24 +110,18 @@ def evaluate_seed(
         "data_dir": str(data),
         "evaluate": None if config.evaluate is None else str(config.evaluate),
     }
-    cache = run_dir(runs, stem, seed) / f"eval-{split}.json"
-    if cache.is_file() and not refresh:
-        cached = json.loads(cache.read_text(encoding="utf-8"))
-        if cached.get("key") == key:
-            return cached
-    on_frame = std_ratio_recorder()
-    result = evaluate_stereo(pipeline_for(config, folder), data, on_frame=on_frame)
-    out = {
-        "status": "ok",
-        "key": key,
-        "run": folder.as_posix(),
-        **{k: float(result[k]) for k in METRICS},
-        "n_frames": int(result["n_frames"]),
-        "std_ratio": on_frame.ratio(),
-    }
-    with atomic_paths(cache) as (tmp,):
-        tmp.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
-    return out
+
+    def compute() -> dict[str, Any]:
+        on_frame = std_ratio_recorder()
+        result = evaluate_stereo(pipeline_for(config, folder), data, on_frame=on_frame)
+        return {
+            "run": folder.as_posix(),
+            **{k: float(result[k]) for k in METRICS},
+            "n_frames": int(result["n_frames"]),
+            "std_ratio": on_frame.ratio(),
+        }
+
+    return cached(run_dir(runs, stem, seed) / f"eval-{split}.json", key, refresh, compute)
 
 
 def classical_inputs(configs: dict[str, Table1Config], stems: list[str]) -> list[dict[str, Any]]:
@@ -151,10 +162,6 @@ def evaluate_classical(
         str(v) for v in (name, spec.get("right", "events"), spec.get("recon_history", 0))
     )
     cache = runs / "classical" / (slug.replace(":", "_").replace("/", "_") + ".json")
-    if cache.is_file() and not refresh:
-        cached = json.loads(cache.read_text(encoding="utf-8"))
-        if cached.get("key") == key:
-            return cached
     options: dict[str, Any] = {}
     if name == "sgbm":
         weights = spec["recon_weights"]
@@ -163,18 +170,16 @@ def evaluate_classical(
             "recon_history": spec["recon_history"],
             "recon_weights": None if weights is None else str(ROOT / weights),
         }
-    result = evaluate_stereo(name, data, **options)
-    out = {
-        "status": "ok",
-        "key": key,
-        **{k: float(result[k]) for k in METRICS},
-        "n_frames": int(result["n_frames"]),
-        "right_input": str(result["right_input"]),
-    }
-    cache.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_paths(cache) as (tmp,):
-        tmp.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
-    return out
+
+    def compute() -> dict[str, Any]:
+        result = evaluate_stereo(name, data, **options)
+        return {
+            **{k: float(result[k]) for k in METRICS},
+            "n_frames": int(result["n_frames"]),
+            "right_input": str(result["right_input"]),
+        }
+
+    return cached(cache, key, refresh, compute)
 
 
 class ConstantMatcher:
@@ -236,21 +241,14 @@ def evaluate_constant(test: str, val: str, runs: Path, refresh: bool) -> dict[st
         if not Path(data).is_dir():
             return {"status": "missing", "reason": f"{split} set {data} absent"}
     key = {"name": "constant", "data_dir": str(test), "value_from": str(val)}
-    cache = runs / "classical" / "constant.json"
-    if cache.is_file() and not refresh:
-        cached = json.loads(cache.read_text(encoding="utf-8"))
-        if cached.get("key") == key:
-            return cached
-    value = mean_true_disparity(val)
-    result = evaluate_stereo(ConstantMatcher(value), test)
-    out = {
-        "status": "ok",
-        "key": key,
-        "value": value,
-        **{k: float(result[k]) for k in METRICS},
-        "n_frames": int(result["n_frames"]),
-    }
-    cache.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_paths(cache) as (tmp,):
-        tmp.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
-    return out
+
+    def compute() -> dict[str, Any]:
+        value = mean_true_disparity(val)
+        result = evaluate_stereo(ConstantMatcher(value), test)
+        return {
+            "value": value,
+            **{k: float(result[k]) for k in METRICS},
+            "n_frames": int(result["n_frames"]),
+        }
+
+    return cached(runs / "classical" / "constant.json", key, refresh, compute)

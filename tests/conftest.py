@@ -1,16 +1,22 @@
 """Shared fixtures: seeded generators, synthetic events, the shared real data folder, one torch
-thread."""
+thread, and ``load_script`` (a script under ``scripts/`` as a module)."""
 
 from __future__ import annotations
 
+import importlib.util
 import os
+import sys
+from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pytest
 
 from evstereo.events import Events
 from evstereo.testing import random_events
+
+ROOT = Path(__file__).resolve().parents[1]
 
 SHARED_DATA = Path(
     os.environ.get("EVSTEREO_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
@@ -45,3 +51,17 @@ def one_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
+
+def _import_script(stem: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(stem, ROOT / "scripts" / f"{stem}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault(stem, module)  # a script's dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="session")
+def load_script() -> Callable[[str], ModuleType]:
+    """``load_script(stem)``: ``scripts/<stem>.py`` imported as the module ``<stem>``."""
+    return _import_script

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -15,14 +13,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def script():
-    spec = importlib.util.spec_from_file_location(
-        "results_alignment", ROOT / "scripts" / "results_alignment.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("results_alignment", module)
-    spec.loader.exec_module(module)
-    return module
+def script(load_script):
+    return load_script("results_alignment")
 
 
 def test_edge_sgbm_is_a_disparity_source_with_both_views(script):

@@ -3,10 +3,8 @@ and ``evstereo export``'s card."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import shutil
-import sys
 from pathlib import Path
 
 import pytest
@@ -99,14 +97,8 @@ evaluate:
 
 
 @pytest.fixture(scope="module")
-def script():
-    spec = importlib.util.spec_from_file_location(
-        "results_table1", ROOT / "scripts" / "results_table1.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("results_table1", module)
-    spec.loader.exec_module(module)
-    return module
+def script(load_script):
+    return load_script("results_table1")
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,6 @@ says when a pick is inside the seed spread."""
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import pytest
@@ -12,13 +11,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="module")
-def transfer():
-    spec = importlib.util.spec_from_file_location(
-        "results_transfer", ROOT / "scripts" / "results_transfer.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def transfer(load_script):
+    return load_script("results_transfer")
 
 
 def row(name, natural, target, test, real):

@@ -135,30 +135,15 @@ def test_bad_row_blocks_are_errors_that_say_what_is_wrong(tmp_path):
     )
     with pytest.raises(ConfigError, match="unknown key"):
         read_table1_config(tmp_path / "a" / "x.yaml")
-    write(
-        tmp_path / "a" / "x.yaml",
-        ROW.format(
-            label="x",
-            losses="none",
-            features="shared",
-            parent="null",
-            extra="  why:\n    agreed: because\n",
-        ),
-    )
-    with pytest.raises(ConfigError, match=r"row.why has keys \['agreed'\]"):
-        read_table1_config(tmp_path / "a" / "x.yaml")
-    write(
-        tmp_path / "a" / "x.yaml",
-        ROW.format(
-            label="x",
-            losses="none",
-            features="shared",
-            parent="null",
-            extra='  why:\n    agrees: ""\n',
-        ),
-    )
-    with pytest.raises(ConfigError, match="non-empty sentence"):
-        read_table1_config(tmp_path / "a" / "x.yaml")
+    bad_why = {
+        "  why:\n    agreed: because\n": r"row.why has keys \['agreed'\]",
+        '  why:\n    agrees: ""\n': "non-empty sentence",
+    }
+    for extra, message in bad_why.items():
+        row = ROW.format(label="x", losses="none", features="shared", parent="null", extra=extra)
+        write(tmp_path / "a" / "x.yaml", row)
+        with pytest.raises(ConfigError, match=message):
+            read_table1_config(tmp_path / "a" / "x.yaml")
 
 
 def test_a_new_config_with_a_row_block_joins_the_sweep(tmp_path, table1):
