@@ -255,43 +255,43 @@ def lost_figures(rows: list[dict[str, Any]], written: Path) -> list[str]:
     return lost
 
 
-def shipping_candidate(
+SHIPPED_FRONT_ENDS = {"default": None, "firenet": "firenet", "voxel": "voxel"}
+"""Each shipped stereo name and the front end its row must have (None: any)."""
+
+
+def shipping_candidates(
     rows: list[dict[str, Any]], args: argparse.Namespace
-) -> dict[str, Any] | None:
-    """The never-ground-truth row with the lowest validation EPE (seed mean, every seed
-    measured), and its seed with the lowest validation EPE: chosen without the test figures."""
-    candidates = [
-        r
-        for r in rows
-        if r["losses"] in ("gd+sm", "gd+sm+cc+itn")
-        and r["status"] == "ok"
-        and r["val_epe"] is not None
-    ]
-    if not candidates:
-        return None
-    best = min(candidates, key=lambda r: r["val_epe"])
-    seed = min(best["per_seed"], key=lambda s: s["val"]["epe"])
-    command = [
-        "uv",
-        "run",
-        "evstereo",
-        "export",
-        seed["run"],
-        "--as",
-        "default",
-        "--val",
-        args.val,
-        "--test",
-        args.test,
-    ]
-    return {
-        "label": best["label"],
-        "config": best["config"],
-        "seed": seed["seed"],
-        "val_epe": seed["val"]["epe"],
-        "row_val_epe": best["val_epe"],
-        "command": shlex.join(command),
-    }
+) -> dict[str, dict[str, Any]]:
+    """Per shipped name (:data:`SHIPPED_FRONT_ENDS`), the never-ground-truth row of its front end
+    with the lowest validation EPE (seed mean, every seed measured) and that row's seed with the
+    lowest validation EPE: chosen without the test figures. A name no row qualifies for is
+    absent."""
+    chosen = {}
+    for name, front_end in SHIPPED_FRONT_ENDS.items():
+        candidates = [
+            r
+            for r in rows
+            if r["losses"] in ("gd+sm", "gd+sm+cc+itn")
+            and r["status"] == "ok"
+            and r["val_epe"] is not None
+            and front_end in (None, r["recon"])
+        ]
+        if not candidates:
+            continue
+        best = min(candidates, key=lambda r: r["val_epe"])
+        seed = min(best["per_seed"], key=lambda s: s["val"]["epe"])
+        command = ["uv", "run", "evstereo", "export", seed["run"], "--as", name]
+        command += ["--val", args.val, "--test", args.test]
+        chosen[name] = {
+            "label": best["label"],
+            "config": best["config"],
+            "recon": best["recon"],
+            "seed": seed["seed"],
+            "val_epe": seed["val"]["epe"],
+            "row_val_epe": best["val_epe"],
+            "command": shlex.join(command),
+        }
+    return chosen
 
 
 # -- main ------------------------------------------------------------------------------------------
@@ -406,7 +406,7 @@ def main(argv: list[str] | None = None) -> int:
         "rows": rows,
         "sweep": swept,
         "missing_cells": missing_cells(configs),
-        "shipping_candidate": shipping_candidate(rows + swept, args),
+        "shipping_candidates": shipping_candidates(rows + swept, args),
     }
     with atomic_paths(json_out, out / "table1.md", out / "sweep.md") as (
         tmp_json,

@@ -111,20 +111,28 @@ def table1_page(p: dict[str, Any]) -> str:
             "",
             f"No config stands for these cells{why}: " + ", ".join(p["missing_cells"]) + ".",
         ]
-    lines += ["", "### The shipped model: chosen on validation", ""]
-    candidate = p.get("shipping_candidate")
-    if candidate is None:
+    lines += ["", "### The shipped models: chosen on validation", ""]
+    candidates = p.get("shipping_candidates") or {}
+    if not candidates:
         lines.append(
             "No never-ground-truth row has every seed measured on the validation set "
             "yet, so none is proposed."
         )
     else:
-        lines.append(
-            f"Lowest validation EPE among the never-ground-truth rows: `{candidate['label']}` "
-            f"(`{candidate['config']}`), its seed {candidate['seed']} lowest on validation. "
-            f"Export it with `{candidate['command']}`: the card names the validation split "
-            "that chose it and holds the test figures, read once."
-        )
+        lines += [
+            "Per shipped name, the never-ground-truth row with the lowest validation EPE "
+            "(`default`: any front end; the others: their own), and that row's seed lowest on "
+            "validation. Each `evstereo export` writes a card that names the validation split "
+            "that chose it and holds the test figures, read once.",
+            "",
+            "| name | row | config | seed | validation EPE (seed / row mean) | export |",
+            "|---|---|---|---:|---|---|",
+        ]
+        for name, c in candidates.items():
+            lines.append(
+                f"| `{name}` | {c['label']} | `{c['config']}` | {c['seed']} | "
+                f"{c['val_epe']:.2f} / {c['row_val_epe']:.2f} | `{c['command']}` |"
+            )
     return "\n".join(lines) + "\n"
 
 

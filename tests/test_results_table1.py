@@ -184,8 +184,14 @@ def test_tables_hold_seed_means_and_the_paper_column(script, world, tmp_path):
     assert "pre" in sweep and json.loads((out / "table1.json").read_text())["sweep"][0][
         "seeds"
     ] == [0, 1]
-    assert payload["shipping_candidate"]["config"].endswith(("warm.yaml", "star.yaml"))
-    assert "evstereo export" in payload["shipping_candidate"]["command"]
+    chosen = payload["shipping_candidates"]
+    assert chosen["default"]["config"].endswith(("warm.yaml", "star.yaml"))
+    assert "evstereo export" in chosen["default"]["command"]
+    assert chosen["default"]["command"].split("--as ")[1].startswith("default ")
+    assert chosen["voxel"]["recon"] == "voxel" and "--as voxel" in chosen["voxel"]["command"]
+    assert "firenet" not in chosen  # the toy world has no FireNet row
+    assert chosen["default"]["row_val_epe"] <= chosen["voxel"]["row_val_epe"]
+    assert "| `voxel` |" in md
 
 
 def test_a_missing_run_fails_and_leaves_the_tables_untouched(script, world, tmp_path, capsys):
