@@ -56,8 +56,11 @@ def test_a_shipped_model_predicts_and_says_which_split_chose_it(name, rng):
         label = card["table1_row"]["name"]
         assert (ROOT / card["table1_row"]["config"]).is_file()
     measured = None if label is None else table1_seed(label, card["seed"], card["sha256"])
-    if measured is not None:  # the table holds that run: same figures
-        assert math.isclose(measured["epe"], benchmark["epe"], rel_tol=1e-9)
+    if measured is not None:  # the table holds that run: the same figures, up to the float32
+        # sums of another thread count
+        assert math.isclose(measured["epe"], benchmark["epe"], rel_tol=1e-6)
+        if selection["split"] == "validation":
+            assert math.isclose(measured["val"]["epe"], selection["epe"], rel_tol=1e-6)
     height, width = 40, 56
     left = rng.integers(0, 256, (height, width, 3), dtype=np.uint8)
     if pipe.inputs.right == "gray":
