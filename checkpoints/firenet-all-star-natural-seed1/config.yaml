@@ -8,7 +8,7 @@ data:
   left_frame: sharp
   recon: firenet
   recon_pretrained: true
-  recon_weights: src/evstereo/weights/stereo-firenet.recon.safetensors
+  recon_weights: checkpoints/recon-firenet-fl-joint/model.safetensors
   recon_trainable: false
   num_bins: 5
   window_ms: 50.0

@@ -1,6 +1,9 @@
 # All four losses ramped in (the paper's all*), continuing configs/train/firenet-gd+sm-star-natural.yaml
 # (FireNet front end, frozen, 5 windows of history). Never reads ground truth.
 #   uv run evstereo train --config configs/train/firenet-all-star-natural.yaml --out runs/firenet-all-star-natural
+# Its FireNet (data.recon_weights) is the FireNet of the `firenet` model shipped until the seeded
+# Table 1 chose the shipped models (trained longer, then fine-tuned with its stereo net), kept in
+# checkpoints/recon-firenet-fl-joint.
 name: firenet-all-star-natural
 mode: self_supervised
 data:
@@ -10,7 +13,7 @@ data:
   recon: firenet
   recon_pretrained: true
   recon_history: 5
-  recon_weights: src/evstereo/weights/stereo-firenet.recon.safetensors
+  recon_weights: checkpoints/recon-firenet-fl-joint/model.safetensors
   num_bins: 5
   window_ms: 50.0
   crop: [96, 128]

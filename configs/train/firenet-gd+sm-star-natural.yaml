@@ -1,8 +1,11 @@
 # The FireNet framework (the paper's main one) on the natural-pair backbone: L_gd + L_sm, features
 # split per modality, on FireNet reconstructions after the 5 windows before each frame's own,
-# by the FireNet that ships with the `firenet` model (frozen), fine-tuned from
+# by the FireNet named below (frozen), fine-tuned from
 # configs/train/pretrain-natural.yaml on the synth-target training folder. Never reads ground truth.
 #   uv run evstereo train --config configs/train/firenet-gd+sm-star-natural.yaml --out runs/firenet-gd+sm-star-natural
+# Its FireNet (data.recon_weights) is the FireNet of the `firenet` model shipped until the seeded
+# Table 1 chose the shipped models (trained longer, then fine-tuned with its stereo net), kept in
+# checkpoints/recon-firenet-fl-joint.
 name: firenet-gd+sm-star-natural
 mode: self_supervised
 data:
@@ -14,7 +17,7 @@ data:
   num_bins: 5
   window_ms: 50.0
   recon_history: 5
-  recon_weights: src/evstereo/weights/stereo-firenet.recon.safetensors
+  recon_weights: checkpoints/recon-firenet-fl-joint/model.safetensors
   crop: [96, 128]
   batch_size: 4
   workers: 0
