@@ -1,7 +1,8 @@
 """Choose the parameters of :func:`evstereo.apps.refine_right_disparity` on a validation set.
 
-Generates the alignment benchmark's data (``scripts/results_alignment.py``: synth-target-test
-config, long exposure) with another seed (901, the benchmark uses the config's 300), predicts
+Generates the blur-heavy validation data (``configs/sim/synth-blur-val.yaml``, the validation
+page of ``scripts/results_alignment.py``) with another seed (901; that page uses the config's
+310, the test page ``synth-blur-test`` its 300), predicts
 ``D^r`` once per covered frame with ``--model``, then scores EDI (searched c) with events
 aligned by the refined disparity for every ``window_px`` x ``prior_weight`` of the grid, as the
 share of the PSNR gap from unaligned to ground-truth-aligned events that it recovers. Writes
@@ -29,9 +30,10 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 import results_alignment as bench  # noqa: E402
 
-WINDOWS = (11, 15, 21, 27)
+WINDOWS = (11, 15, 21, 27, 35, 45)
 PRIOR_WEIGHTS = (0.0, 0.005, 0.01, 0.02)
 TOLERANCE = 1.0  # percentage points of gap
+VAL_CONFIG = ROOT / "configs" / "sim" / "synth-blur-val.yaml"
 
 
 def main(argv=None) -> int:
@@ -54,7 +56,7 @@ def main(argv=None) -> int:
     from evstereo.sim.dataset import SimConfig, generate_dataset
 
     start = time.time()
-    config = dataclasses.replace(load_config(SimConfig, bench.CONFIG), **bench.OVERRIDES)
+    config = dataclasses.replace(load_config(SimConfig, VAL_CONFIG), **bench.OVERRIDES)
     psnr: dict[str, list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         data = Path(tmp) / "data"

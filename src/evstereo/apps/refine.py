@@ -45,7 +45,7 @@ from evstereo.errors import ShapeError
 from evstereo.events.container import Events
 from evstereo.events.representations import to_count_image
 
-DEFAULT_WINDOW_PX = 21
+DEFAULT_WINDOW_PX = 45
 DEFAULT_PRIOR_WEIGHT = 0.005
 DEFAULT_PRIOR_CAP_PX = 6.0
 MEDIAN_PX = 5
