@@ -8,7 +8,8 @@ temporary folder. Rows:
 - recording: :func:`predict_recording` over the whole recording (one process, model loaded once,
   16-bit PNG per frame, a preview), frames/s after the first frame, and the median frame;
 - its parts, per frame, timed on the same frames in interleaved rounds: reading the left PNG,
-  reading the window's events, building the voxel grid, the net's forward pass for ``D^l``
+  reading the window's events, building the right input (the voxel grid, or the
+  reconstruction through the model's history windows), the net's forward pass for ``D^l``
   (``StereoPipeline.left_disparity`` on prepared inputs, what the recording runs), writing the
   PNG and colouring; beside them, the two passes ``predict`` runs (``D^l`` and the mirrored pass
   for ``D^r``);
@@ -65,16 +66,14 @@ def write_recording(folder: Path, frames: int, rate_per_s: float, seed: int = 0)
 
 def time_parts(pipe, left: Path, events: Path, t_frames: np.ndarray, out: Path) -> dict:
     """Median seconds per frame of each stage, the stages interleaved frame by frame."""
-    import torch
-
     from evstereo.events.io import DsecEventsFile
-    from evstereo.events.representations import voxel_windows
     from evstereo.inputs.front_end import image_tensor
     from evstereo.viz import colorize_disparity, read_png, write_disparity_png
 
     window_us = round(pipe.inputs.window_ms * 1e3)
+    history = pipe.inputs.recon_history
     parts: dict[str, list[float]] = {
-        k: [] for k in ("read left PNG", "read events", "voxel grid", "net, D^l", "write PNG")
+        k: [] for k in ("read left PNG", "read events", "right input", "net, D^l", "write PNG")
     }
     parts["colour preview"] = []
     both_views: list[float] = []
@@ -84,13 +83,14 @@ def time_parts(pipe, left: Path, events: Path, t_frames: np.ndarray, out: Path) 
             marks = [time.perf_counter()]
             image = read_png(path)
             marks.append(time.perf_counter())
-            stream = source.read(int(t) - window_us, int(t))
+            stream = source.read(int(t) - window_us * (1 + history), int(t))
             marks.append(time.perf_counter())
-            grid = voxel_windows(stream, int(t), window_us, 1, pipe.inputs.num_bins)
-            marks.append(time.perf_counter())
-            d_left = pipe.left_disparity(
-                image_tensor(image, pipe.inputs.left_channels), torch.from_numpy(grid)
+            windows, _ = pipe.windows_of(stream, t_end_us=int(t))
+            right = pipe.right_from_voxel(
+                windows[-1:], window_us=window_us, history=windows[None, :-1] if history else None
             )
+            marks.append(time.perf_counter())
+            d_left = pipe.left_disparity(image_tensor(image, pipe.inputs.left_channels), right)
             d = d_left[0, 0].numpy()
             marks.append(time.perf_counter())
             write_disparity_png(out / path.name, d)
@@ -100,9 +100,7 @@ def time_parts(pipe, left: Path, events: Path, t_frames: np.ndarray, out: Path) 
             for name, a, b in zip(parts, marks[:-1], marks[1:], strict=True):
                 parts[name].append(b - a)
             start = time.perf_counter()  # what `predict` runs: D^l and the mirrored pass for D^r
-            pipe.predict_batch(
-                image_tensor(image, pipe.inputs.left_channels), torch.from_numpy(grid)
-            )
+            pipe.predict_batch(image_tensor(image, pipe.inputs.left_channels), right)
             both_views.append(time.perf_counter() - start)
     medians = {k: float(np.median(v[1:] or v)) for k, v in parts.items()}
     return medians, float(np.median(both_views[1:] or both_views))
