@@ -60,7 +60,7 @@ def test_bad_weights_are_named(tmp_path):
         load_stereo_weights(other)
 
 
-def test_a_run_exports_and_ships_its_weights(tiny_data, tmp_path):
+def test_a_run_exports_and_ships_its_weights(tiny_data, tmp_path, monkeypatch):
     result = train(
         tiny_config(tiny_data, tmp_path / "run", steps=2, data={"val_dir": str(tiny_data)})
     )
@@ -72,6 +72,10 @@ def test_a_run_exports_and_ships_its_weights(tiny_data, tmp_path):
     shipped = export_weights(result.run_dir, tmp_path / "weights", "stereo-tiny")
     assert shipped.name == "stereo-tiny.safetensors"
     assert read_card(shipped)["weights_file"] == "stereo-tiny.safetensors"
+    assert read_card(shipped)["exported_from"] == str(result.run_dir.resolve())  # outside cwd
+    monkeypatch.chdir(tmp_path)  # inside the working folder: named relative to it
+    again = export_weights(result.run_dir, tmp_path / "weights", "stereo-tiny")
+    assert read_card(again)["exported_from"] == "run"
     a, b = load_stereo_weights(result.weights), load_stereo_weights(shipped)
     for key, value in a.state_dict().items():
         assert torch.equal(value, b.state_dict()[key])

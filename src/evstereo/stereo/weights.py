@@ -123,7 +123,7 @@ def export_weights(run_dir: str | Path, dest: str | Path, name: str) -> Path:
         )
     _, card = read_tensors(source)  # checks the checksum
     target = Path(dest) / f"{name}.safetensors"
-    card = {**card, "weights_file": target.name, "exported_from": str(Path(run_dir).resolve())}
+    card = {**card, "weights_file": target.name, "exported_from": _where(run_dir)}
     own_recon = own_recon_weights(card, source.parent)
     if own_recon is not None:
         read_tensors(own_recon)  # checks the reconstructor's checksum too
@@ -135,6 +135,13 @@ def export_weights(run_dir: str | Path, dest: str | Path, name: str) -> Path:
     write_bytes_atomic(target, source.read_bytes())
     write_text_atomic(card_path(target), json.dumps(card, indent=2) + "\n")
     return target
+
+
+def _where(run_dir: str | Path) -> str:
+    """``run_dir`` relative to the working folder when it lies inside it (a shipped card names no
+    folder of the machine that exported it), else its absolute path."""
+    path, here = Path(run_dir).resolve(), Path.cwd().resolve()
+    return path.relative_to(here).as_posix() if path.is_relative_to(here) else str(path)
 
 
 def own_recon_weights(card: Mapping[str, Any], folder: str | Path) -> Path | None:
