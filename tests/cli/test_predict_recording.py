@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from evstereo.cli import main
+from evstereo.pipeline import StereoPipeline
 from evstereo.viz import read_disparity_png
 from tests.test_recording import FRAME_T, H, W, tiny_run, write_recording
 
@@ -19,8 +20,9 @@ def test_folder_recording_writes_one_map_per_frame(tmp_path, rng, capsys):
     out = tmp_path / "out"
     argv = ["predict-recording", "--left", str(left), "--events", str(events)]
     assert main([*argv, "--out", str(out), "--model", str(run), "--preview", "strip"]) == 0
-    said = capsys.readouterr().out
-    assert "4 disparity maps" in said and "frames/s after the first" in said
+    said = capsys.readouterr()
+    assert "4 disparity maps" in said.out and "frames/s after the first" in said.out
+    assert "reconstructs" not in said.err  # a voxel-grid model: no reconstructor to run
     maps = sorted(out.glob("*.png"))
     assert [p.name for p in maps] == [*(f"{i:06d}.png" for i in range(4)), "preview.png"]
     assert read_disparity_png(maps[0]).shape == (H, W)
@@ -50,3 +52,13 @@ def test_bad_inputs_print_one_line(tmp_path, rng, capsys):
         err = capsys.readouterr().err
         assert message in err and err.count("\n") == 1, err
     assert not (tmp_path / "out").exists()
+
+
+def test_a_model_with_a_reconstructor_says_what_a_frame_costs(tmp_path, rng, capsys):
+    left, events = write_recording(tmp_path, rng)
+    argv = ["predict-recording", "--left", str(left), "--events", str(events), "--preview", "none"]
+    assert main([*argv, "--out", str(tmp_path / "out"), "--model", "firenet"]) == 0
+    err = capsys.readouterr().err
+    history = StereoPipeline.load("firenet").inputs.recon_history
+    assert f"firenet reconstructs the right view through {history + 1} event windows" in err
+    assert "--model voxel" in err

@@ -89,6 +89,9 @@ def predict_recording(
     if out.exists() and not overwrite:
         raise ConfigError(f"{out} exists: pass --overwrite or another --out folder")
     pipe = StereoPipeline.load(model, device=device)
+    note = reconstruction_cost(pipe)
+    if note is not None:
+        typer.echo(note, err=True)
     result = run(
         pipe,
         recording,
@@ -106,4 +109,18 @@ def predict_recording(
     shown = f", preview {result.preview}" if result.preview is not None else ""
     typer.echo(
         f"{len(result.files)} disparity maps ({pipe.describe()}){empty}{speed} -> {out}{shown}"
+    )
+
+
+def reconstruction_cost(pipe) -> str | None:
+    """What a model with a reconstruction front end costs per frame (``None`` for a model fed
+    the voxel grid or a gray image): its reconstructor runs from its initial state through the
+    model's history windows for every frame, as it was trained."""
+    if pipe.reconstructor is None:
+        return None
+    windows = pipe.inputs.recon_history + 1
+    return (
+        f"note: {pipe.name} reconstructs the right view through {windows} event "
+        f"window{'s' if windows > 1 else ''} for every frame; a model fed the voxel grid "
+        "(--model voxel) runs without a reconstructor and is several times faster"
     )
