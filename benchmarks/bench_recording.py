@@ -85,10 +85,7 @@ def time_parts(pipe, left: Path, events: Path, t_frames: np.ndarray, out: Path) 
             marks.append(time.perf_counter())
             stream = source.read(int(t) - window_us * (1 + history), int(t))
             marks.append(time.perf_counter())
-            windows, _ = pipe.windows_of(stream, t_end_us=int(t))
-            right = pipe.right_from_voxel(
-                windows[-1:], window_us=window_us, history=windows[None, :-1] if history else None
-            )
+            right = pipe.front_end.right_of_events(stream, t_end_us=int(t))
             marks.append(time.perf_counter())
             d_left = pipe.left_disparity(image_tensor(image, pipe.inputs.left_channels), right)
             d = d_left[0, 0].numpy()

@@ -31,9 +31,9 @@ def export(
 ) -> None:
     """Export a self-supervised run as a shipped model.
 
-    Choose the run on validation figures (docs/results/table1.md proposes one per shipped name); this command
-    evaluates it on --val (recorded as the card's `selection`) and on --test once (the card's
-    `metrics.benchmark`), then writes the weights and card into --dest.
+    Choose the run on validation figures (docs/results/table1.md proposes one per shipped
+    name); this command evaluates it on --val (recorded as the card's `selection`) and on
+    --test once (the card's `metrics.benchmark`), then writes the weights and card into --dest.
     """
     from evstereo.eval.ship import ship_run
 
