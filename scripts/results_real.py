@@ -30,6 +30,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
+from evstereo.errors import EvStereoError  # noqa: E402
 from evstereo.eval.real_benchmark import (  # noqa: E402
     ADAPTED,
     PRETRAIN_GRAY,
@@ -42,9 +43,6 @@ from evstereo.fileio import write_text_atomic  # noqa: E402
 from evstereo.train.adapt import AdaptConfig, case_adapter  # noqa: E402
 
 ROW_NOTES = {
-    "default": "shipped model `default` (AANet-style, voxel grid right input), zero-shot",
-    "firenet": "shipped model `firenet` (AANet-style on its own FireNet reconstruction after "
-    "5 earlier windows), zero-shot",
     "sgbm-voxel": "SGBM, left luminance against the signed voxel sum of the last 50 ms",
     "sgbm-recon": "SGBM against the shipped FireNet reconstruction after 5 earlier windows",
     "edge-sgbm": "SGBM of the left log-gradient magnitude against the right event-count image "
@@ -59,6 +57,25 @@ ROW_NOTES = {
     ADAPTED: "`default` adapted by `evstereo adapt` (self-supervised, no ground truth) on the "
     "`pan` events of the same scene, scale and preset, evaluated on this motion",
 }
+
+
+def row_note(name: str) -> str:
+    """One line on what a row is: fixed for the baselines, from the card for a stereo model."""
+    return ROW_NOTES.get(name) or model_note(name)
+
+
+def model_note(name: str) -> str:
+    """What a stereo model row is, read from its card: net, right input and Table 1 row."""
+    from evstereo.pipeline import StereoPipeline
+
+    try:
+        pipe = StereoPipeline.load(name)
+    except EvStereoError:
+        return f"stereo model `{name}`, zero-shot"
+    row = pipe.card.get("table1_row") or {}
+    seed = (pipe.card.get("shipped") or {}).get("seed")
+    origin = f", Table 1 row `{row['label']}` seed {seed}" if row.get("label") else ""
+    return f"stereo model `{name}` ({pipe.describe()}{origin}), zero-shot"
 
 
 def fmt(value: float, digits: int = 3) -> str:
@@ -148,11 +165,9 @@ def page(result: dict, script: str) -> str:
         "Rows:",
         "",
     ]
+    notes = result.get("notes") or {}
     for name in result["models"]:
-        if name in ROW_NOTES:
-            lines.append(f"- `{name}`: {ROW_NOTES[name]}.")
-        else:
-            lines.append(f"- `{name}`: stereo model `{name}`, zero-shot.")
+        lines.append(f"- `{name}`: {notes.get(name) or row_note(name)}.")
     if PRETRAIN_GRAY not in result["models"]:
         lines.append(
             f"- `{PRETRAIN_GRAY}` (the intensity-intensity pre-trained net on the real intensity "
@@ -280,6 +295,7 @@ def main(argv: list[str] | None = None) -> int:
         skip = arg == "--data"
     script = "uv run python scripts/results_real.py " + shlex.join(shown)
     result["script"] = script.strip()
+    result["notes"] = {name: row_note(name) for name in result["models"]}
     result["machine"] = f"Python {platform.python_version()}, {platform.machine()}"
     result["adaptation"] = {
         "model": "default",

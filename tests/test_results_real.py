@@ -1,0 +1,31 @@
+"""scripts/results_real.py: each row's line on the page names what the row is."""
+
+from __future__ import annotations
+
+import json
+
+from evstereo.pipeline import StereoPipeline
+
+
+def test_shipped_row_note_comes_from_the_card(load_script):
+    real = load_script("results_real")
+    card = StereoPipeline.load("default").card
+    note = real.row_note("default")
+    assert note.startswith("stereo model `default` (")
+    assert StereoPipeline.load("default").describe() in note
+    assert f"`{card['table1_row']['label']}` seed {card['shipped']['seed']}" in note
+
+
+def test_baseline_and_unknown_row_notes(load_script):
+    real = load_script("results_real")
+    assert real.row_note("constant") == real.ROW_NOTES["constant"]
+    assert real.row_note("no-such-model") == "stereo model `no-such-model`, zero-shot"
+
+
+def test_page_uses_the_notes_saved_with_the_run(load_script, tmp_path):
+    real = load_script("results_real")
+    result = json.loads((real.ROOT / "docs" / "results" / "real.json").read_text())
+    result["notes"] = {"default": "the note of the day"}
+    text = real.page(result, "cmd")
+    assert "- `default`: the note of the day." in text
+    assert f"- `constant`: {real.ROW_NOTES['constant']}." in text
