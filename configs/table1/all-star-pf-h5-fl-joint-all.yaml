@@ -10,7 +10,7 @@ row:
   losses: gd+sm+cc+itn
   features: modality_specific
   parent: gd+sm-star-pf-h5-fl
-  seeds: [0, 1]
+  seeds: [0, 1, 2]
   about: "recipe: all* (full pretrain, 5-window history, FireNet longer) with that FireNet fine-tuned together with the net from its first step (`data.recon_trainable`, FireNet's lr that of the net)"
 name: table1-all-star-pf-h5-fl-joint-all
 mode: self_supervised

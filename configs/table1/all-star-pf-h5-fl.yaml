@@ -9,7 +9,7 @@ row:
   losses: gd+sm+cc+itn
   features: modality_specific
   parent: gd+sm-star-pf-h5-fl
-  seeds: [0, 1]
+  seeds: [0, 1, 2]
   about: "all* (full pretrain, 5-window history) with FireNet trained about 8x longer (`configs/recon/train-firenet-long.yaml`, `data.recon_weights`) instead of the shipped one, from gd+sm* (full pretrain, 5-window history, FireNet longer)"
 name: table1-all-star-pf-h5-fl
 mode: self_supervised

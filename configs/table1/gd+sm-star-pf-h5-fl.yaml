@@ -9,7 +9,7 @@ row:
   losses: gd+sm
   features: modality_specific
   parent: pretrain-full
-  seeds: [0, 1]
+  seeds: [0, 1, 2]
   about: "gd+sm* (full pretrain, 5-window history) with FireNet trained about 8x longer (`configs/recon/train-firenet-long.yaml`, `data.recon_weights`) instead of the shipped one"
 name: table1-gd+sm-star-pf-h5-fl
 mode: self_supervised
