@@ -7,6 +7,8 @@ temporary folder. Rows:
 
 - recording: :func:`predict_recording` over the whole recording (one process, model loaded once,
   16-bit PNG per frame, a preview), frames/s after the first frame, and the median frame;
+- the same with ``stream=True`` (``--stream``) for a model with a reconstructor: the
+  reconstructor's state carried from frame to frame, one window a frame;
 - its parts, per frame, timed on the same frames in interleaved rounds: reading the left PNG,
   reading the window's events, building the right input (the voxel grid, or the
   reconstruction through the model's history windows), the net's forward pass for ``D^l``
@@ -143,6 +145,11 @@ def main(argv: list[str] | None = None) -> int:
         load_s = time.perf_counter() - start
         recording = FolderRecording(left, None, events)
         result = predict_recording(pipe, recording, folder / "out", preview="video")
+        streamed = None
+        if pipe.reconstructor is not None:  # the same, the reconstructor's state carried
+            streamed = predict_recording(
+                pipe, recording, folder / "streamed", preview="video", stream=True
+            )
         (folder / "parts").mkdir()
         parts, both_views_s = time_parts(pipe, left, events, t_frames, folder / "parts")
         peer = peer_seconds(args.model, left, events, t_frames, args.peer_frames, folder)
@@ -167,6 +174,17 @@ def main(argv: list[str] | None = None) -> int:
     rows = [
         ("predict-recording, after the first frame", fps, 1.0 / fps),
         ("  its median frame", 1.0 / median, median),
+        *(
+            [
+                (
+                    "predict-recording --stream, after the first",
+                    streamed.frames_per_s,
+                    1.0 / streamed.frames_per_s,
+                )
+            ]
+            if streamed is not None
+            else []
+        ),
         ("net forward alone, D^l (median)", net_fps, parts["net, D^l"]),
         ("net forward, D^l and D^r as predict (median)", 1.0 / both_views_s, both_views_s),
         (f"peer: `evstereo predict` per frame ({len(peer)})", peer_fps, 1.0 / peer_fps),
@@ -179,6 +197,12 @@ def main(argv: list[str] | None = None) -> int:
     total = sum(parts.values())
     for name, seconds in parts.items():
         print(f"  {name:<18} {seconds * 1e3:8.1f} ms  {100 * seconds / total:5.1f} %")
+    if streamed is not None:
+        fps_stream = streamed.frames_per_s
+        print(
+            f"--stream: {fps_stream:.2f} frames/s, {fps_stream / fps:.1f}x the per-frame "
+            "reconstruction (its accuracy: docs/results/streaming.md)"
+        )
     verdict = "met" if fps >= GOAL_FPS else "NOT met"
     limit = max(parts, key=parts.get)
     print(

@@ -43,6 +43,7 @@ from evstereo.events import detect_format, read
 from evstereo.events.io import DsecEventsFile
 from evstereo.fileio import write_text_atomic
 from evstereo.images import gray_of
+from evstereo.inputs import RightStream, image_tensor
 from evstereo.progress import track
 from evstereo.rig.frames import IMAGE_SUFFIXES, read_timestamps
 from evstereo.viz import colorize_disparity, contact_sheet, read_png, save_png, write_disparity_png
@@ -401,6 +402,7 @@ def predict_recording(
     preview: PreviewKind = "video",
     window_ms: float | None = None,
     overwrite: bool = False,
+    stream: bool = False,
 ) -> RecordingResult:
     """Predict the left-view disparity of every frame and write them to ``out_dir``.
 
@@ -416,9 +418,15 @@ def predict_recording(
         out_dir: the output folder (written as a staging folder beside it, renamed at the end).
         window_ms: the event window; default the model card's.
         overwrite: replace an existing ``out_dir``.
+        stream: for a model with a reconstruction front end, keep the reconstructor's state
+            from frame to frame (:class:`evstereo.inputs.RightStream`: one step per new window
+            instead of the history windows of every frame): a cheaper right input, and a
+            little less accurate than the per-frame way the model was trained with
+            (``docs/results/streaming.md`` measures both).
 
     Raises:
-        ConfigError: a bad option, or ``out_dir`` exists without ``overwrite``.
+        ConfigError: a bad option, ``stream`` for a model without a reconstructor, or
+            ``out_dir`` exists without ``overwrite``.
         FormatError, ShapeError: from the recording.
     """
 
@@ -434,6 +442,12 @@ def predict_recording(
         raise ConfigError(f"window_ms must be > 0, got {window_ms}")
     window_us = round(window * 1e3)
     span_us = window_us * (1 + pipeline.inputs.recon_history)
+    if stream and pipeline.reconstructor is None:
+        raise ConfigError(
+            f"stream carries a reconstructor's state from frame to frame; {pipeline.name} "
+            f"({pipeline.describe()}) has no reconstructor and already reads one window a frame"
+        )
+    right_stream = RightStream(pipeline.front_end, window_ms=window) if stream else None
     samples = recording.samples(span_us)
     count = len(recording)
     if count == 0:
@@ -451,9 +465,14 @@ def predict_recording(
                 fps = _preview_fps(getattr(recording, "t_us", None))
                 previewer = _Preview(preview, staging, count, fps)
             try:
-                d_left = pipeline.disparity(
-                    sample.left, sample.events, t_end_us=sample.t_us, window_ms=window
-                )
+                if right_stream is None:
+                    d_left = pipeline.disparity(
+                        sample.left, sample.events, t_end_us=sample.t_us, window_ms=window
+                    )
+                else:
+                    right = right_stream.right_at(sample.events, t_end_us=sample.t_us)
+                    left_t = image_tensor(sample.left, pipeline.inputs.left_channels)
+                    d_left = pipeline.left_disparity(left_t, right)[0, 0].cpu().numpy()
             except EmptyWindowError:
                 d_left = np.full(sample.left.shape[:2], np.nan, np.float32)
                 result.empty.append(sample.name)

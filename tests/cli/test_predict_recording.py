@@ -61,4 +61,18 @@ def test_a_model_with_a_reconstructor_says_what_a_frame_costs(tmp_path, rng, cap
     err = capsys.readouterr().err
     history = StereoPipeline.load("firenet").inputs.recon_history
     assert f"firenet reconstructs the right view through {history + 1} event windows" in err
-    assert "--model voxel" in err
+    assert "--model voxel" in err and "--stream" in err
+
+
+def test_stream_keeps_the_reconstructor_state_and_needs_a_reconstructor(tmp_path, rng, capsys):
+    left, events = write_recording(tmp_path, rng)
+    argv = ["predict-recording", "--left", str(left), "--events", str(events), "--preview", "none"]
+    assert main([*argv, "--out", str(tmp_path / "out"), "--model", "firenet", "--stream"]) == 0
+    said = capsys.readouterr()
+    assert "4 disparity maps" in said.out and "reconstructs" not in said.err
+    run = tmp_path / "run"
+    tiny_run(run)
+    assert main([*argv, "--out", str(tmp_path / "o2"), "--model", str(run), "--stream"]) == 2
+    err = capsys.readouterr().err
+    assert "has no reconstructor and already reads one window a frame" in err
+    assert not (tmp_path / "o2").exists()

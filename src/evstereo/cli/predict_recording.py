@@ -61,6 +61,15 @@ def predict_recording(
     overwrite: Annotated[
         bool, typer.Option("--overwrite", help="Replace an existing output folder.")
     ] = False,
+    stream: Annotated[
+        bool,
+        typer.Option(
+            "--stream",
+            help="A reconstruction model keeps its reconstructor's state from frame to frame "
+            "(one reconstruction a frame instead of one per history window): faster, a little "
+            "less accurate (docs/results/streaming.md).",
+        ),
+    ] = False,
     device: Annotated[str, typer.Option("--device", help="cpu or cuda.")] = "cpu",
 ) -> None:
     """Predict the left-view disparity of every frame: OUT/<frame>.png (or .npy),
@@ -89,7 +98,7 @@ def predict_recording(
     if out.exists() and not overwrite:
         raise ConfigError(f"{out} exists: pass --overwrite or another --out folder")
     pipe = StereoPipeline.load(model, device=device)
-    note = reconstruction_cost(pipe)
+    note = None if stream else reconstruction_cost(pipe)
     if note is not None:
         typer.echo(note, err=True)
     result = run(
@@ -100,6 +109,7 @@ def predict_recording(
         preview=preview,  # type: ignore[arg-type]
         window_ms=window_ms,
         overwrite=overwrite,
+        stream=stream,
     )
     empty = (
         f", {len(result.empty)} with no event in their window (all invalid)" if result.empty else ""
@@ -121,6 +131,7 @@ def reconstruction_cost(pipe) -> str | None:
     windows = pipe.inputs.recon_history + 1
     return (
         f"note: {pipe.name} reconstructs the right view through {windows} event "
-        f"window{'s' if windows > 1 else ''} for every frame; a model fed the voxel grid "
-        "(--model voxel) runs without a reconstructor and is several times faster"
+        f"window{'s' if windows > 1 else ''} for every frame, as it was trained; --stream "
+        "keeps its state from frame to frame instead (one window a frame), and a model fed "
+        "the voxel grid (--model voxel) runs without a reconstructor"
     )

@@ -35,6 +35,7 @@ from evstereo.inputs.model_inputs import (
     right_key,
     right_modality,
 )
+from evstereo.inputs.stream import RightStream
 
 __all__ = [
     "MODALITY_OF",
@@ -43,6 +44,7 @@ __all__ = [
     "ModelInputs",
     "RightInput",
     "RightInputKind",
+    "RightStream",
     "check_right_input",
     "event_windows",
     "image_tensor",
