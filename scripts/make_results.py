@@ -31,6 +31,7 @@ ORDER = [
     "alignment_val_voxel",
     "edi_causes",
     "alignment_tuning",
+    "alignment_fatten",
     "landscape",
     "rig",
     "sweep",  # the appendix of Table 1, last

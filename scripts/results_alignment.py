@@ -26,7 +26,10 @@ sensor's lin-log response, :class:`evstereo.apps.edi_response.LinLogResponse`).
 ``--config configs/sim/synth-blur-val.yaml --name alignment_val --no-interpolation`` writes the
 validation page on which choices are made (``docs/results/alignment_val.*``).
 
-Alignment (``docs/applications.md``): ``ground_truth`` and ``predicted`` pull the events to the
+Alignment (``docs/applications.md``): for deblurring, ``ground_truth`` and ``predicted`` first
+spread the foreground's disparity by ``DEFAULT_FATTEN_PX`` (:func:`evstereo.apps.fatten_foreground`,
+chosen on validation data by ``scripts/tune_alignment_fatten.py``; ``predicted_unfattened``
+without it), then pull the events to the
 left grid from the two right pixels around each partner
 (:func:`evstereo.apps.gather_events_to_left_subpixel`) and leave out the left pixels the right
 camera does not see (:func:`evstereo.apps.visible_in_right`); ``predicted_push`` moves each
@@ -193,23 +196,32 @@ def alignments(events, d_left_true, d_right_true, d_left_pred, d_right_pred, exp
         align_events,
         align_events_from_left_disparity,
         consistent_right_disparity,
+        fatten_foreground,
         gather_events_to_left,
         gather_events_to_left_subpixel,
         refine_right_disparity,
         visible_in_right,
     )
+    from evstereo.apps.align import DEFAULT_FATTEN_PX
 
     refined = refine_right_disparity(d_right_pred, exposure, blurred)
     seen_true = visible_in_right(d_left_true, d_right_true)
     seen_pred = visible_in_right(d_left_pred, d_right_pred)
+
+    def fattened_pull(d_left, d_right):  # the rows' alignment: foreground spread, then pulled
+        fat_l = fatten_foreground(d_left, DEFAULT_FATTEN_PX)
+        fat_r = None if d_right is None else fatten_foreground(d_right, DEFAULT_FATTEN_PX)
+        return gather_events_to_left_subpixel(events, fat_l, visible=visible_in_right(fat_l, fat_r))
 
     def whole(ev):  # an event set without weights: every event counts 1
         return ev, None
 
     rows = {
         "unaligned": whole(events),
-        "ground_truth": gather_events_to_left_subpixel(events, d_left_true, visible=seen_true),
-        "predicted": gather_events_to_left_subpixel(events, d_left_pred, visible=seen_pred),
+        "ground_truth": fattened_pull(d_left_true, d_right_true),
+        "predicted": fattened_pull(d_left_pred, d_right_pred),
+        "predicted_unfattened": gather_events_to_left_subpixel(
+            events, d_left_pred, visible=seen_pred),
         "predicted_nearest": whole(gather_events_to_left(events, d_left_pred, visible=seen_pred)),
         "predicted_all_pixels": gather_events_to_left_subpixel(events, d_left_pred),
         "predicted_bounded": None,  # the predicted row's events, EDI's correction bounded
@@ -234,7 +246,9 @@ def alignments(events, d_left_true, d_right_true, d_left_pred, d_right_pred, exp
         "pull by D^l (nearest pixel), every pixel": (
             whole(gather_events_to_left(events, d_left_true)), None, True),
         "pull by D^l (nearest pixel), pixels the right camera sees": (nearest, None, True),
-        "pull by D^l between the two nearest pixels, pixels seen (now)": (
+        "pull by D^l between the two nearest pixels, pixels seen": (
+            gather_events_to_left_subpixel(events, d_left_true, visible=seen_true), None, True),
+        f"the same, foreground fattened by {DEFAULT_FATTEN_PX} px first (now)": (
             rows["ground_truth"], None, True),
         "the same, pure log response (EDI's model)": (rows["ground_truth"], None, False),
         "nearest pixel and pure log response (before this work)": (nearest, None, False),
@@ -695,6 +709,7 @@ def _psnr_and_gains(row: dict, rows: list[dict]) -> str:
 
 
 def write_results(out_dir: Path, result: dict, name: str = "alignment") -> None:
+    from evstereo.apps.align import DEFAULT_FATTEN_PX
     from evstereo.fileio import write_text_atomic
 
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -767,7 +782,11 @@ def write_results(out_dir: Path, result: dict, name: str = "alignment") -> None:
         "`linear_blend` is the two key frames mixed by time (the floor of interpolation). "
         "`ground_truth` and `predicted` pull each left pixel's events from the two right pixels "
         "around its partner (`gather_events_to_left_subpixel`), the pixels the right camera "
-        "sees; `predicted_nearest` from the nearest one. "
+        "sees; `predicted_nearest` from the nearest one. For deblurring, `ground_truth` and "
+        f"`predicted` first give each pixel the largest disparity within {DEFAULT_FATTEN_PX} px "
+        "on its row (`fatten_foreground`, chosen on validation data: "
+        "`scripts/tune_alignment_fatten.py`), `predicted_unfattened` does not; the "
+        "interpolation rows do not fatten. "
         f"`*_bounded` rows bound EDI's per-pixel correction to {MAX_LOG_CORRECTION:g} in log "
         "units (`max_log_correction`)."
     )

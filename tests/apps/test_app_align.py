@@ -11,6 +11,7 @@ from evstereo.apps import (
     align_events,
     align_events_from_left_disparity,
     consistent_right_disparity,
+    fatten_foreground,
     gather_events_to_left,
     gather_events_to_left_subpixel,
     left_to_right_disparity,
@@ -252,3 +253,39 @@ def test_subpixel_gather_errors(events):
         gather_events_to_left_subpixel(
             events, np.zeros(events.sensor_size), visible=np.ones((2, 2), bool)
         )
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(1, 6),
+    st.integers(1, 12),
+    st.integers(0, 4),
+    st.integers(0, 2**31 - 1),
+)
+def test_fatten_foreground_takes_the_row_maximum_and_keeps_nan(h, w, radius, seed):
+    rng = np.random.default_rng(seed)
+    d = rng.uniform(0, 20, (h, w)).astype(np.float32)
+    d[rng.random((h, w)) < 0.2] = np.nan
+    fat = fatten_foreground(d, radius)
+    assert fat.shape == d.shape and fat.dtype == np.float32
+    assert np.array_equal(np.isnan(fat), np.isnan(d))
+    for y in range(h):
+        for x in range(w):
+            if np.isnan(d[y, x]):
+                continue
+            window = d[y, max(0, x - radius) : x + radius + 1]
+            assert fat[y, x] == np.nanmax(window)
+
+
+def test_fatten_foreground_spreads_a_near_object_and_checks_its_input():
+    d = np.full((2, 9), 3.0, np.float32)
+    d[:, 4] = 10.0
+    fat = fatten_foreground(d, 2)
+    assert fat[0].tolist() == [3, 3, 10, 10, 10, 10, 10, 3, 3]
+    assert np.array_equal(fatten_foreground(d, 0), d) and fatten_foreground(d, 0) is not d
+    with pytest.raises(ShapeError, match="must be \\(H, W\\)"):
+        fatten_foreground(d[0], 1)
+    with pytest.raises(ShapeError, match="whole number >= 0"):
+        fatten_foreground(d, -1)
+    with pytest.raises(ShapeError, match="whole number >= 0"):
+        fatten_foreground(d, 1.5)

@@ -197,3 +197,32 @@ def test_deblur_with_the_lin_log_response(files, capsys):
     assert "--knee / --sensor-gain" in capsys.readouterr().err
     assert main([*base, "--response", "exp", "--out", str(files / "r")]) == 2
     assert "--response must be log or lin-log" in capsys.readouterr().err
+
+
+def test_align_pull_fattens_the_foreground_first(files, capsys):
+    from evstereo.apps import fatten_foreground, gather_events_to_left, visible_in_right
+
+    raw = read(files / "events.h5")
+    d = np.full(raw.sensor_size, 2.0, np.float32)
+    d[:, 20:30] = 6.0  # a near stripe
+    np.save(files / "step.npy", d)
+    base = ["align", "--left", str(files / "blurred.png"), "--events", str(files / "events.h5"),
+            "--disparity", str(files / "step.npy"), "--disparity-view", "left",
+            "--method", "pull"]  # fmt: skip
+    for fatten, extra in ((3, []), (0, ["--fatten-px", "0"]), (5, ["--fatten-px", "5"])):
+        out = files / f"fat{fatten}" / "a.h5"
+        assert main([*base, *extra, "--out", str(out)]) == 0
+        assert json.loads(out.with_suffix(".json").read_text())["fatten_px"] == fatten
+        fat = fatten_foreground(d, fatten)
+        expected = gather_events_to_left(raw, fat, visible=visible_in_right(fat))
+        aligned = read(out)
+        np.testing.assert_array_equal(aligned.x, expected.x)
+        np.testing.assert_array_equal(aligned.t, expected.t)
+    assert not np.array_equal(read(files / "fat0" / "a.h5").x, read(files / "fat3" / "a.h5").x)
+    push = ["align", "--left", str(files / "blurred.png"), "--events", str(files / "events.h5"),
+            "--disparity", str(files / "d.npy"), "--fatten-px", "2", "--out",
+            str(files / "fp" / "a.h5")]  # fmt: skip
+    assert main(push) == 2
+    assert "--fatten-px applies to --method pull" in capsys.readouterr().err
+    assert main([*base, "--fatten-px", "-1", "--out", str(files / "fn" / "a.h5")]) == 2
+    assert "must be >= 0, got -1" in capsys.readouterr().err

@@ -269,6 +269,44 @@ def gather_events_to_left(
     )
 
 
+DEFAULT_FATTEN_PX = 3
+"""How far :func:`fatten_foreground` spreads the foreground before events are pulled to the left
+grid (``evstereo align --method pull``), chosen on a blur-heavy validation set:
+``scripts/tune_alignment_fatten.py``, ``docs/results/alignment_fatten.md``."""
+
+
+def fatten_foreground(disparity: np.ndarray, radius_px: int) -> np.ndarray:
+    """``(H, W)`` float32: each pixel the largest disparity within ``radius_px`` on its row.
+
+    Nearer surfaces (larger disparity, in either view) spread ``radius_px`` over the background
+    beside them. During an exposure a foreground edge sweeps over the background pixels next to
+    it, and the events those pixels record are the foreground edge's, which the other camera
+    sees at the foreground's disparity: fattened, a frame-time map pulls them from the right
+    place (:func:`gather_events_to_left_subpixel`). NaN pixels stay NaN and spread nothing.
+    ``radius_px`` 0 returns a copy.
+
+    Raises:
+        ShapeError: not an ``(H, W)`` map, or a negative radius.
+
+    Examples:
+        >>> fatten_foreground(np.array([[1.0, 1.0, 5.0, 1.0, np.nan]]), 1).tolist()
+        [[1.0, 5.0, 5.0, 5.0, nan]]
+    """
+    import cv2
+
+    d = np.asarray(disparity, dtype=np.float32)
+    if d.ndim != 2:
+        raise ShapeError(f"disparity must be (H, W), got shape {d.shape}")
+    if int(radius_px) != radius_px or radius_px < 0:
+        raise ShapeError(f"radius_px must be a whole number >= 0, got {radius_px}")
+    if radius_px == 0:
+        return d.copy()
+    valid = np.isfinite(d)
+    filled = np.where(valid, d, -np.inf).astype(np.float32)
+    fat = cv2.dilate(filled, np.ones((1, 2 * int(radius_px) + 1), np.uint8))
+    return np.where(valid, fat, np.nan).astype(np.float32)
+
+
 def gather_events_to_left_subpixel(
     events: Events,
     disparity_left: np.ndarray,

@@ -106,6 +106,16 @@ def align(
             "--disparity-view left; the better input for deblur and interpolate).",
         ),
     ] = "push",
+    fatten_px: Annotated[
+        int | None,
+        typer.Option(
+            "--fatten-px",
+            help="With --method pull: give each pixel the largest disparity within this many "
+            "pixels on its row first, so that the events a moving foreground edge leaves on "
+            "the background move with the foreground (default: 3, chosen on validation data "
+            "for deblurring; 0 turns it off).",
+        ),
+    ] = None,
     refine: Annotated[
         bool,
         typer.Option(
@@ -122,8 +132,10 @@ def align(
     before and after alignment (aligned_before.png, aligned_after.png beside OUT).
     """
     from evstereo.apps.align import (
+        DEFAULT_FATTEN_PX,
         align_events,
         consistent_right_disparity,
+        fatten_foreground,
         gather_events_to_left,
         left_to_right_disparity,
         load_disparity,
@@ -142,6 +154,12 @@ def align(
             "--method pull needs a left-view disparity (--model, or --disparity with "
             "--disparity-view left) and does not take --refine"
         )
+    if fatten_px is not None and (method != "pull" or fatten_px < 0):
+        raise ConfigError(
+            f"--fatten-px applies to --method pull and must be >= 0, got {fatten_px} with "
+            f"--method {method}"
+        )
+    fatten = DEFAULT_FATTEN_PX if fatten_px is None else fatten_px
     if disparity_view not in ("right", "left"):
         raise ConfigError(f"--disparity-view must be right or left, got {disparity_view!r}")
     if (disparity is None) == (model is None):
@@ -175,6 +193,8 @@ def align(
                     f"the disparity {disparity} is {d_left.shape[0]}x{d_left.shape[1]} but the "
                     f"events are on a {raw.height}x{raw.width} sensor"
                 )
+        d_left = fatten_foreground(d_left, fatten)
+        d_right = None if d_right is None else fatten_foreground(d_right, fatten)
         visible = visible_in_right(d_left, d_right, threshold_px=lr_check or 1.0)
         aligned = gather_events_to_left(raw, d_left, visible=visible)
     elif model is not None:
@@ -212,6 +232,7 @@ def align(
         "lr_check_px": lr_check,
         "refined": refine,
         "method": method,
+        "fatten_px": fatten if method == "pull" else None,
     }
     write_text_atomic(out.with_suffix(".json"), json.dumps(summary, indent=2) + "\n")
     typer.echo(
