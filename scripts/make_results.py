@@ -34,6 +34,7 @@ ORDER = [
     "alignment_fatten",
     "landscape",
     "rig",
+    "zero_shot",
     "sweep",  # the appendix of Table 1, last
 ]
 
