@@ -17,7 +17,7 @@ from evstereo.apps import (
     left_to_right_disparity,
     load_disparity,
 )
-from evstereo.errors import FormatError, ShapeError
+from evstereo.errors import ConfigError, FormatError, ShapeError
 from evstereo.events import Events
 
 
@@ -285,7 +285,7 @@ def test_fatten_foreground_spreads_a_near_object_and_checks_its_input():
     assert np.array_equal(fatten_foreground(d, 0), d) and fatten_foreground(d, 0) is not d
     with pytest.raises(ShapeError, match="must be \\(H, W\\)"):
         fatten_foreground(d[0], 1)
-    with pytest.raises(ShapeError, match="whole number >= 0"):
+    with pytest.raises(ConfigError, match="whole number >= 0"):
         fatten_foreground(d, -1)
-    with pytest.raises(ShapeError, match="whole number >= 0"):
+    with pytest.raises(ConfigError, match="whole number >= 0"):
         fatten_foreground(d, 1.5)

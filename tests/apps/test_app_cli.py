@@ -226,3 +226,11 @@ def test_align_pull_fattens_the_foreground_first(files, capsys):
     assert "--fatten-px applies to --method pull" in capsys.readouterr().err
     assert main([*base, "--fatten-px", "-1", "--out", str(files / "fn" / "a.h5")]) == 2
     assert "must be >= 0, got -1" in capsys.readouterr().err
+
+
+def test_align_help_names_the_default_fattening(capsys):
+    from evstereo.apps.align import DEFAULT_FATTEN_PX
+
+    assert main(["align", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.replace("│", " ").split())
+    assert f"(default: {DEFAULT_FATTEN_PX}, chosen on" in text

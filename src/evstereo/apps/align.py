@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from evstereo.errors import FormatError, ShapeError
+from evstereo.errors import ConfigError, FormatError, ShapeError
 from evstereo.events import Events, warp_by_disparity
 
 FILLS = ("background", "none")
@@ -286,7 +286,8 @@ def fatten_foreground(disparity: np.ndarray, radius_px: int) -> np.ndarray:
     ``radius_px`` 0 returns a copy.
 
     Raises:
-        ShapeError: not an ``(H, W)`` map, or a negative radius.
+        ShapeError: not an ``(H, W)`` map.
+        ConfigError: a radius that is not a whole number >= 0.
 
     Examples:
         >>> fatten_foreground(np.array([[1.0, 1.0, 5.0, 1.0, np.nan]]), 1).tolist()
@@ -298,7 +299,7 @@ def fatten_foreground(disparity: np.ndarray, radius_px: int) -> np.ndarray:
     if d.ndim != 2:
         raise ShapeError(f"disparity must be (H, W), got shape {d.shape}")
     if int(radius_px) != radius_px or radius_px < 0:
-        raise ShapeError(f"radius_px must be a whole number >= 0, got {radius_px}")
+        raise ConfigError(f"radius_px must be a whole number >= 0, got {radius_px}")
     if radius_px == 0:
         return d.copy()
     valid = np.isfinite(d)
