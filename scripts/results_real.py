@@ -249,7 +249,7 @@ def page(result: dict, script: str) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data", required=True, help="a folder of Middlebury scene folders")
+    parser.add_argument("--data", help="a folder of Middlebury scene folders (required to run)")
     parser.add_argument("--quick", action="store_true", help="6 cases instead of 24")
     parser.add_argument("--full", action="store_true", help="48 cases instead of 24")
     parser.add_argument("--adapt-all", action="store_true", help="adapt on both presets")
@@ -263,7 +263,20 @@ def main(argv: list[str] | None = None) -> int:
         help=f"the net of the {PRETRAIN_GRAY} rows (a run folder; default the shipped one)",
     )
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results")
+    parser.add_argument(
+        "--page-only",
+        action="store_true",
+        help="rewrite real.md from the real.json of --out, running nothing (rows without a "
+        "saved note get one from the model's card as it is now)",
+    )
     args = parser.parse_args(argv)
+    if args.page_only:
+        result = json.loads((args.out / "real.json").read_text())
+        write_text_atomic(args.out / "real.md", page(result, result["script"]))
+        print(f"wrote {args.out / 'real.md'} from {args.out / 'real.json'}")
+        return 0
+    if args.data is None:
+        parser.error("--data DIR is required (or --page-only)")
     if args.quick and args.full:
         parser.error("--quick and --full exclude each other")
     grid = (

@@ -29,3 +29,18 @@ def test_page_uses_the_notes_saved_with_the_run(load_script, tmp_path):
     text = real.page(result, "cmd")
     assert "- `default`: the note of the day." in text
     assert f"- `constant`: {real.ROW_NOTES['constant']}." in text
+
+
+def test_page_only_rewrites_the_page_from_the_saved_run(load_script, tmp_path):
+    import shutil
+
+    import pytest
+
+    real = load_script("results_real")
+    shutil.copy(real.ROOT / "docs" / "results" / "real.json", tmp_path / "real.json")
+    assert real.main(["--page-only", "--out", str(tmp_path)]) == 0
+    text = (tmp_path / "real.md").read_text()
+    assert text.startswith("## Real images") and "- `constant`: " in text
+    with pytest.raises(SystemExit) as info:
+        real.main(["--out", str(tmp_path)])
+    assert info.value.code == 2
