@@ -18,7 +18,6 @@ the test folder is read after that and chooses nothing.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import shlex
 import sys
@@ -32,7 +31,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from evstereo.data.synthetic import SyntheticStereo  # noqa: E402
 from evstereo.eval.metrics import MetricsAccumulator  # noqa: E402
-from evstereo.fileio import write_text_atomic  # noqa: E402
+from evstereo.fileio import write_result_files  # noqa: E402
 from evstereo.inputs import RightStream, image_tensor  # noqa: E402
 from evstereo.pipeline import StereoPipeline  # noqa: E402
 from evstereo.progress import track  # noqa: E402
@@ -166,8 +165,7 @@ def main(argv: list[str] | None = None) -> int:
     result["script"] = ("uv run python scripts/results_streaming.py " + shlex.join(given)).strip()
     result["machine"] = f"Python {platform.python_version()}, {platform.machine()}"
     result["seconds"] = time.perf_counter() - start
-    write_text_atomic(args.out / "streaming.json", json.dumps(result, indent=2) + "\n")
-    write_text_atomic(args.out / "streaming.md", page(result))
+    write_result_files(args.out, "streaming", result, page(result))
     print(f"wrote {args.out / 'streaming.md'}")
     return 0
 

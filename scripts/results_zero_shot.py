@@ -25,7 +25,6 @@ Writes ``docs/results/zero_shot.{md,json}``.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -155,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
     import results_transfer
 
     from evstereo.data.synthetic import SyntheticStereo
-    from evstereo.fileio import write_text_atomic
+    from evstereo.fileio import write_result_files
     from evstereo.pipeline import StereoPipeline
 
     start = time.perf_counter()
@@ -188,8 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     given = argv if argv is not None else sys.argv[1:]
     result["script"] = ("uv run python scripts/results_zero_shot.py " + " ".join(given)).strip()
     result["seconds"] = time.perf_counter() - start
-    write_text_atomic(args.out / "zero_shot.json", json.dumps(result, indent=2) + "\n")
-    write_text_atomic(args.out / "zero_shot.md", page(result))
+    write_result_files(args.out, "zero_shot", result, page(result))
     print(f"wrote {args.out / 'zero_shot.md'}")
     return 0
 

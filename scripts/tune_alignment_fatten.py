@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 import tempfile
 import time
@@ -144,11 +143,9 @@ def main(argv=None) -> int:
         "of the largest.",
         "",
     ]
-    from evstereo.fileio import write_text_atomic
+    from evstereo.fileio import write_result_files
 
-    args.out_dir.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(args.out_dir / "alignment_fatten.json", json.dumps(result, indent=2) + "\n")
-    write_text_atomic(args.out_dir / "alignment_fatten.md", "\n".join(lines))
+    write_result_files(args.out_dir, "alignment_fatten", result, "\n".join(lines))
     print("\n".join(lines))
     return 0
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 import tempfile
 import time
@@ -165,11 +164,9 @@ def main(argv=None) -> int:
         )
         lines.append(f"| {mode} | {cells_text} |")
     lines.append("")
-    from evstereo.fileio import write_text_atomic
+    from evstereo.fileio import write_result_files
 
-    args.out_dir.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(args.out_dir / "alignment_tuning.json", json.dumps(result, indent=2) + "\n")
-    write_text_atomic(args.out_dir / "alignment_tuning.md", "\n".join(lines))
+    write_result_files(args.out_dir, "alignment_tuning", result, "\n".join(lines))
     print("\n".join(lines))
     return 0
 

@@ -95,3 +95,14 @@ def test_remove_stale_parts_only_removes_this_files_temporaries(tmp_path):
     removed = remove_stale_parts(tmp_path / "checkpoint.pt")
     assert [p.name for p in removed] == [".checkpoint.pt.abc.part"]
     assert sorted(p.name for p in tmp_path.iterdir()) == [".other.pt.abc.part", "checkpoint.pt"]
+
+
+def test_write_result_files_writes_both_pages(tmp_path):
+    import json
+
+    from evstereo.fileio import write_result_files
+
+    md = write_result_files(tmp_path / "new", "page", {"a": [1, 2]}, "# title\n")
+    assert md == tmp_path / "new" / "page.md" and md.read_text() == "# title\n"
+    assert json.loads((tmp_path / "new" / "page.json").read_text()) == {"a": [1, 2]}
+    assert sorted(p.name for p in (tmp_path / "new").iterdir()) == ["page.json", "page.md"]

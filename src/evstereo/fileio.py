@@ -221,3 +221,17 @@ def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` through :func:`atomic_path`."""
     return write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def write_result_files(
+    out_dir: str | os.PathLike[str], name: str, result: object, markdown: str
+) -> Path:
+    """A results script's two files, each through :func:`write_text_atomic`: ``<name>.json``
+    (``result``, indented) and ``<name>.md`` (``markdown``), in ``out_dir`` (made if missing).
+    Returns the Markdown file's path."""
+    import json
+
+    folder = Path(out_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(folder / f"{name}.json", json.dumps(result, indent=2) + "\n")
+    return write_text_atomic(folder / f"{name}.md", markdown)
