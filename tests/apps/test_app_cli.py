@@ -201,6 +201,7 @@ def test_deblur_with_the_lin_log_response(files, capsys):
 
 def test_align_pull_fattens_the_foreground_first(files, capsys):
     from evstereo.apps import fatten_foreground, gather_events_to_left, visible_in_right
+    from evstereo.apps.align import DEFAULT_FATTEN_PX
 
     raw = read(files / "events.h5")
     d = np.full(raw.sensor_size, 2.0, np.float32)
@@ -209,7 +210,11 @@ def test_align_pull_fattens_the_foreground_first(files, capsys):
     base = ["align", "--left", str(files / "blurred.png"), "--events", str(files / "events.h5"),
             "--disparity", str(files / "step.npy"), "--disparity-view", "left",
             "--method", "pull"]  # fmt: skip
-    for fatten, extra in ((3, []), (0, ["--fatten-px", "0"]), (5, ["--fatten-px", "5"])):
+    for fatten, extra in (
+        (DEFAULT_FATTEN_PX, []),
+        (0, ["--fatten-px", "0"]),
+        (5, ["--fatten-px", "5"]),
+    ):
         out = files / f"fat{fatten}" / "a.h5"
         assert main([*base, *extra, "--out", str(out)]) == 0
         assert json.loads(out.with_suffix(".json").read_text())["fatten_px"] == fatten
@@ -218,7 +223,7 @@ def test_align_pull_fattens_the_foreground_first(files, capsys):
         aligned = read(out)
         np.testing.assert_array_equal(aligned.x, expected.x)
         np.testing.assert_array_equal(aligned.t, expected.t)
-    assert not np.array_equal(read(files / "fat0" / "a.h5").x, read(files / "fat3" / "a.h5").x)
+    assert not np.array_equal(read(files / "fat0" / "a.h5").x, read(files / "fat5" / "a.h5").x)
     push = ["align", "--left", str(files / "blurred.png"), "--events", str(files / "events.h5"),
             "--disparity", str(files / "d.npy"), "--fatten-px", "2", "--out",
             str(files / "fp" / "a.h5")]  # fmt: skip

@@ -269,7 +269,7 @@ def gather_events_to_left(
     )
 
 
-DEFAULT_FATTEN_PX = 3
+DEFAULT_FATTEN_PX = 2
 """How far :func:`fatten_foreground` spreads the foreground before events are pulled to the left
 grid (``evstereo align --method pull``), chosen on a blur-heavy validation set:
 ``scripts/tune_alignment_fatten.py``, ``docs/results/alignment_fatten.md``."""

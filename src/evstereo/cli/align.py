@@ -112,7 +112,7 @@ def align(
             "--fatten-px",
             help="With --method pull: give each pixel the largest disparity within this many "
             "pixels on its row first, so that the events a moving foreground edge leaves on "
-            "the background move with the foreground (default: 3, chosen on validation data "
+            "the background move with the foreground (default: 2, chosen on validation data "
             "for deblurring; 0 turns it off).",
         ),
     ] = None,
