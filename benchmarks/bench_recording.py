@@ -174,17 +174,11 @@ def main(argv: list[str] | None = None) -> int:
     rows = [
         ("predict-recording, after the first frame", fps, 1.0 / fps),
         ("  its median frame", 1.0 / median, median),
-        *(
-            [
-                (
-                    "predict-recording --stream, after the first",
-                    streamed.frames_per_s,
-                    1.0 / streamed.frames_per_s,
-                )
-            ]
-            if streamed is not None
-            else []
-        ),
+    ]
+    if streamed is not None:
+        stream_fps = streamed.frames_per_s
+        rows.append(("predict-recording --stream, after the first", stream_fps, 1 / stream_fps))
+    rows += [
         ("net forward alone, D^l (median)", net_fps, parts["net, D^l"]),
         ("net forward, D^l and D^r as predict (median)", 1.0 / both_views_s, both_views_s),
         (f"peer: `evstereo predict` per frame ({len(peer)})", peer_fps, 1.0 / peer_fps),
@@ -198,9 +192,8 @@ def main(argv: list[str] | None = None) -> int:
     for name, seconds in parts.items():
         print(f"  {name:<18} {seconds * 1e3:8.1f} ms  {100 * seconds / total:5.1f} %")
     if streamed is not None:
-        fps_stream = streamed.frames_per_s
         print(
-            f"--stream: {fps_stream:.2f} frames/s, {fps_stream / fps:.1f}x the per-frame "
+            f"--stream: {stream_fps:.2f} frames/s, {stream_fps / fps:.1f}x the per-frame "
             "reconstruction (its accuracy: docs/results/streaming.md)"
         )
     verdict = "met" if fps >= GOAL_FPS else "NOT met"

@@ -196,8 +196,8 @@ def alignments(events, d_left_true, d_right_true, d_left_pred, d_right_pred, exp
         align_events,
         align_events_from_left_disparity,
         consistent_right_disparity,
-        fatten_foreground,
         gather_events_to_left,
+        gather_events_to_left_fattened,
         gather_events_to_left_subpixel,
         refine_right_disparity,
         visible_in_right,
@@ -208,18 +208,13 @@ def alignments(events, d_left_true, d_right_true, d_left_pred, d_right_pred, exp
     seen_true = visible_in_right(d_left_true, d_right_true)
     seen_pred = visible_in_right(d_left_pred, d_right_pred)
 
-    def fattened_pull(d_left, d_right):  # the rows' alignment: foreground spread, then pulled
-        fat_l = fatten_foreground(d_left, DEFAULT_FATTEN_PX)
-        fat_r = None if d_right is None else fatten_foreground(d_right, DEFAULT_FATTEN_PX)
-        return gather_events_to_left_subpixel(events, fat_l, visible=visible_in_right(fat_l, fat_r))
-
     def whole(ev):  # an event set without weights: every event counts 1
         return ev, None
 
     rows = {
         "unaligned": whole(events),
-        "ground_truth": fattened_pull(d_left_true, d_right_true),
-        "predicted": fattened_pull(d_left_pred, d_right_pred),
+        "ground_truth": gather_events_to_left_fattened(events, d_left_true, d_right_true),
+        "predicted": gather_events_to_left_fattened(events, d_left_pred, d_right_pred),
         "predicted_unfattened": gather_events_to_left_subpixel(
             events, d_left_pred, visible=seen_pred),
         "predicted_nearest": whole(gather_events_to_left(events, d_left_pred, visible=seen_pred)),
@@ -362,10 +357,13 @@ FATTEN_PX = (1, 2, 4)
 
 def spoiled_disparities(d_left: np.ndarray, seed: int = 0) -> dict[str, np.ndarray]:
     """The true ``D^l`` and the same spoiled as a stereo net spoils it: smooth noise (a Gaussian field,
-    4 px correlation, of the given standard deviation) and fattened foreground (each pixel
-    takes the largest disparity within ``k`` px on its row, so near objects spill over the
-    background by ``k`` px, the typical error at object borders)."""
+    4 px correlation, of the given standard deviation) and fattened foreground
+    (:func:`evstereo.apps.fatten_foreground`: each pixel takes the largest disparity within
+    ``k`` px on its row, so near objects spill over the background by ``k`` px, the typical
+    error at object borders)."""
     import cv2
+
+    from evstereo.apps import fatten_foreground
 
     rng = np.random.default_rng(seed)
     out = {"true D^l, visibility from D^l alone (this table's reference)": d_left}
@@ -373,10 +371,8 @@ def spoiled_disparities(d_left: np.ndarray, seed: int = 0) -> dict[str, np.ndarr
     field /= field.std()
     for sigma in NOISE_PX:
         out[f"true D^l + smooth noise, std {sigma:g} px"] = d_left + sigma * field
-    filled = np.where(np.isfinite(d_left), d_left, -np.inf).astype(np.float32)
     for k in FATTEN_PX:
-        fat = cv2.dilate(filled, np.ones((1, 2 * k + 1), np.uint8))
-        out[f"true D^l, foreground fattened by {k} px"] = np.where(np.isfinite(d_left), fat, np.nan)
+        out[f"true D^l, foreground fattened by {k} px"] = fatten_foreground(d_left, k)
     return out
 
 

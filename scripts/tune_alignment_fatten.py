@@ -42,15 +42,6 @@ TIE_DB = 0.05
 VAL_CONFIG = ROOT / "configs" / "sim" / "synth-blur-val.yaml"
 
 
-def pulled(events, d_left, d_right, k):
-    """Events and weights pulled to the left grid by ``D^l`` fattened by ``k`` px, the pixels
-    the right camera sees by both maps fattened alike."""
-    from evstereo.apps import fatten_foreground, gather_events_to_left_subpixel, visible_in_right
-
-    fat_l, fat_r = fatten_foreground(d_left, k), fatten_foreground(d_right, k)
-    return gather_events_to_left_subpixel(events, fat_l, visible=visible_in_right(fat_l, fat_r))
-
-
 def choose(mean_pred: dict[int, float]) -> int:
     top = max(mean_pred.values())
     return min(k for k, v in mean_pred.items() if v >= top - TIE_DB)
@@ -66,7 +57,7 @@ def main(argv=None) -> int:
 
     from tqdm import tqdm
 
-    from evstereo.apps import deblur
+    from evstereo.apps import deblur, gather_events_to_left_fattened
     from evstereo.apps.edi_response import LinLogResponse
     from evstereo.config import load_config
     from evstereo.sim.dataset import SimConfig, generate_dataset
@@ -96,7 +87,9 @@ def main(argv=None) -> int:
             psnr.setdefault("blurred_input", []).append(bench.metrics(fr.sharp, fr.blurred)[0])
             for name, (d_left, d_right) in maps.items():
                 for k in FATTEN_GRID:
-                    ev, weights = pulled(fr.events, d_left, d_right, k)
+                    ev, weights = gather_events_to_left_fattened(
+                        fr.events, d_left, d_right, radius_px=k
+                    )
                     psnr.setdefault(f"{name}/{k}", []).append(edi(ev, weights))
     mean = {key: float(np.mean(v)) for key, v in psnr.items()}
     blurred = mean["blurred_input"]

@@ -18,13 +18,11 @@ from evstereo.apps import (
     align_events,
     consistent_right_disparity,
     deblur,
-    fatten_foreground,
     gather_events_to_left,
-    gather_events_to_left_subpixel,
+    gather_events_to_left_fattened,
     refine_right_disparity,
     visible_in_right,
 )
-from evstereo.apps.align import DEFAULT_FATTEN_PX
 from evstereo.apps.edi_response import LinLogResponse
 from evstereo.errors import WeightsError
 from evstereo.eval.image_metrics import image_quality
@@ -358,13 +356,8 @@ def run_demo(
                 ]
                 gains = {}
                 if data.disparity_left is not None:
-                    # the pull of the alignment tables: foreground fattened, two pixels each
-                    true_left = fatten_foreground(data.disparity_left, DEFAULT_FATTEN_PX)
-                    true_right = None if data.disparity_right is None else fatten_foreground(
-                        data.disparity_right, DEFAULT_FATTEN_PX)  # fmt: skip
-                    true_visible = visible_in_right(true_left, true_right)
-                    sharp_true = edi(*gather_events_to_left_subpixel(
-                        data.events, true_left, visible=true_visible
+                    sharp_true = edi(*gather_events_to_left_fattened(
+                        data.events, data.disparity_left, data.disparity_right
                     ))[0]  # fmt: skip
                     rows.append(("EDI, events aligned by the true disparity", sharp_true))
                     q_true = image_quality(data.left_sharp, sharp_true)

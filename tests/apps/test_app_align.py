@@ -289,3 +289,24 @@ def test_fatten_foreground_spreads_a_near_object_and_checks_its_input():
         fatten_foreground(d, -1)
     with pytest.raises(ConfigError, match="whole number >= 0"):
         fatten_foreground(d, 1.5)
+
+
+def test_the_fattened_gather_fattens_both_maps_then_pulls(rng):
+    from evstereo.apps import gather_events_to_left_fattened, visible_in_right
+    from evstereo.testing import random_events
+
+    events = random_events(rng, 500, 6, 20)
+    d_left = np.full((6, 20), 2.0, np.float32)
+    d_left[:, 8:12] = 5.0
+    d_right = np.full((6, 20), 2.0, np.float32)
+    d_right[:, 3:7] = 5.0
+    got, weights = gather_events_to_left_fattened(events, d_left, d_right, radius_px=2)
+    fat_l, fat_r = fatten_foreground(d_left, 2), fatten_foreground(d_right, 2)
+    want, want_w = gather_events_to_left_subpixel(
+        events, fat_l, visible=visible_in_right(fat_l, fat_r)
+    )
+    for field in "xytp":
+        np.testing.assert_array_equal(getattr(got, field), getattr(want, field))
+    np.testing.assert_array_equal(weights, want_w)
+    plain, _ = gather_events_to_left_fattened(events, d_left, d_right, radius_px=0)
+    assert len(plain) != len(got) or not np.array_equal(plain.x, got.x)

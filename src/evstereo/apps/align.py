@@ -379,6 +379,31 @@ def gather_events_to_left_subpixel(
     return Events(x=x[order], y=y[order], t=t[order], p=p[order], height=H, width=W), w[order]
 
 
+def gather_events_to_left_fattened(
+    events: Events,
+    disparity_left: np.ndarray,
+    disparity_right: np.ndarray | None = None,
+    *,
+    radius_px: int = DEFAULT_FATTEN_PX,
+) -> tuple[Events, np.ndarray]:
+    """The alignment for deblurring: both maps fattened by ``radius_px``
+    (:func:`fatten_foreground`), then :func:`gather_events_to_left_subpixel` over the left
+    pixels the right camera sees by those maps (:func:`visible_in_right`; without
+    ``disparity_right``, ``D^r`` is splatted from the fattened ``D^l``).
+
+    Returns:
+        ``(events, weights)`` as :func:`gather_events_to_left_subpixel`.
+
+    Raises:
+        ShapeError: maps that are not ``(H, W)`` of the events' sensor.
+        ConfigError: a radius that is not a whole number >= 0.
+    """
+    fat_left = fatten_foreground(disparity_left, radius_px)
+    fat_right = None if disparity_right is None else fatten_foreground(disparity_right, radius_px)
+    visible = visible_in_right(fat_left, fat_right)
+    return gather_events_to_left_subpixel(events, fat_left, visible=visible)
+
+
 def consistent_right_disparity(
     disparity_right: np.ndarray,
     disparity_left: np.ndarray,
