@@ -35,6 +35,7 @@ ORDER = [
     "landscape",
     "rig",
     "zero_shot",
+    "adaptation_val",
     "sweep",  # the appendix of Table 1, last
 ]
 

@@ -11,7 +11,7 @@ needs about an hour for the full one (3 scenes x 2 scales x 4 motions x 2 preset
 ``--full``). The ``adapted`` row (``default`` adapted on the ``pan`` events of a scene, scale
 and preset, evaluated on the other motions) runs on the clean preset only (an adaptation takes
 minutes on a CPU) with the defaults of ``evstereo adapt`` (at most 400 steps or 10 minutes,
-batch 2, lr 1e-4, ``gd+sm``); ``--adapt-all`` adds the noisy preset. Every number in the
+batch 2, lr 1e-4, ``gd+sm``, the proxy labels of ``AdaptConfig``); ``--adapt-all`` adds the noisy preset. Every number in the
 written files comes from this run.
 """
 
@@ -179,7 +179,14 @@ def page(result: dict, script: str) -> str:
             "",
             f"Adaptation (`adapted` rows): `{adapt['model']}`, at most {adapt['steps']} steps or "
             f"{adapt['minutes']:g} minutes each, batch {adapt['batch_size']}, lr "
-            f"{adapt['lr']:g}, losses {adapt['losses']}, windows "
+            f"{adapt['lr']:g}, losses {adapt['losses']}"
+            + (
+                ""
+                if adapt.get("proxy", "none") == "none"
+                else f" plus proxy labels from `{adapt['proxy']}`'s confident matches (weight "
+                f"{adapt['proxy_weight']:g})"
+            )
+            + ", windows "
             f"{', '.join(f'{s:g}' for s in adapt['window_scales'])} x 50 ms ending at the frame; "
             f"on presets {', '.join(grid['adapt_presets'])}"
             + (
@@ -256,6 +263,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--adapt-steps", type=int, default=400)
     parser.add_argument("--adapt-minutes", type=float, default=10.0)
     parser.add_argument("--adapt-lr", type=float, default=1e-4)
+    parser.add_argument(
+        "--adapt-proxy",
+        default=AdaptConfig.proxy,
+        help="proxy labels of the adaptation (none, sgbm-voxel, edge-sgbm; default: "
+        "evstereo adapt's)",
+    )
+    parser.add_argument("--adapt-proxy-weight", type=float, default=AdaptConfig.proxy_weight)
     parser.add_argument("--models", default=None, help="comma-separated rows (default all)")
     parser.add_argument(
         "--pretrain",
@@ -289,7 +303,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.adapt_all:
         grid = dataclasses.replace(grid, adapt_presets=grid.presets)
     config = AdaptConfig(
-        steps=args.adapt_steps, minutes=args.adapt_minutes, lr=args.adapt_lr, crop=None
+        steps=args.adapt_steps,
+        minutes=args.adapt_minutes,
+        lr=args.adapt_lr,
+        crop=None,
+        proxy=args.adapt_proxy,
+        proxy_weight=args.adapt_proxy_weight,
     )
     models = None if args.models is None else [m.strip() for m in args.models.split(",")]
     result = run_real_benchmark(
@@ -318,6 +337,8 @@ def main(argv: list[str] | None = None) -> int:
         "lr": config.lr,
         "losses": config.losses,
         "window_scales": list(config.window_scales),
+        "proxy": config.proxy,
+        "proxy_weight": config.proxy_weight,
     }
     write_text_atomic(args.out / "real.json", json.dumps(result, indent=2, allow_nan=True) + "\n")
     write_text_atomic(args.out / "real.md", page(result, result["script"]))

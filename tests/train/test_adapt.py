@@ -3,6 +3,7 @@ writes a run folder that predict loads."""
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 from pathlib import Path
@@ -11,11 +12,21 @@ from types import SimpleNamespace
 import cv2
 import numpy as np
 import pytest
+import torch
 
 from evstereo.errors import ConfigError
 from evstereo.pipeline import StereoPipeline
 from evstereo.sim.moving_image import events_of_moving_image, trajectory
-from evstereo.train.adapt import AdaptConfig, AdaptSample, adapt, case_adapter, save_adapted
+from evstereo.train.adapt import (
+    AdaptConfig,
+    AdaptSample,
+    adapt,
+    case_adapter,
+    proxy_loss,
+    proxy_matcher,
+    save_adapted,
+    training_pairs,
+)
 
 
 @functools.cache
@@ -85,8 +96,14 @@ def test_adapt_cli_reads_no_ground_truth(
     write(events, tmp_path / "events.h5")
     argv = ["adapt", "--left", str(tmp_path / "left.png"), "--events", str(tmp_path / "events.h5")]
     argv += ["--out", str(tmp_path / "run"), "--steps", "1", "--t-end-us", str(t_end)]
-    assert main(argv) == 0
+    assert main([*argv, "--proxy", "sgbm"]) == 2  # an unknown proxy: a clear error, no run
+    assert not (tmp_path / "run").exists()
+    assert main([*argv, "--proxy", "sgbm-voxel", "--proxy-weight", "0.5"]) == 0
     assert (tmp_path / "run" / "model.safetensors").is_file()
+    card = json.loads((tmp_path / "run" / "model.json").read_text())
+    assert card["adaptation"]["proxy"] == "sgbm-voxel"
+    assert card["adaptation"]["proxy_weight"] == 0.5
+    assert "proxy" in card["metrics"]["adapt_last_step"]
     out = tmp_path / "d.npy"
     argv = ["predict", "--left", str(tmp_path / "left.png"), "--events"]
     argv += [str(tmp_path / "events.h5"), "--out", str(out), "--model", str(tmp_path / "run")]
@@ -123,3 +140,54 @@ def test_adapt_config_and_sample_errors() -> None:
     left, events, _ = recording()
     with pytest.raises(ConfigError, match="no training pair"):
         adapt("default", [AdaptSample(left, events, 10**9)], AdaptConfig(steps=1))
+
+
+def test_proxy_config_errors() -> None:
+    with pytest.raises(ConfigError, match="proxy must be one of"):
+        AdaptConfig(proxy="sgbm")  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="proxy_weight"):
+        AdaptConfig(proxy="sgbm-voxel", proxy_weight=-1.0)
+    assert proxy_matcher("none") is None
+    assert proxy_matcher("edge-sgbm").fill is False  # holes stay NaN: no label there
+    assert proxy_matcher("sgbm-voxel").fill is False
+
+
+def test_proxy_loss_counts_finite_labels_only() -> None:
+    import torch
+
+    labels = torch.tensor([[[[2.0, float("nan")], [4.0, float("nan")]]]])
+    disparity = torch.tensor([[[[2.0, 100.0], [1.0, -50.0]]]], requires_grad=True)
+    value = proxy_loss(disparity, labels)
+    assert value.item() == pytest.approx((0.0 + 2.5) / 2)  # smooth L1: |3| - 0.5
+    value.backward()
+    assert disparity.grad[0, 0, 0, 1] == 0 and disparity.grad[0, 0, 1, 1] == 0
+    empty = torch.full((1, 1, 2, 2), float("nan"))
+    assert proxy_loss(disparity, empty).item() == 0.0
+
+
+def test_adapt_with_proxy_labels(one_thread: None) -> None:
+    left, events, t_end = recording()
+    pipe = StereoPipeline.load("default")
+    pairs = training_pairs(pipe, [AdaptSample(left, events, t_end)], (1.0,), "sgbm-voxel")
+    labels = pairs[0].proxy
+    assert labels is not None and labels.shape == (1, 1, *left.shape)
+    found = labels[torch.isfinite(labels)]
+    assert 0 < found.numel() < labels.numel()  # sparse: only the confident matches
+    assert float(found.median()) == pytest.approx(4.0, abs=1.0)  # the recording's disparity
+    config = AdaptConfig(steps=2, minutes=None, window_scales=(1.0,), batch_size=1,
+                         proxy="sgbm-voxel", crop=(32, 48))  # fmt: skip
+    result = adapt(pipe, [AdaptSample(left, events, t_end)], config, progress=False)
+    assert set(result.last_terms) == {"gd", "sm", "cc", "itn", "proxy", "total"}
+    once = result.first_terms
+    assert once["proxy"] > 0
+    heavier = dataclasses.replace(config, proxy_weight=3.0, steps=1)
+    thrice = adapt(pipe, [AdaptSample(left, events, t_end)], heavier, progress=False).first_terms
+    # same seed, same first batch: the weight scales the proxy term and nothing else
+    assert thrice["proxy"] == pytest.approx(once["proxy"], rel=1e-5)
+    assert thrice["total"] - 3 * thrice["proxy"] == pytest.approx(
+        once["total"] - once["proxy"], rel=1e-5
+    )
+    no_proxy = adapt(pipe, [AdaptSample(left, events, t_end)],
+                     AdaptConfig(steps=1, minutes=None, window_scales=(1.0,), batch_size=1),
+                     progress=False)  # fmt: skip
+    assert "proxy" not in no_proxy.last_terms

@@ -75,6 +75,17 @@ def adapt_command(
         str,
         typer.Option("--losses", help="gd+sm (fast, the default) or all (the four terms)."),
     ] = "gd+sm",
+    proxy: Annotated[
+        str,
+        typer.Option(
+            "--proxy",
+            help="Add sparse labels from a classical matcher's confident matches: none, "
+            "sgbm-voxel (SGBM against the voxel sum) or edge-sgbm.",
+        ),
+    ] = "none",
+    proxy_weight: Annotated[
+        float, typer.Option("--proxy-weight", help="The proxy term's weight.")
+    ] = 1.0,
     seed: Annotated[int, typer.Option("--seed", help="Crops' and batches' seed.")] = 0,
     assume_image_size: Annotated[
         bool,
@@ -113,7 +124,14 @@ def adapt_command(
         for path, t in zip(images, instants, strict=True)
     ]
     config = AdaptConfig(
-        steps=steps, minutes=minutes, lr=lr, crop=parse_crop(crop), losses=losses, seed=seed
+        steps=steps,
+        minutes=minutes,
+        lr=lr,
+        crop=parse_crop(crop),
+        losses=losses,
+        seed=seed,
+        proxy=proxy,
+        proxy_weight=proxy_weight,
     )
     result = adapt(model, samples, config, device=device)
     weights = save_adapted(result, out, command=command_line())

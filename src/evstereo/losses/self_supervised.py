@@ -214,6 +214,7 @@ class SelfSupervisedLoss(nn.Module):
         left_kind: str = "image",
         right_kind: str = "recon",
         loss_right: torch.Tensor | None = None,
+        capture: dict[str, torch.Tensor] | None = None,
     ) -> dict[str, torch.Tensor]:
         """Run the net and evaluate the objective.
 
@@ -224,11 +225,16 @@ class SelfSupervisedLoss(nn.Module):
             left_kind, right_kind: the modality kinds of ``left`` and ``right``.
             loss_right: ``(N, C, H, W)`` the right image L_gd and L_sm compare instead of
                 ``right`` (:attr:`~evstereo.losses.terms.TermInputs.loss_right`), or None.
+            capture: a dict that receives the pass's ``disparity_left`` and
+                ``disparity_right`` (``(N, 1, H, W)``, in the graph), for a caller's own
+                extra term; or None.
 
         Returns:
             ``{<term>..., "total"}`` scalar tensors.
         """
         disparity_left, disparity_right = net("both", left, right)
+        if capture is not None:
+            capture["disparity_left"], capture["disparity_right"] = disparity_left, disparity_right
         inputs = TermInputs(
             net=net,
             left=left,

@@ -14,6 +14,14 @@ voxel grid of the same geometry), cut by one random crop per step when ``crop`` 
 right input of each window is prepared once through the model's own front end (a frozen
 reconstructor, or the voxel grid itself), so a step costs the stereo net's passes only.
 
+Proxy labels (``proxy``, off by default): a classical matcher on the same inputs, SGBM of the
+left image against the signed voxel sum (``sgbm-voxel``) or of the left log-gradient against the
+event count (``edge-sgbm``), gives each training pair a sparse disparity where its own
+uniqueness, left-right and speckle checks pass; a smooth-L1 term on those pixels, weighted by
+``proxy_weight``, joins the self-supervised loss (as Tonioni et al., "Unsupervised adaptation
+for deep stereo", ICCV 2017, adapt with confident classical matches). It reads no ground truth
+either: the matcher sees the left image and the events only.
+
 BatchNorm layers keep their trained statistics (evaluation mode) while the weights move: a
 few frames of one scene would otherwise replace the statistics of the whole training set.
 
@@ -47,6 +55,7 @@ from evstereo.events.container import Events
 from evstereo.fileio import write_bytes_atomic, write_text_atomic
 from evstereo.inputs import image_tensor
 from evstereo.losses import LossConfig, SelfSupervisedLoss
+from evstereo.losses.supervised import supervised_loss
 from evstereo.modelcard import card_path, read_card
 from evstereo.pipeline import StereoPipeline, resolve_weights
 from evstereo.runs.checkpoint import git_revision
@@ -55,6 +64,9 @@ from evstereo.train.export import WEIGHTS_NAME, own_recon_weights, save_stereo_w
 from evstereo.train.stereo_steps import StereoCaller, self_supervised_step
 
 Losses = Literal["all", "gd+sm"]
+Proxy = Literal["none", "sgbm-voxel", "edge-sgbm"]
+PROXIES: tuple[str, ...] = ("none", "sgbm-voxel", "edge-sgbm")
+"""The proxy-label sources :class:`AdaptConfig` takes (``none``: the paper's losses alone)."""
 
 
 @dataclass(frozen=True)
@@ -76,6 +88,9 @@ class AdaptConfig:
             (``L_cc`` and ``L_itn`` off: 2 net passes a step instead of 6).
         seed: the crops' and the batches' generator.
         threads: torch threads during the run (None: unchanged).
+        proxy: the classical matcher whose confident matches become sparse labels
+            (:data:`PROXIES`; ``none``: no proxy term).
+        proxy_weight: the weight of the proxy term beside the self-supervised total.
     """
 
     steps: int = 400
@@ -87,6 +102,8 @@ class AdaptConfig:
     losses: Losses = "gd+sm"
     seed: int = 0
     threads: int | None = None
+    proxy: Proxy = "none"
+    proxy_weight: float = 1.0
 
     def __post_init__(self) -> None:
         if self.steps < 1 or self.batch_size < 1:
@@ -103,6 +120,10 @@ class AdaptConfig:
             raise ConfigError(f"crop must be at least 16x16 pixels, got {self.crop}")
         if self.losses not in ("all", "gd+sm"):
             raise ConfigError(f"losses must be 'all' or 'gd+sm', got {self.losses!r}")
+        if self.proxy not in PROXIES:
+            raise ConfigError(f"proxy must be one of {list(PROXIES)}, got {self.proxy!r}")
+        if not self.proxy_weight >= 0:
+            raise ConfigError(f"proxy_weight must be >= 0, got {self.proxy_weight}")
 
 
 @dataclass(frozen=True)
@@ -152,16 +173,54 @@ def _freeze_batchnorm(net: nn.Module) -> None:
             module.eval()
 
 
-def training_pairs(
-    pipe: StereoPipeline, samples: Sequence[AdaptSample], window_scales: Sequence[float]
-) -> list[tuple[torch.Tensor, torch.Tensor]]:
-    """The ``(left (1, C_l, H, W), right (1, C_r, H, W))`` float32 pairs of every sample and
-    window length (windows without events are skipped).
+@dataclass(frozen=True)
+class TrainingPair:
+    """One training pair of an adaptation.
+
+    Attributes:
+        left: ``(1, C_l, H, W)`` float32 left image.
+        right: ``(1, C_r, H, W)`` float32 right input (the model's front end's output).
+        proxy: ``(1, 1, H, W)`` float32 proxy disparity, NaN where the matcher found none,
+            or None without proxy labels.
+    """
+
+    left: torch.Tensor
+    right: torch.Tensor
+    proxy: torch.Tensor | None = None
+
+
+def proxy_matcher(proxy: str) -> Any:
+    """The classical matcher of a :data:`PROXIES` name (holes left NaN), or None for ``none``.
 
     Raises:
-        ConfigError: no sample gives a non-empty window.
+        ConfigError: an unknown name.
+    """
+    from evstereo.eval.edge_sgbm import EdgeSgbm
+    from evstereo.eval.sgbm_stereo import SgbmStereo
+
+    if proxy == "none":
+        return None
+    if proxy == "sgbm-voxel":
+        return SgbmStereo("voxel", fill=False)
+    if proxy == "edge-sgbm":
+        return EdgeSgbm(fill=False)
+    raise ConfigError(f"proxy must be one of {list(PROXIES)}, got {proxy!r}")
+
+
+def training_pairs(
+    pipe: StereoPipeline,
+    samples: Sequence[AdaptSample],
+    window_scales: Sequence[float],
+    proxy: str = "none",
+) -> list[TrainingPair]:
+    """The :class:`TrainingPair` of every sample and window length (windows without events
+    are skipped), with the ``proxy`` matcher's labels of the same window when asked.
+
+    Raises:
+        ConfigError: no sample gives a non-empty window; an unknown proxy.
         ShapeError: a left image and its events of different sizes.
     """
+    matcher = proxy_matcher(proxy)
     pairs = []
     for sample in samples:
         H, W = np.asarray(sample.left).shape[:2]
@@ -184,13 +243,38 @@ def training_pairs(
                 right = pipe.right_from_voxel(
                     windows[-1][None], window_us=window_us, history=history
                 )
-            pairs.append((left.to(pipe.device), right.to(pipe.device, torch.float32)))
+            labels = None
+            if matcher is not None:
+                found = matcher.disparity(
+                    np.asarray(sample.left), sample.events,
+                    t_end_us=int(sample.t_end_us), window_ms=window_ms,
+                )  # fmt: skip
+                labels = torch.from_numpy(np.asarray(found, np.float32))[None, None]
+                labels = labels.to(pipe.device)
+            pairs.append(
+                TrainingPair(left.to(pipe.device), right.to(pipe.device, torch.float32), labels)
+            )
     if not pairs:
         raise ConfigError(
             "no training pair: every event window before the given instants is empty "
             "(check --t-end-us against the events' time span)"
         )
     return pairs
+
+
+def proxy_loss(disparity: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+    """Smooth L1 (1 px) of ``disparity`` ``(N, 1, H, W)`` against ``labels`` of the same
+    shape over their finite pixels (0 when there are none).
+
+    Examples:
+        >>> labels = torch.tensor([[[[1.0, float("nan"), 3.0]]]])
+        >>> proxy_loss(torch.tensor([[[[1.0, 9.0, 5.0]]]]), labels).item()
+        0.75
+    """
+    valid = torch.isfinite(labels)
+    if not bool(valid.any()):
+        return disparity.new_zeros(())
+    return supervised_loss(disparity, labels, valid)
 
 
 def _loss_config(card: dict[str, Any], losses: Losses) -> LossConfig:
@@ -203,20 +287,25 @@ def _loss_config(card: dict[str, Any], losses: Losses) -> LossConfig:
 
 
 def _batch(
-    pairs: list[tuple[torch.Tensor, torch.Tensor]],
+    pairs: list[TrainingPair],
     rng: np.random.Generator,
     batch_size: int,
     crop: tuple[int, int] | None,
-) -> tuple[torch.Tensor, torch.Tensor]:
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
     chosen = rng.choice(len(pairs), size=batch_size, replace=len(pairs) < batch_size)
-    left = torch.cat([pairs[i][0] for i in chosen])
-    right = torch.cat([pairs[i][1] for i in chosen])
+    left = torch.cat([pairs[i].left for i in chosen])
+    right = torch.cat([pairs[i].right for i in chosen])
+    labels = None
+    if all(pairs[i].proxy is not None for i in chosen):
+        labels = torch.cat([pairs[i].proxy for i in chosen])  # type: ignore[misc]
     if crop is not None:
         H, W = left.shape[-2:]
         ch, cw = min(crop[0], H), min(crop[1], W)
         y, x = int(rng.integers(0, H - ch + 1)), int(rng.integers(0, W - cw + 1))
         left, right = left[..., y : y + ch, x : x + cw], right[..., y : y + ch, x : x + cw]
-    return left.contiguous(), right.contiguous()
+        if labels is not None:
+            labels = labels[..., y : y + ch, x : x + cw]
+    return left.contiguous(), right.contiguous(), labels
 
 
 def adapt(
@@ -273,12 +362,13 @@ def adapt(
             card=source.card,
             source=source.source,
         )
-        pairs = training_pairs(pipe, samples, config.window_scales)
+        pairs = training_pairs(pipe, samples, config.window_scales, config.proxy)
         loss = SelfSupervisedLoss(_loss_config(source.card, config.losses))
         caller = StereoCaller(net)
         optimizer = torch.optim.Adam(net.parameters(), lr=config.lr)
         rng = np.random.default_rng(config.seed)
         torch.manual_seed(config.seed)
+        captured: dict[str, torch.Tensor] = {}
         left_kind = net.config.left_modality.kind
         right_kind = net.config.right_modality.kind
         budget_s = None if config.minutes is None else 60.0 * config.minutes
@@ -289,12 +379,16 @@ def adapt(
         _freeze_batchnorm(net)
         with TrainProgress(config.steps, 0, description="adapting", enabled=progress) as bar:
             for step in range(config.steps):
-                left, right = _batch(pairs, rng, config.batch_size, config.crop)
+                left, right, labels = _batch(pairs, rng, config.batch_size, config.crop)
                 batch = {"left": left, "right_voxel": right}
                 terms = self_supervised_step(
                     caller, left, right, batch, loss, step=step,
                     left_kind=left_kind, right_kind=right_kind,
+                    capture=captured,
                 )  # fmt: skip
+                if labels is not None:
+                    terms["proxy"] = proxy_loss(captured["disparity_left"], labels)
+                    terms["total"] = terms["total"] + config.proxy_weight * terms["proxy"]
                 total = terms["total"]
                 if not bool(torch.isfinite(total.detach())):
                     raise TrainingError(f"non-finite adaptation loss at step {step + 1}")
@@ -387,8 +481,12 @@ __all__ = [
     "AdaptConfig",
     "AdaptResult",
     "AdaptSample",
+    "PROXIES",
+    "TrainingPair",
     "adapt",
     "case_adapter",
+    "proxy_loss",
+    "proxy_matcher",
     "save_adapted",
     "training_pairs",
 ]

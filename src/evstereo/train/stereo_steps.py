@@ -97,6 +97,7 @@ def self_supervised_step(
     left_kind: str,
     right_kind: str,
     loss_right: torch.Tensor | None = None,
+    capture: dict[str, torch.Tensor] | None = None,
 ) -> dict[str, torch.Tensor]:
     """Loss terms of one self-supervised step: ``{"gd", "sm", "cc", "itn", "total"}``.
 
@@ -112,6 +113,8 @@ def self_supervised_step(
         left_kind, right_kind: the modality kinds of ``left`` and ``right``.
         loss_right: the right image of L_gd and L_sm when it is not ``right`` (the
             ``data.loss_recon`` reconstruction), or None.
+        capture: receives the pass's ``disparity_left`` and ``disparity_right``
+            (:meth:`SelfSupervisedLoss.forward`), or None.
 
     Raises:
         TrainingError: the batch holds a ground-truth key.
@@ -125,6 +128,7 @@ def self_supervised_step(
         left_kind=left_kind,
         right_kind=right_kind,
         loss_right=loss_right,
+        capture=capture,
     )
 
 

@@ -1,0 +1,347 @@
+"""Choose how ``evstereo adapt`` runs, on a validation protocol that never reads a real pair.
+
+The real-image benchmark's ``adapted`` rows adapt a model on the events of one motion and are
+scored on another motion of the same scene. This script builds that protocol from natural pairs
+(:mod:`evstereo.sim.natural_pairs`) instead: 128x160 pairs with disparities up to 24 px (the
+range of the synthetic target scenes the shipped models trained on), drawn from a seed of their
+own (``ADAPT_VAL_SEED``). Each pair's right scene moves along ``pan`` (the source: the events
+adaptation sees) and along ``jitter``, ``pan-shake`` and ``zoom`` (the evaluation motions), all
+through the ``clean`` preset, as in the benchmark. Every variant adapts ``default`` on the pan
+events for the same number of steps and is scored on the evaluation motions' last windows
+against the pair's ground truth, beside the zero-shot model and the floors (the constant at the
+mean true disparity, SGBM on the voxel sum).
+
+The variants differ in the proxy labels of :class:`evstereo.train.adapt.AdaptConfig`: ``none``
+(the paper's losses alone, today's default), ``sgbm-voxel`` and ``edge-sgbm`` (confident
+classical matches as sparse labels beside the self-supervised loss).
+
+The rule, fixed before the first run: the variant with the lowest mean EPE over every pair and
+evaluation motion becomes the default of ``AdaptConfig.proxy`` if that mean is at most
+``RULE_RATIO`` times the mean of ``none``; otherwise ``none`` stays.
+
+Each adaptation's figures are cached under ``--cache`` (one JSON per variant and pair), so the
+variants can run in separate processes (``--variants``, ``--threads 1``); every run rewrites
+``docs/results/adaptation_val.{md,json}`` from what the cache holds.
+
+    uv run python scripts/tune_adaptation.py [--pairs 3] [--steps 200] [--variants none,...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+ADAPT_VAL_SEED = 4_242_001
+"""The natural pairs' seed: a split of its own (natural-val of results_transfer uses another)."""
+HEIGHT, WIDTH, MAX_DISP_PX = 128, 160, 24.0
+SOURCE_MOTION = "pan"
+EVAL_MOTIONS = ("jitter", "pan-shake", "zoom")
+PRESET = "clean"
+DURATION_MS = 300.0
+VARIANTS: dict[str, dict[str, object]] = {
+    "none": {"proxy": "none"},
+    "sgbm-voxel": {"proxy": "sgbm-voxel"},
+    "edge-sgbm": {"proxy": "edge-sgbm"},
+}
+RULE_RATIO = 0.95
+MODEL = "default"
+
+
+def build_cases(index: int):
+    """The natural pair ``index`` and its events along the source and evaluation motions."""
+    from evstereo.sim.moving_image import events_of_moving_image, trajectory
+    from evstereo.sim.natural_pairs import NaturalPairConfig, NaturalPairs
+
+    config = NaturalPairConfig(height=HEIGHT, width=WIDTH, max_disp_px=MAX_DISP_PX)
+    pair = NaturalPairs(config, length=1000, seed=ADAPT_VAL_SEED).pair(index)
+    cases = {}
+    for k, motion in enumerate((SOURCE_MOTION, *EVAL_MOTIONS)):
+        seed = ADAPT_VAL_SEED + 97 * index + k
+        path = trajectory(motion, HEIGHT, WIDTH, duration_ms=DURATION_MS, seed=seed)
+        events = events_of_moving_image(pair.right_scene, path, preset=PRESET, seed=seed)
+        cases[motion] = (events, int(path.t_us[-1]) + 1)
+    return pair, cases
+
+
+def epe(prediction: np.ndarray, truth: np.ndarray) -> float:
+    from evstereo.eval.real_benchmark import case_metrics
+
+    return round(case_metrics(prediction, truth)["epe"], 4)
+
+
+def floors(index: int) -> dict:
+    """Zero-shot ``default``, the constant and SGBM on the voxel sum on each evaluation motion,
+    and the proxies' coverage and EPE on the source window."""
+    from evstereo.eval.edge_sgbm import EdgeSgbm
+    from evstereo.eval.sgbm_stereo import SgbmStereo
+    from evstereo.pipeline import StereoPipeline
+
+    pair, cases = build_cases(index)
+    truth = pair.disparity_left
+    model = StereoPipeline.load(MODEL)
+    sgbm = SgbmStereo("voxel", fill=True)
+    out: dict = {"pair": index, "mean_disparity": round(float(truth.mean()), 3), "eval": {}}
+    for motion in EVAL_MOTIONS:
+        events, t_end = cases[motion]
+        out["eval"][motion] = {
+            "zero_shot": epe(model.disparity(pair.left, events, t_end_us=t_end), truth),
+            "constant": epe(np.full_like(truth, truth.mean()), truth),
+            "sgbm-voxel": epe(sgbm.disparity(pair.left, events, t_end_us=t_end), truth),
+        }
+    events, t_end = cases[SOURCE_MOTION]
+    out["proxies"] = {}
+    for name, matcher in (
+        ("sgbm-voxel", SgbmStereo("voxel", fill=False)),
+        ("edge-sgbm", EdgeSgbm(fill=False)),
+    ):
+        found = matcher.disparity(pair.left, events, t_end_us=t_end)
+        covered = np.isfinite(found)
+        out["proxies"][name] = {
+            "coverage": round(float(covered.mean()), 4),
+            "epe_covered": round(float(np.abs(found - truth)[covered].mean()), 4)
+            if covered.any()
+            else None,
+        }
+    return out
+
+
+def adapted(index: int, variant: str, steps: int) -> dict:
+    """Adapt ``MODEL`` on the pair's source events with ``variant``; EPE on each eval motion."""
+    from evstereo.train.adapt import AdaptConfig, AdaptSample, adapt
+
+    pair, cases = build_cases(index)
+    events, t_end = cases[SOURCE_MOTION]
+    config = AdaptConfig(steps=steps, minutes=None, **VARIANTS[variant])  # type: ignore[arg-type]
+    result = adapt(MODEL, [AdaptSample(pair.left, events, t_end)], config, progress=False)
+    out = {
+        "pair": index,
+        "variant": variant,
+        "steps": result.steps,
+        "seconds": round(result.seconds, 1),
+        "loss_first": round(result.first_terms["total"], 4),
+        "loss_last": round(result.last_terms["total"], 4),
+        "eval": {},
+    }
+    for motion in EVAL_MOTIONS:
+        events, t_end = cases[motion]
+        prediction = result.pipeline.disparity(pair.left, events, t_end_us=t_end)
+        out["eval"][motion] = epe(prediction, pair.disparity_left)
+    return out
+
+
+def cached(path: Path, make):
+    """The JSON at ``path``, made by ``make()`` when missing; None when another process is
+    making it (its ``.running`` marker exists)."""
+    if path.is_file():
+        return json.loads(path.read_text())
+    from evstereo.fileio import write_text_atomic
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    marker = path.with_suffix(".running")
+    try:
+        marker.touch(exist_ok=False)
+    except FileExistsError:
+        return None
+    try:
+        value = make()
+        write_text_atomic(path, json.dumps(value, indent=2) + "\n")
+    finally:
+        marker.unlink(missing_ok=True)
+    return value
+
+
+def choose(means: dict[str, float]) -> str:
+    """The rule of the module docstring."""
+    best = min(means, key=means.__getitem__)
+    if best != "none" and "none" in means and means[best] <= RULE_RATIO * means["none"]:
+        return best
+    return "none"
+
+
+def fmt(value) -> str:
+    return "—" if value is None else f"{value:.3f}"
+
+
+def page(floor_rows: list[dict], runs: dict[str, list[dict]], steps: int, command: str) -> tuple:
+    pairs = [f["pair"] for f in floor_rows]
+    mean = lambda values: float(np.mean(values)) if values else None  # noqa: E731
+    zero = mean([f["eval"][m]["zero_shot"] for f in floor_rows for m in EVAL_MOTIONS])
+    const = mean([f["eval"][m]["constant"] for f in floor_rows for m in EVAL_MOTIONS])
+    sgbm = mean([f["eval"][m]["sgbm-voxel"] for f in floor_rows for m in EVAL_MOTIONS])
+    complete = {v: rows for v, rows in runs.items() if len(rows) == len(pairs)}
+    means = {
+        v: mean([r["eval"][m] for r in rows for m in EVAL_MOTIONS]) for v, rows in complete.items()
+    }
+    spread = {
+        v: float(np.std([mean(list(r["eval"].values())) for r in rows]))
+        for v, rows in complete.items()
+    }
+    chosen = choose(means) if "none" in means and len(means) == len(VARIANTS) else None
+    lines = [
+        "## Adaptation, validated off the real pairs",
+        "",
+        f"Written by `{command}` (do not edit). `{MODEL}` is adapted by `evstereo.train.adapt` "
+        f"(self-supervised, no ground truth read) on the `{SOURCE_MOTION}` events of a natural "
+        f"pair ({HEIGHT}x{WIDTH}, disparities up to {MAX_DISP_PX:g} px, seed {ADAPT_VAL_SEED}; "
+        f"the real pairs are never read here) for {steps} steps, then scored on the same pair's "
+        f"{', '.join(f'`{m}`' for m in EVAL_MOTIONS)} events (preset `{PRESET}`): EPE in pixels "
+        f"against the pair's ground truth. {len(pairs)} pairs; one adaptation per variant and "
+        f"pair (seed 0). Run on Python {platform.python_version()}, {platform.machine()}.",
+        "",
+        "Variants (the `proxy` of `AdaptConfig`): `none`, the paper's losses alone (gd+sm); "
+        "`sgbm-voxel` and `edge-sgbm`, the same plus a smooth-L1 term on the confident matches "
+        "(uniqueness, left-right and speckle checks) of that classical matcher on the source "
+        "window, weight 1.",
+        "",
+        f"Rule, fixed before the first run: the lowest mean wins if it is at most {RULE_RATIO}x "
+        "the mean of `none`; otherwise `none` stays.",
+        "",
+        "### Mean over pairs and evaluation motions",
+        "",
+        "| row | EPE px | spread over pairs (std of pair means) |",
+        "|---|---|---|",
+        f"| `{MODEL}` zero-shot | {fmt(zero)} | |",
+        f"| `constant` (floor) | {fmt(const)} | |",
+        f"| `sgbm-voxel` (floor) | {fmt(sgbm)} | |",
+    ]
+    for variant in VARIANTS:
+        if variant in means:
+            lines.append(
+                f"| adapted, proxy `{variant}` | {fmt(means[variant])} | {fmt(spread[variant])} |"
+            )
+        else:
+            lines.append(
+                f"| adapted, proxy `{variant}` | not run ({len(runs.get(variant, []))} of {len(pairs)} pairs) | |"
+            )
+    lines += [""]
+    if chosen is not None:
+        ratio = means[min(means, key=means.__getitem__)] / means["none"]
+        lines.append(
+            f"The rule picks **`{chosen}`** (the lowest mean is {ratio:.3f}x that of `none`)."
+        )
+    else:
+        lines.append("Not every variant has run on every pair: the rule is not applied yet.")
+    lines += [
+        "",
+        "### Per pair",
+        "",
+        "| pair | motion | mean true disparity | zero-shot | constant | sgbm-voxel | "
+        + " | ".join(f"`{v}`" for v in VARIANTS)
+        + " |",
+        "|---|---|---|---|---|---|" + "---|" * len(VARIANTS),
+    ]
+    by = {v: {r["pair"]: r for r in rows} for v, rows in runs.items()}
+    for f in floor_rows:
+        for m in EVAL_MOTIONS:
+            e = f["eval"][m]
+            cells = [fmt(by.get(v, {}).get(f["pair"], {}).get("eval", {}).get(m)) for v in VARIANTS]
+            lines.append(
+                f"| {f['pair']} | {m} | {f['mean_disparity']:.2f} | {fmt(e['zero_shot'])} | "
+                f"{fmt(e['constant'])} | {fmt(e['sgbm-voxel'])} | " + " | ".join(cells) + " |"
+            )
+    lines += [
+        "",
+        "### The proxies on the source window",
+        "",
+        "| pair | `sgbm-voxel` coverage % | its EPE on covered px | `edge-sgbm` coverage % | its EPE |",
+        "|---|---|---|---|---|",
+    ]
+    for f in floor_rows:
+        s, e = f["proxies"]["sgbm-voxel"], f["proxies"]["edge-sgbm"]
+        lines.append(
+            f"| {f['pair']} | {100 * s['coverage']:.1f} | {fmt(s['epe_covered'])} | "
+            f"{100 * e['coverage']:.1f} | {fmt(e['epe_covered'])} |"
+        )
+    lines += [
+        "",
+        "### Adaptation runs",
+        "",
+        "| variant | pair | steps | seconds | loss first -> last |",
+        "|---|---|---|---|---|",
+    ]
+    for variant, rows in runs.items():
+        for r in rows:
+            lines.append(
+                f"| `{variant}` | {r['pair']} | {r['steps']} | {r['seconds']:.0f} | "
+                f"{r['loss_first']:.4f} -> {r['loss_last']:.4f} |"
+            )
+    result = {
+        "command": command,
+        "model": MODEL,
+        "steps": steps,
+        "pairs": pairs,
+        "means": means,
+        "zero_shot": zero,
+        "constant": const,
+        "sgbm_voxel": sgbm,
+        "chosen": chosen,
+        "floors": floor_rows,
+        "runs": runs,
+    }
+    return "\n".join(lines) + "\n", result
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--pairs", type=int, default=3)
+    parser.add_argument("--steps", type=int, default=200)
+    parser.add_argument("--variants", default=",".join(VARIANTS))
+    parser.add_argument("--threads", type=int, default=None)
+    parser.add_argument(
+        "--reverse", action="store_true", help="Take the pairs last to first (a second process)."
+    )
+    parser.add_argument("--cache", type=Path, default=ROOT / "runs" / "adapt-val")
+    parser.add_argument("--out-dir", type=Path, default=ROOT / "docs" / "results")
+    args = parser.parse_args(argv)
+
+    import torch
+
+    from evstereo.fileio import write_result_files
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    variants = [v for v in args.variants.split(",") if v]
+    unknown = set(variants) - set(VARIANTS)
+    if unknown:
+        parser.error(f"unknown variants {sorted(unknown)}; known: {list(VARIANTS)}")
+    cache = args.cache / f"steps{args.steps}"
+    t0 = time.perf_counter()
+    order = range(args.pairs - 1, -1, -1) if args.reverse else range(args.pairs)
+    for i in order:
+        cached(cache / f"floors-pair{i}.json", lambda i=i: floors(i))
+        for variant in variants:
+            row = cached(
+                cache / f"{variant}-pair{i}.json",
+                lambda i=i, variant=variant: adapted(i, variant, args.steps),
+            )
+            if row is not None:
+                print(f"{variant} pair {i}: {row['eval']} ({time.perf_counter() - t0:.0f} s)")
+    floor_rows = [
+        json.loads(p.read_text())
+        for i in range(args.pairs)
+        if (p := cache / f"floors-pair{i}.json").is_file()
+    ]
+    runs = {
+        v: [
+            json.loads(p.read_text())
+            for i in range(args.pairs)
+            if (p := cache / f"{v}-pair{i}.json").is_file()
+        ]
+        for v in VARIANTS
+    }
+    command = f"uv run python scripts/tune_adaptation.py --pairs {args.pairs} --steps {args.steps}"
+    markdown, result = page(floor_rows, runs, args.steps, command)
+    print(write_result_files(args.out_dir, "adaptation_val", result, markdown))
+    print(markdown)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,66 @@
+"""scripts/tune_adaptation.py: its rule, its cache and its page."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+
+def test_rule_needs_the_margin(load_script):
+    tune = load_script("tune_adaptation")
+    assert tune.choose({"none": 2.0, "sgbm-voxel": 1.89, "edge-sgbm": 2.5}) == "sgbm-voxel"
+    assert tune.choose({"none": 2.0, "sgbm-voxel": 1.91, "edge-sgbm": 2.5}) == "none"  # > 0.95x
+    assert tune.choose({"none": 2.0, "sgbm-voxel": 2.2, "edge-sgbm": 2.5}) == "none"
+
+
+def test_cache_makes_once_and_skips_a_running_entry(load_script, tmp_path):
+    tune = load_script("tune_adaptation")
+    calls = []
+    path = tmp_path / "x.json"
+    assert tune.cached(path, lambda: calls.append(1) or {"a": 1}) == {"a": 1}
+    assert tune.cached(path, lambda: calls.append(1) or {"a": 2}) == {"a": 1}
+    assert calls == [1] and json.loads(path.read_text()) == {"a": 1}
+    assert not path.with_suffix(".running").exists()
+    other = tmp_path / "y.json"
+    other.with_suffix(".running").touch()  # another process is making it
+    assert tune.cached(other, lambda: {"b": 1}) is None and not other.exists()
+
+
+def _floor(pair):
+    return {
+        "pair": pair,
+        "mean_disparity": 8.0,
+        "eval": {
+            m: {"zero_shot": 3.0, "constant": 4.0, "sgbm-voxel": 2.5}
+            for m in ("jitter", "pan-shake", "zoom")
+        },  # fmt: skip
+        "proxies": {
+            "sgbm-voxel": {"coverage": 0.6, "epe_covered": 1.2},
+            "edge-sgbm": {"coverage": 0.7, "epe_covered": None},
+        },  # fmt: skip
+    }
+
+
+def _run(variant, pair, epe):
+    return {"pair": pair, "variant": variant, "steps": 5, "seconds": 1.0, "loss_first": 1.0,
+            "loss_last": 0.5, "eval": {"jitter": epe, "pan-shake": epe, "zoom": epe}}  # fmt: skip
+
+
+def test_page_applies_the_rule_only_when_complete(load_script):
+    tune = load_script("tune_adaptation")
+    floors = [_floor(0), _floor(1)]
+    runs = {"none": [_run("none", 0, 2.0), _run("none", 1, 2.0)],
+            "sgbm-voxel": [_run("sgbm-voxel", 0, 1.0), _run("sgbm-voxel", 1, 1.4)],
+            "edge-sgbm": [_run("edge-sgbm", 0, 3.0)]}  # fmt: skip
+    text, result = tune.page(floors, runs, 5, "cmd")
+    assert result["chosen"] is None and "not applied yet" in text
+    assert "| adapted, proxy `edge-sgbm` | not run (1 of 2 pairs) | |" in text
+    runs["edge-sgbm"].append(_run("edge-sgbm", 1, 3.0))
+    text, result = tune.page(floors, runs, 5, "cmd")
+    assert result["chosen"] == "sgbm-voxel"
+    assert result["means"]["sgbm-voxel"] == pytest.approx(1.2)
+    assert "| adapted, proxy `sgbm-voxel` | 1.200 | 0.200 |" in text
+    assert "| `constant` (floor) | 4.000 | |" in text
+    assert "The rule picks **`sgbm-voxel`** (the lowest mean is 0.600x" in text
+    assert "| 1 | 60.0 | 1.200 | 70.0 | — |" in text
