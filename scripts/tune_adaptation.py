@@ -49,7 +49,23 @@ VARIANTS: dict[str, dict[str, object]] = {
     "none": {"proxy": "none"},
     "sgbm-voxel": {"proxy": "sgbm-voxel"},
     "edge-sgbm": {"proxy": "edge-sgbm"},
+    "lr3e-4": {"lr": 3e-4},
+    "sgbm-voxel-w0.3": {"proxy": "sgbm-voxel", "proxy_weight": 0.3},
 }
+"""Variant name -> the fields of ``AdaptConfig`` it changes (the rest are the defaults)."""
+ROUNDS = (("none", "sgbm-voxel", "edge-sgbm"), ("lr3e-4", "sgbm-voxel-w0.3"))
+"""The variants of each round; a later round was added after the earlier ones were seen."""
+
+
+def describe(variant: str) -> str:
+    """``lr 0.0003, proxy sgbm-voxel`` style: what a variant changes."""
+    fields = VARIANTS[variant]
+    if fields == {"proxy": "none"}:
+        return "the defaults: the paper's losses alone (gd+sm), lr 1e-4"
+    return ", ".join(f"{k.replace('_', ' ')} {v:g}" if isinstance(v, float) else
+                     f"{k.replace('_', ' ')} {v}" for k, v in fields.items())  # fmt: skip
+
+
 RULE_RATIO = 0.95
 MODEL = "default"
 
@@ -165,6 +181,19 @@ def choose(means: dict[str, float]) -> str:
     return "none"
 
 
+def paired_difference(rows: list[dict], baseline: list[dict]) -> dict:
+    """The pairs' mean EPE of ``rows`` minus that of ``baseline`` on the same pair: its mean,
+    standard deviation over pairs, and how many pairs are lower."""
+    base = {r["pair"]: np.mean(list(r["eval"].values())) for r in baseline}
+    diffs = [float(np.mean(list(r["eval"].values())) - base[r["pair"]]) for r in rows]
+    return {
+        "mean": float(np.mean(diffs)),
+        "std": float(np.std(diffs)),
+        "lower": int(sum(d < 0 for d in diffs)),
+        "pairs": len(diffs),
+    }
+
+
 def fmt(value) -> str:
     return "—" if value is None else f"{value:.3f}"
 
@@ -183,6 +212,8 @@ def page(floor_rows: list[dict], runs: dict[str, list[dict]], steps: int, comman
         v: float(np.std([mean(list(r["eval"].values())) for r in rows]))
         for v, rows in complete.items()
     }
+    paired = {v: paired_difference(rows, complete["none"]) for v, rows in complete.items()
+              if "none" in complete}  # fmt: skip
     chosen = choose(means) if "none" in means and len(means) == len(VARIANTS) else None
     lines = [
         "## Adaptation, validated off the real pairs",
@@ -195,30 +226,49 @@ def page(floor_rows: list[dict], runs: dict[str, list[dict]], steps: int, comman
         f"against the pair's ground truth. {len(pairs)} pairs; one adaptation per variant and "
         f"pair (seed 0). Run on Python {platform.python_version()}, {platform.machine()}.",
         "",
-        "Variants (the `proxy` of `AdaptConfig`): `none`, the paper's losses alone (gd+sm); "
-        "`sgbm-voxel` and `edge-sgbm`, the same plus a smooth-L1 term on the confident matches "
-        "(uniqueness, left-right and speckle checks) of that classical matcher on the source "
-        "window, weight 1.",
+        "Variants (fields of `AdaptConfig`; a proxy adds a smooth-L1 term on the confident "
+        "matches, after uniqueness, left-right and speckle checks, of that classical matcher on "
+        "the source window, weight 1 unless named):",
+        "",
+        *[
+            f"- round {k + 1}: " + "; ".join(f"`{v}` ({describe(v)})" for v in names)
+            for k, names in enumerate(ROUNDS)
+        ],
+        "",
+        "Round 2 was chosen after round 1 had been seen, so its best row is one of five tries on "
+        "one validation set; the margin of the rule is there for that.",
         "",
         f"Rule, fixed before the first run: the lowest mean wins if it is at most {RULE_RATIO}x "
         "the mean of `none`; otherwise `none` stays.",
         "",
         "### Mean over pairs and evaluation motions",
         "",
-        "| row | EPE px | spread over pairs (std of pair means) |",
-        "|---|---|---|",
-        f"| `{MODEL}` zero-shot | {fmt(zero)} | |",
-        f"| `constant` (floor) | {fmt(const)} | |",
-        f"| `sgbm-voxel` (floor) | {fmt(sgbm)} | |",
+        "`spread`: the standard deviation of the pairs' means (how much the scenes differ). "
+        "`minus none`: the mean over pairs of the pair's mean minus that of `none` on the same "
+        "pair, ± its standard deviation over pairs, and the pairs where the variant is lower.",
+        "",
+        "| row | EPE px | spread over pairs | minus `none` px | pairs lower than `none` |",
+        "|---|---|---|---|---|",
+        f"| `{MODEL}` zero-shot | {fmt(zero)} | | | |",
+        f"| `constant` (floor) | {fmt(const)} | | | |",
+        f"| `sgbm-voxel` (floor) | {fmt(sgbm)} | | | |",
     ]
     for variant in VARIANTS:
         if variant in means:
+            diff = paired.get(variant)
+            cells = (
+                " | |"
+                if diff is None or variant == "none"
+                else f" {diff['mean']:+.3f} ± {diff['std']:.3f} | {diff['lower']} of "
+                f"{diff['pairs']} |"
+            )
             lines.append(
-                f"| adapted, proxy `{variant}` | {fmt(means[variant])} | {fmt(spread[variant])} |"
+                f"| adapted, `{variant}` | {fmt(means[variant])} | {fmt(spread[variant])} |" + cells
             )
         else:
             lines.append(
-                f"| adapted, proxy `{variant}` | not run ({len(runs.get(variant, []))} of {len(pairs)} pairs) | |"
+                f"| adapted, `{variant}` | not run ({len(runs.get(variant, []))} of {len(pairs)} "
+                "pairs) | | | |"
             )
     lines += [""]
     if chosen is not None:
@@ -226,6 +276,12 @@ def page(floor_rows: list[dict], runs: dict[str, list[dict]], steps: int, comman
         lines.append(
             f"The rule picks **`{chosen}`** (the lowest mean is {ratio:.3f}x that of `none`)."
         )
+        diff = paired.get(chosen)
+        if diff is not None and chosen != "none" and abs(diff["mean"]) < diff["std"]:
+            lines.append(
+                "Its difference to `none` is smaller than that difference's spread over pairs: "
+                "a weak preference, which the rule fixed in advance decides."
+            )
     else:
         lines.append("Not every variant has run on every pair: the rule is not applied yet.")
     lines += [
@@ -278,6 +334,7 @@ def page(floor_rows: list[dict], runs: dict[str, list[dict]], steps: int, comman
         "steps": steps,
         "pairs": pairs,
         "means": means,
+        "minus_none": paired,
         "zero_shot": zero,
         "constant": const,
         "sgbm_voxel": sgbm,

@@ -7,6 +7,14 @@ import json
 import pytest
 
 
+def test_rounds_name_every_variant_once(load_script):
+    tune = load_script("tune_adaptation")
+    names = [v for round_ in tune.ROUNDS for v in round_]
+    assert sorted(names) == sorted(tune.VARIANTS) and len(names) == len(set(names))
+    assert tune.describe("lr3e-4") == "lr 0.0003"
+    assert tune.describe("sgbm-voxel-w0.3") == "proxy sgbm-voxel, proxy weight 0.3"
+
+
 def test_rule_needs_the_margin(load_script):
     tune = load_script("tune_adaptation")
     assert tune.choose({"none": 2.0, "sgbm-voxel": 1.89, "edge-sgbm": 2.5}) == "sgbm-voxel"
@@ -55,12 +63,17 @@ def test_page_applies_the_rule_only_when_complete(load_script):
             "edge-sgbm": [_run("edge-sgbm", 0, 3.0)]}  # fmt: skip
     text, result = tune.page(floors, runs, 5, "cmd")
     assert result["chosen"] is None and "not applied yet" in text
-    assert "| adapted, proxy `edge-sgbm` | not run (1 of 2 pairs) | |" in text
+    assert "| adapted, `edge-sgbm` | not run (1 of 2 pairs) | |" in text
     runs["edge-sgbm"].append(_run("edge-sgbm", 1, 3.0))
+    text, result = tune.page(floors, runs, 5, "cmd")
+    assert result["chosen"] is None  # the later round has not run
+    for variant in tune.ROUNDS[1]:
+        runs[variant] = [_run(variant, 0, 2.5), _run(variant, 1, 2.5)]
     text, result = tune.page(floors, runs, 5, "cmd")
     assert result["chosen"] == "sgbm-voxel"
     assert result["means"]["sgbm-voxel"] == pytest.approx(1.2)
-    assert "| adapted, proxy `sgbm-voxel` | 1.200 | 0.200 |" in text
+    assert "| adapted, `sgbm-voxel` | 1.200 | 0.200 | -0.800 ± 0.200 | 2 of 2 |" in text
+    assert "weak preference" not in text  # -0.8 against a spread of 0.2: clear
     assert "| `constant` (floor) | 4.000 | |" in text
     assert "The rule picks **`sgbm-voxel`** (the lowest mean is 0.600x" in text
     assert "| 1 | 60.0 | 1.200 | 70.0 | — |" in text

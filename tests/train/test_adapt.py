@@ -46,7 +46,7 @@ def test_adapt_then_save_and_load(tmp_path: Path, one_thread: None) -> None:
     config = AdaptConfig(steps=2, minutes=None, window_scales=(1.0, 0.5), batch_size=1)
     result = adapt("default", [AdaptSample(left, events, t_end)], config, progress=False)
     assert result.steps == 2 and result.pairs == 2 and result.frames == 1
-    assert set(result.last_terms) == {"gd", "sm", "cc", "itn", "total"}
+    assert set(result.last_terms) == {"gd", "sm", "cc", "itn", "proxy", "total"}
     assert result.last_terms["cc"] == 0.0  # gd+sm: the cross terms are off
     source = StereoPipeline.load("default")
     changed = [
@@ -142,6 +142,18 @@ def test_adapt_config_and_sample_errors() -> None:
         adapt("default", [AdaptSample(left, events, 10**9)], AdaptConfig(steps=1))
 
 
+def test_cli_defaults_are_the_configs() -> None:
+    import inspect
+
+    from evstereo.cli.adapt import adapt_command
+
+    params = inspect.signature(adapt_command).parameters
+    defaults = AdaptConfig()
+    assert params["proxy"].default == defaults.proxy == "sgbm-voxel"
+    assert params["proxy_weight"].default == defaults.proxy_weight
+    assert params["lr"].default == defaults.lr and params["steps"].default == defaults.steps
+
+
 def test_proxy_config_errors() -> None:
     with pytest.raises(ConfigError, match="proxy must be one of"):
         AdaptConfig(proxy="sgbm")  # type: ignore[arg-type]
@@ -175,7 +187,7 @@ def test_adapt_with_proxy_labels(one_thread: None) -> None:
     assert 0 < found.numel() < labels.numel()  # sparse: only the confident matches
     assert float(found.median()) == pytest.approx(4.0, abs=1.0)  # the recording's disparity
     config = AdaptConfig(steps=2, minutes=None, window_scales=(1.0,), batch_size=1,
-                         proxy="sgbm-voxel", crop=(32, 48))  # fmt: skip
+                         proxy="sgbm-voxel", proxy_weight=1.0, crop=(32, 48))  # fmt: skip
     result = adapt(pipe, [AdaptSample(left, events, t_end)], config, progress=False)
     assert set(result.last_terms) == {"gd", "sm", "cc", "itn", "proxy", "total"}
     once = result.first_terms
@@ -188,6 +200,7 @@ def test_adapt_with_proxy_labels(one_thread: None) -> None:
         once["total"] - once["proxy"], rel=1e-5
     )
     no_proxy = adapt(pipe, [AdaptSample(left, events, t_end)],
-                     AdaptConfig(steps=1, minutes=None, window_scales=(1.0,), batch_size=1),
+                     AdaptConfig(steps=1, minutes=None, window_scales=(1.0,), batch_size=1,
+                                 proxy="none"),
                      progress=False)  # fmt: skip
     assert "proxy" not in no_proxy.last_terms

@@ -79,13 +79,13 @@ def adapt_command(
         str,
         typer.Option(
             "--proxy",
-            help="Add sparse labels from a classical matcher's confident matches: none, "
-            "sgbm-voxel (SGBM against the voxel sum) or edge-sgbm.",
+            help="Sparse labels from a classical matcher's confident matches: sgbm-voxel "
+            "(SGBM against the voxel sum), edge-sgbm, or none (the paper's losses alone).",
         ),
-    ] = "none",
+    ] = "sgbm-voxel",
     proxy_weight: Annotated[
         float, typer.Option("--proxy-weight", help="The proxy term's weight.")
-    ] = 1.0,
+    ] = 0.3,
     seed: Annotated[int, typer.Option("--seed", help="Crops' and batches' seed.")] = 0,
     assume_image_size: Annotated[
         bool,
@@ -96,7 +96,8 @@ def adapt_command(
     ] = False,
     device: Annotated[str, typer.Option("--device", help="cpu or cuda.")] = "cpu",
 ) -> None:
-    """Adapt MODEL to your rig without labels (the paper's self-supervised losses) and write
+    """Adapt MODEL to your rig without labels (the paper's self-supervised losses, plus
+    confident SGBM matches as sparse labels unless --proxy none) and write
     RUN/model.safetensors + model.json, which `evstereo predict --model RUN` loads."""
     from evstereo.errors import ConfigError, FormatError
     from evstereo.events import read

@@ -14,7 +14,8 @@ voxel grid of the same geometry), cut by one random crop per step when ``crop`` 
 right input of each window is prepared once through the model's own front end (a frozen
 reconstructor, or the voxel grid itself), so a step costs the stereo net's passes only.
 
-Proxy labels (``proxy``, off by default): a classical matcher on the same inputs, SGBM of the
+Proxy labels (``proxy``; by default ``sgbm-voxel`` at weight 0.3, the choice of
+``scripts/tune_adaptation.py`` on its validation protocol): a classical matcher on the same inputs, SGBM of the
 left image against the signed voxel sum (``sgbm-voxel``) or of the left log-gradient against the
 event count (``edge-sgbm``), gives each training pair a sparse disparity where its own
 uniqueness, left-right and speckle checks pass; a smooth-L1 term on those pixels, weighted by
@@ -89,7 +90,7 @@ class AdaptConfig:
         seed: the crops' and the batches' generator.
         threads: torch threads during the run (None: unchanged).
         proxy: the classical matcher whose confident matches become sparse labels
-            (:data:`PROXIES`; ``none``: no proxy term).
+            (:data:`PROXIES`; ``none``: no proxy term, the paper's losses alone).
         proxy_weight: the weight of the proxy term beside the self-supervised total.
     """
 
@@ -102,8 +103,8 @@ class AdaptConfig:
     losses: Losses = "gd+sm"
     seed: int = 0
     threads: int | None = None
-    proxy: Proxy = "none"
-    proxy_weight: float = 1.0
+    proxy: Proxy = "sgbm-voxel"
+    proxy_weight: float = 0.3
 
     def __post_init__(self) -> None:
         if self.steps < 1 or self.batch_size < 1:
