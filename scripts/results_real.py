@@ -136,6 +136,18 @@ def goal_lines(rows: list[dict]) -> list[str]:
         lines += [
             f"- `adapted` at most 0.8x the zero-shot `default` EPE: {ok} of {len(adapted)} cases "
             f"(ratios {min(ratios):.2f}-{max(ratios):.2f}, mean {sum(ratios) / len(ratios):.2f}).",
+            f"- `adapted` below the zero-shot `default` at all: {sum(r < 1 for r in ratios)} of "
+            f"{len(adapted)} cases"
+            + (
+                ""
+                if all(r < 1 for r in ratios)
+                else " (worse on "
+                + ", ".join(
+                    c[ADAPTED]["case"] for c, r in zip(adapted, ratios, strict=True) if r >= 1
+                )
+                + ")"
+            )
+            + ".",
             f"- `adapted` at most 1.2 px on cones and teddy at 133x160: {small_ok} of "
             f"{len(small)} cases.",
         ]

@@ -44,3 +44,26 @@ def test_page_only_rewrites_the_page_from_the_saved_run(load_script, tmp_path):
     with pytest.raises(SystemExit) as info:
         real.main(["--out", str(tmp_path)])
     assert info.value.code == 2
+
+
+def test_targets_name_the_cases_adaptation_made_worse(load_script):
+    real = load_script("results_real")
+
+    def row(model, case, epe):
+        scene = case.split("/")[0]
+        return {"model": model, "case": case, "scene": scene, "epe": epe}
+
+    rows = [
+        row("default", "a/jitter/clean/133x160", 2.0),
+        row("adapted", "a/jitter/clean/133x160", 1.0),
+        row("default", "middlebury-tsukuba/zoom/clean/144x192", 1.0),
+        row("adapted", "middlebury-tsukuba/zoom/clean/144x192", 1.5),
+    ]
+    text = "\n".join(real.goal_lines(rows))
+    assert "- `adapted` at most 0.8x the zero-shot `default` EPE: 1 of 2 cases" in text
+    assert "(ratios 0.50-1.50, mean 1.00)" in text
+    assert (
+        "- `adapted` below the zero-shot `default` at all: 1 of 2 cases (worse on "
+        "middlebury-tsukuba/zoom/clean/144x192)." in text
+    )
+    assert "- `adapted` at most 1.2 px on cones and teddy at 133x160: 1 of 1 cases." in text
