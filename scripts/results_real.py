@@ -196,7 +196,13 @@ def page(result: dict, script: str) -> str:
                 ""
                 if adapt.get("proxy", "none") == "none"
                 else f" plus proxy labels from `{adapt['proxy']}`'s confident matches (weight "
-                f"{adapt['proxy_weight']:g})"
+                f"{adapt['proxy_weight']:g}"
+                + (
+                    ""
+                    if adapt.get("proxy_agreement_px") is None
+                    else f"; where its windows agree within {adapt['proxy_agreement_px']:g} px"
+                )
+                + ")"
             )
             + ", windows "
             f"{', '.join(f'{s:g}' for s in adapt['window_scales'])} x 50 ms ending at the frame; "
@@ -282,6 +288,9 @@ def main(argv: list[str] | None = None) -> int:
         "evstereo adapt's)",
     )
     parser.add_argument("--adapt-proxy-weight", type=float, default=AdaptConfig.proxy_weight)
+    parser.add_argument(
+        "--adapt-proxy-agreement-px", type=float, default=AdaptConfig.proxy_agreement_px
+    )
     parser.add_argument("--models", default=None, help="comma-separated rows (default all)")
     parser.add_argument(
         "--pretrain",
@@ -321,6 +330,7 @@ def main(argv: list[str] | None = None) -> int:
         crop=None,
         proxy=args.adapt_proxy,
         proxy_weight=args.adapt_proxy_weight,
+        proxy_agreement_px=args.adapt_proxy_agreement_px,
     )
     models = None if args.models is None else [m.strip() for m in args.models.split(",")]
     result = run_real_benchmark(
@@ -351,6 +361,7 @@ def main(argv: list[str] | None = None) -> int:
         "window_scales": list(config.window_scales),
         "proxy": config.proxy,
         "proxy_weight": config.proxy_weight,
+        "proxy_agreement_px": config.proxy_agreement_px,
     }
     write_text_atomic(args.out / "real.json", json.dumps(result, indent=2, allow_nan=True) + "\n")
     write_text_atomic(args.out / "real.md", page(result, result["script"]))

@@ -51,10 +51,20 @@ VARIANTS: dict[str, dict[str, object]] = {
     "edge-sgbm": {"proxy": "edge-sgbm"},
     "lr3e-4": {"lr": 3e-4},
     "sgbm-voxel-w0.3": {"proxy": "sgbm-voxel", "proxy_weight": 0.3},
+    "sgbm-voxel-w0.3-agree1": {
+        "proxy": "sgbm-voxel",
+        "proxy_weight": 0.3,
+        "proxy_agreement_px": 1.0,
+    },
 }
 """Variant name -> the fields of ``AdaptConfig`` it changes (the rest are the defaults)."""
-ROUNDS = (("none", "sgbm-voxel", "edge-sgbm"), ("lr3e-4", "sgbm-voxel-w0.3"))
-"""The variants of each round; a later round was added after the earlier ones were seen."""
+ROUNDS = (
+    ("none", "sgbm-voxel", "edge-sgbm"),
+    ("lr3e-4", "sgbm-voxel-w0.3"),
+    ("sgbm-voxel-w0.3-agree1",),
+)
+"""The variants of each round; a later round was added after the earlier ones were seen
+(round 3 also after the real benchmark had been run with round 2's pick)."""
 
 
 def describe(variant: str) -> str:
@@ -235,8 +245,12 @@ def page(floor_rows: list[dict], runs: dict[str, list[dict]], steps: int, comman
             for k, names in enumerate(ROUNDS)
         ],
         "",
-        "Round 2 was chosen after round 1 had been seen, so its best row is one of five tries on "
-        "one validation set; the margin of the rule is there for that.",
+        "Each later round was chosen after the earlier ones had been seen, so the best row is "
+        f"one of {len(VARIANTS)} tries on one validation set; the margin of the rule is there "
+        "for that. Round 3 (labels kept only where the matcher's results on all five windows "
+        "of the frame agree within 1 px) was also added after the real-image benchmark had "
+        "been run with round 2's pick, which made the tsukuba cases worse: those real figures "
+        "are no longer untouched by the choice, though the rule reads only this page.",
         "",
         f"Rule, fixed before the first run: the lowest mean wins if it is at most {RULE_RATIO}x "
         "the mean of `none`; otherwise `none` stays.",

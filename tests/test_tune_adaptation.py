@@ -66,8 +66,8 @@ def test_page_applies_the_rule_only_when_complete(load_script):
     assert "| adapted, `edge-sgbm` | not run (1 of 2 pairs) | |" in text
     runs["edge-sgbm"].append(_run("edge-sgbm", 1, 3.0))
     text, result = tune.page(floors, runs, 5, "cmd")
-    assert result["chosen"] is None  # the later round has not run
-    for variant in tune.ROUNDS[1]:
+    assert result["chosen"] is None  # the later rounds have not run
+    for variant in [v for round_ in tune.ROUNDS[1:] for v in round_]:
         runs[variant] = [_run(variant, 0, 2.5), _run(variant, 1, 2.5)]
     text, result = tune.page(floors, runs, 5, "cmd")
     assert result["chosen"] == "sgbm-voxel"

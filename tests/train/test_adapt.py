@@ -98,11 +98,13 @@ def test_adapt_cli_reads_no_ground_truth(
     argv += ["--out", str(tmp_path / "run"), "--steps", "1", "--t-end-us", str(t_end)]
     assert main([*argv, "--proxy", "sgbm"]) == 2  # an unknown proxy: a clear error, no run
     assert not (tmp_path / "run").exists()
-    assert main([*argv, "--proxy", "sgbm-voxel", "--proxy-weight", "0.5"]) == 0
+    proxy = ["--proxy", "sgbm-voxel", "--proxy-weight", "0.5", "--proxy-agreement-px", "2"]
+    assert main([*argv, *proxy]) == 0
     assert (tmp_path / "run" / "model.safetensors").is_file()
     card = json.loads((tmp_path / "run" / "model.json").read_text())
     assert card["adaptation"]["proxy"] == "sgbm-voxel"
     assert card["adaptation"]["proxy_weight"] == 0.5
+    assert card["adaptation"]["proxy_agreement_px"] == 2.0
     assert "proxy" in card["metrics"]["adapt_last_step"]
     out = tmp_path / "d.npy"
     argv = ["predict", "--left", str(tmp_path / "left.png"), "--events"]
@@ -151,6 +153,7 @@ def test_cli_defaults_are_the_configs() -> None:
     defaults = AdaptConfig()
     assert params["proxy"].default == defaults.proxy == "sgbm-voxel"
     assert params["proxy_weight"].default == defaults.proxy_weight
+    assert params["proxy_agreement_px"].default == defaults.proxy_agreement_px
     assert params["lr"].default == defaults.lr and params["steps"].default == defaults.steps
 
 
@@ -204,3 +207,35 @@ def test_adapt_with_proxy_labels(one_thread: None) -> None:
                                  proxy="none"),
                      progress=False)  # fmt: skip
     assert "proxy" not in no_proxy.last_terms
+
+
+def test_agreeing_labels_keep_the_median_where_all_windows_agree() -> None:
+    from evstereo.train.adapt import agreeing_labels
+
+    nan = np.nan
+    windows = [
+        np.array([[2.0, 5.0, nan, 1.0]]),
+        np.array([[2.4, 7.0, 3.0, 1.0]]),
+        np.array([[2.2, 5.0, 3.0, 2.0]]),
+    ]
+    out = agreeing_labels(windows, 1.0)
+    assert out.dtype == np.float32 and out.shape == (1, 4)
+    assert out[0, 0] == pytest.approx(2.2)  # spread 0.4: kept, the median
+    assert np.isnan(out[0, 1]) and np.isnan(out[0, 2])  # spread 2; one window found none
+    assert out[0, 3] == pytest.approx(1.0)  # spread exactly the tolerance: kept
+    assert np.isnan(agreeing_labels(windows, 0.5)[0, 3])
+    with pytest.raises(ConfigError, match="proxy_agreement_px"):
+        AdaptConfig(proxy_agreement_px=-1.0)
+
+
+def test_agreement_gives_every_window_of_a_frame_the_same_sparser_labels(one_thread) -> None:
+    left, events, t_end = recording()
+    pipe = StereoPipeline.load("default")
+    sample = [AdaptSample(left, events, t_end)]
+    own = training_pairs(pipe, sample, (0.8, 1.0, 1.2), "sgbm-voxel")
+    agreed = training_pairs(pipe, sample, (0.8, 1.0, 1.2), "sgbm-voxel", agreement_px=1.0)
+    assert len(agreed) == len(own) == 3
+    first = agreed[0].proxy
+    assert all(torch.equal(p.proxy.isnan(), first.isnan()) for p in agreed)
+    kept = int(torch.isfinite(first).sum())
+    assert 0 < kept <= min(int(torch.isfinite(p.proxy).sum()) for p in own)

@@ -86,6 +86,14 @@ def adapt_command(
     proxy_weight: Annotated[
         float, typer.Option("--proxy-weight", help="The proxy term's weight.")
     ] = 0.3,
+    proxy_agreement_px: Annotated[
+        float | None,
+        typer.Option(
+            "--proxy-agreement-px",
+            help="Keep a frame's proxy labels only where the matcher's results on all of its "
+            "event windows agree within this many pixels (default: each window its own).",
+        ),
+    ] = None,
     seed: Annotated[int, typer.Option("--seed", help="Crops' and batches' seed.")] = 0,
     assume_image_size: Annotated[
         bool,
@@ -133,6 +141,7 @@ def adapt_command(
         seed=seed,
         proxy=proxy,
         proxy_weight=proxy_weight,
+        proxy_agreement_px=proxy_agreement_px,
     )
     result = adapt(model, samples, config, device=device)
     weights = save_adapted(result, out, command=command_line())

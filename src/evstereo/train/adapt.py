@@ -92,6 +92,9 @@ class AdaptConfig:
         proxy: the classical matcher whose confident matches become sparse labels
             (:data:`PROXIES`; ``none``: no proxy term, the paper's losses alone).
         proxy_weight: the weight of the proxy term beside the self-supervised total.
+        proxy_agreement_px: None (each window keeps its own labels), or keep a frame's
+            labels only where the matcher's results on all of its windows lie within this many
+            pixels of each other (their median), for every window of the frame.
     """
 
     steps: int = 400
@@ -105,6 +108,7 @@ class AdaptConfig:
     threads: int | None = None
     proxy: Proxy = "sgbm-voxel"
     proxy_weight: float = 0.3
+    proxy_agreement_px: float | None = None
 
     def __post_init__(self) -> None:
         if self.steps < 1 or self.batch_size < 1:
@@ -125,6 +129,10 @@ class AdaptConfig:
             raise ConfigError(f"proxy must be one of {list(PROXIES)}, got {self.proxy!r}")
         if not self.proxy_weight >= 0:
             raise ConfigError(f"proxy_weight must be >= 0, got {self.proxy_weight}")
+        if self.proxy_agreement_px is not None and not self.proxy_agreement_px >= 0:
+            raise ConfigError(
+                f"proxy_agreement_px must be >= 0 or None, got {self.proxy_agreement_px}"
+            )
 
 
 @dataclass(frozen=True)
@@ -208,14 +216,40 @@ def proxy_matcher(proxy: str) -> Any:
     raise ConfigError(f"proxy must be one of {list(PROXIES)}, got {proxy!r}")
 
 
+def agreeing_labels(labels: Sequence[np.ndarray], tolerance_px: float) -> np.ndarray:
+    """One frame's proxy labels kept where every window's label exists and all lie within
+    ``tolerance_px`` of each other: their median there, NaN elsewhere.
+
+    Args:
+        labels: ``(H, W)`` float labels of one frame's windows, NaN where a matcher found none.
+        tolerance_px: the largest spread (max - min) kept, pixels.
+
+    Returns:
+        ``(H, W)`` float32.
+
+    Examples:
+        >>> a = np.array([[1.0, 2.0, np.nan]])
+        >>> agreeing_labels([a, np.array([[1.5, 4.0, 3.0]])], 1.0).tolist()
+        [[1.25, nan, nan]]
+    """
+    stack = np.stack([np.asarray(x, np.float32) for x in labels])
+    complete = np.isfinite(stack).all(axis=0)
+    filled = np.where(np.isfinite(stack), stack, 0.0)
+    spread = filled.max(axis=0) - filled.min(axis=0)
+    keep = complete & (spread <= tolerance_px)
+    return np.where(keep, np.median(filled, axis=0), np.nan).astype(np.float32)
+
+
 def training_pairs(
     pipe: StereoPipeline,
     samples: Sequence[AdaptSample],
     window_scales: Sequence[float],
     proxy: str = "none",
+    agreement_px: float | None = None,
 ) -> list[TrainingPair]:
     """The :class:`TrainingPair` of every sample and window length (windows without events
-    are skipped), with the ``proxy`` matcher's labels of the same window when asked.
+    are skipped), with the ``proxy`` matcher's labels of the same window when asked; with
+    ``agreement_px``, every window of a frame gets the frame's :func:`agreeing_labels`.
 
     Raises:
         ConfigError: no sample gives a non-empty window; an unknown proxy.
@@ -230,7 +264,8 @@ def training_pairs(
                 f"a left image is {H}x{W} but its event sensor is {sample.events.height}x"
                 f"{sample.events.width}; rectify the pair to one size first (`evstereo rectify`)"
             )
-        left = image_tensor(sample.left, pipe.inputs.left_channels)
+        left = image_tensor(sample.left, pipe.inputs.left_channels).to(pipe.device)
+        frame: list[tuple[torch.Tensor, np.ndarray | None]] = []
         for scale in window_scales:
             window_ms = pipe.inputs.window_ms * float(scale)
             try:
@@ -244,17 +279,22 @@ def training_pairs(
                 right = pipe.right_from_voxel(
                     windows[-1][None], window_us=window_us, history=history
                 )
-            labels = None
+            found = None
             if matcher is not None:
                 found = matcher.disparity(
                     np.asarray(sample.left), sample.events,
                     t_end_us=int(sample.t_end_us), window_ms=window_ms,
                 )  # fmt: skip
+            frame.append((right.to(pipe.device, torch.float32), found))
+        if matcher is not None and agreement_px is not None and frame:
+            agreed = agreeing_labels([found for _, found in frame], agreement_px)
+            frame = [(right, agreed) for right, _ in frame]
+        for right, found in frame:
+            labels = None
+            if found is not None:
                 labels = torch.from_numpy(np.asarray(found, np.float32))[None, None]
                 labels = labels.to(pipe.device)
-            pairs.append(
-                TrainingPair(left.to(pipe.device), right.to(pipe.device, torch.float32), labels)
-            )
+            pairs.append(TrainingPair(left, right, labels))
     if not pairs:
         raise ConfigError(
             "no training pair: every event window before the given instants is empty "
@@ -363,7 +403,9 @@ def adapt(
             card=source.card,
             source=source.source,
         )
-        pairs = training_pairs(pipe, samples, config.window_scales, config.proxy)
+        pairs = training_pairs(
+            pipe, samples, config.window_scales, config.proxy, config.proxy_agreement_px
+        )
         loss = SelfSupervisedLoss(_loss_config(source.card, config.losses))
         caller = StereoCaller(net)
         optimizer = torch.optim.Adam(net.parameters(), lr=config.lr)
@@ -485,6 +527,7 @@ __all__ = [
     "PROXIES",
     "TrainingPair",
     "adapt",
+    "agreeing_labels",
     "case_adapter",
     "proxy_loss",
     "proxy_matcher",
