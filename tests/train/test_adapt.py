@@ -147,13 +147,18 @@ def test_adapt_config_and_sample_errors() -> None:
 def test_cli_defaults_are_the_configs() -> None:
     import inspect
 
-    from evstereo.cli.adapt import adapt_command
+    from evstereo.cli.adapt import adapt_command, parse_agreement
 
     params = inspect.signature(adapt_command).parameters
     defaults = AdaptConfig()
     assert params["proxy"].default == defaults.proxy == "sgbm-voxel"
     assert params["proxy_weight"].default == defaults.proxy_weight
-    assert params["proxy_agreement_px"].default == defaults.proxy_agreement_px
+    assert parse_agreement(params["proxy_agreement_px"].default) == defaults.proxy_agreement_px
+    assert parse_agreement("off") is None and parse_agreement("0.5") == 0.5
+    with pytest.raises(ConfigError, match="pixels >= 0 or off"):
+        parse_agreement("wide")
+    with pytest.raises(ConfigError, match="pixels >= 0 or off"):
+        parse_agreement("-1")
     assert params["lr"].default == defaults.lr and params["steps"].default == defaults.steps
 
 

@@ -42,6 +42,21 @@ def parse_crop(text: str | None) -> tuple[int, int] | None:
     return int(h), int(w)
 
 
+def parse_agreement(text: str) -> float | None:
+    """``"off"`` -> None, ``"1.5"`` -> 1.5 (pixels, >= 0)."""
+    from evstereo.errors import ConfigError
+
+    if text.strip().lower() == "off":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not value >= 0:
+        raise ConfigError(f"--proxy-agreement-px expects pixels >= 0 or off, got {text!r}")
+    return value
+
+
 @app.command("adapt")
 def adapt_command(
     left: Annotated[
@@ -87,13 +102,14 @@ def adapt_command(
         float, typer.Option("--proxy-weight", help="The proxy term's weight.")
     ] = 0.3,
     proxy_agreement_px: Annotated[
-        float | None,
+        str,
         typer.Option(
             "--proxy-agreement-px",
             help="Keep a frame's proxy labels only where the matcher's results on all of its "
-            "event windows agree within this many pixels (default: each window its own).",
+            "event windows agree within this many pixels (their median); off: each window "
+            "keeps its own.",
         ),
-    ] = None,
+    ] = "1",
     seed: Annotated[int, typer.Option("--seed", help="Crops' and batches' seed.")] = 0,
     assume_image_size: Annotated[
         bool,
@@ -141,7 +157,7 @@ def adapt_command(
         seed=seed,
         proxy=proxy,
         proxy_weight=proxy_weight,
-        proxy_agreement_px=proxy_agreement_px,
+        proxy_agreement_px=parse_agreement(proxy_agreement_px),
     )
     result = adapt(model, samples, config, device=device)
     weights = save_adapted(result, out, command=command_line())

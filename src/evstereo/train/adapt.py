@@ -14,8 +14,9 @@ voxel grid of the same geometry), cut by one random crop per step when ``crop`` 
 right input of each window is prepared once through the model's own front end (a frozen
 reconstructor, or the voxel grid itself), so a step costs the stereo net's passes only.
 
-Proxy labels (``proxy``; by default ``sgbm-voxel`` at weight 0.3, the choice of
-``scripts/tune_adaptation.py`` on its validation protocol): a classical matcher on the same inputs, SGBM of the
+Proxy labels (``proxy``; by default ``sgbm-voxel`` at weight 0.3, kept where its five windows
+agree within 1 px: the choice of ``scripts/tune_adaptation.py`` on its validation protocol): a
+classical matcher on the same inputs, SGBM of the
 left image against the signed voxel sum (``sgbm-voxel``) or of the left log-gradient against the
 event count (``edge-sgbm``), gives each training pair a sparse disparity where its own
 uniqueness, left-right and speckle checks pass; a smooth-L1 term on those pixels, weighted by
@@ -108,7 +109,7 @@ class AdaptConfig:
     threads: int | None = None
     proxy: Proxy = "sgbm-voxel"
     proxy_weight: float = 0.3
-    proxy_agreement_px: float | None = None
+    proxy_agreement_px: float | None = 1.0
 
     def __post_init__(self) -> None:
         if self.steps < 1 or self.batch_size < 1:
