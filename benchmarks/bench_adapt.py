@@ -2,7 +2,8 @@
 zero-shot prediction of the same model on the same input, timed interleaved in the same run.
 
 The input is a smooth procedural texture (no real pair) with events of a horizontal pan. It
-prints seconds per adaptation step (batch 2), the ratio to one prediction, and how many steps
+prints seconds per adaptation step (batch 2, `evstereo adapt`'s defaults, the input's
+preparation and proxy labels included), the ratio to one prediction, and how many steps
 fit into the 10-minute budget of `evstereo adapt --minutes 10` at that rate.
 
     uv run python benchmarks/bench_adapt.py [--height 250 --width 370 --steps 4 --model default]
@@ -60,7 +61,8 @@ def main() -> int:
     step, predict = float(np.median(step_s)), float(np.median(predict_s))
     print(
         f"{args.height}x{args.width}, {args.model}, {torch.get_num_threads()} threads, load "
-        f"{os.getloadavg()[0]:.1f}: adaptation step {step:.2f} s (batch 2, gd+sm), prediction "
+        f"{os.getloadavg()[0]:.1f}: adaptation step {step:.2f} s (batch {config.batch_size}, "
+        f"{config.losses}, proxy {config.proxy}; preparation included), prediction "
         f"{predict:.2f} s, ratio {step / predict:.1f}; steps in 10 minutes: {int(600 // step)}"
     )
     return 0
