@@ -170,6 +170,8 @@ def test_proxy_config_errors() -> None:
     assert proxy_matcher("none") is None
     assert proxy_matcher("edge-sgbm").fill is False  # holes stay NaN: no label there
     assert proxy_matcher("sgbm-voxel").fill is False
+    assert proxy_matcher("sgbm-voxel", 192).max_disp_px == 192  # a paper-scale net's range
+    assert proxy_matcher("edge-sgbm", 96).max_disp_px == 96
 
 
 def test_proxy_loss_counts_finite_labels_only() -> None:

@@ -14,15 +14,16 @@ voxel grid of the same geometry), cut by one random crop per step when ``crop`` 
 right input of each window is prepared once through the model's own front end (a frozen
 reconstructor, or the voxel grid itself), so a step costs the stereo net's passes only.
 
-Proxy labels (``proxy``; by default ``sgbm-voxel`` at weight 0.3, kept where its five windows
-agree within 1 px: the choice of ``scripts/tune_adaptation.py`` on its validation protocol): a
-classical matcher on the same inputs, SGBM of the
-left image against the signed voxel sum (``sgbm-voxel``) or of the left log-gradient against the
-event count (``edge-sgbm``), gives each training pair a sparse disparity where its own
-uniqueness, left-right and speckle checks pass; a smooth-L1 term on those pixels, weighted by
-``proxy_weight``, joins the self-supervised loss (as Tonioni et al., "Unsupervised adaptation
-for deep stereo", ICCV 2017, adapt with confident classical matches). It reads no ground truth
-either: the matcher sees the left image and the events only.
+Proxy labels (``proxy``): a classical matcher on the same inputs, SGBM of the left image
+against the signed voxel sum (``sgbm-voxel``) or of the left log-gradient against the event
+count (``edge-sgbm``), gives each training pair a sparse disparity where its own uniqueness,
+left-right and speckle checks pass; with ``proxy_agreement_px``, a frame keeps only the pixels
+where the matcher's results on all of its windows agree. A smooth-L1 term on those pixels,
+weighted by ``proxy_weight``, joins the self-supervised loss (as Tonioni et al., "Unsupervised
+adaptation for deep stereo", ICCV 2017, adapt with confident classical matches). It reads no
+ground truth either: the matcher sees the left image and the events only. The defaults
+(``sgbm-voxel``, weight 0.3, agreement within 1 px) are the choice of
+``scripts/tune_adaptation.py`` on its validation protocol.
 
 BatchNorm layers keep their trained statistics (evaluation mode) while the weights move: a
 few frames of one scene would otherwise replace the statistics of the whole training set.
@@ -199,8 +200,9 @@ class TrainingPair:
     proxy: torch.Tensor | None = None
 
 
-def proxy_matcher(proxy: str) -> Any:
-    """The classical matcher of a :data:`PROXIES` name (holes left NaN), or None for ``none``.
+def proxy_matcher(proxy: str, max_disp_px: float = 48) -> Any:
+    """The classical matcher of a :data:`PROXIES` name (holes left NaN) searching
+    ``[0, max_disp_px]``, or None for ``none``.
 
     Raises:
         ConfigError: an unknown name.
@@ -211,9 +213,9 @@ def proxy_matcher(proxy: str) -> Any:
     if proxy == "none":
         return None
     if proxy == "sgbm-voxel":
-        return SgbmStereo("voxel", fill=False)
+        return SgbmStereo("voxel", fill=False, max_disp_px=max_disp_px)
     if proxy == "edge-sgbm":
-        return EdgeSgbm(fill=False)
+        return EdgeSgbm(fill=False, max_disp_px=max_disp_px)
     raise ConfigError(f"proxy must be one of {list(PROXIES)}, got {proxy!r}")
 
 
@@ -256,7 +258,7 @@ def training_pairs(
         ConfigError: no sample gives a non-empty window; an unknown proxy.
         ShapeError: a left image and its events of different sizes.
     """
-    matcher = proxy_matcher(proxy)
+    matcher = proxy_matcher(proxy, pipe.max_disp_px)  # the net's own range
     pairs = []
     for sample in samples:
         H, W = np.asarray(sample.left).shape[:2]
