@@ -11,8 +11,9 @@ needs about an hour for the full one (3 scenes x 2 scales x 4 motions x 2 preset
 ``--full``). The ``adapted`` row (``default`` adapted on the ``pan`` events of a scene, scale
 and preset, evaluated on the other motions) runs on the clean preset only (an adaptation takes
 minutes on a CPU) with the defaults of ``evstereo adapt`` (at most 400 steps or 10 minutes,
-batch 2, lr 1e-4, ``gd+sm``, the proxy labels of ``AdaptConfig``); ``--adapt-all`` adds the noisy preset. Every number in the
-written files comes from this run.
+batch 2, lr 1e-4, ``gd+sm``, the proxy labels of ``AdaptConfig``); ``--adapt-all`` adds the
+noisy preset (the committed page is run with it). Every number in the written files comes from
+this run.
 """
 
 from __future__ import annotations
