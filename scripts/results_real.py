@@ -31,6 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
+from evstereo.cli.adapt import parse_agreement  # noqa: E402
 from evstereo.errors import EvStereoError  # noqa: E402
 from evstereo.eval.real_benchmark import (  # noqa: E402
     ADAPTED,
@@ -290,7 +291,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--adapt-proxy-weight", type=float, default=AdaptConfig.proxy_weight)
     parser.add_argument(
-        "--adapt-proxy-agreement-px", type=float, default=AdaptConfig.proxy_agreement_px
+        "--adapt-proxy-agreement-px",
+        type=parse_agreement,
+        default=AdaptConfig.proxy_agreement_px,
+        help="pixels, or off (as evstereo adapt --proxy-agreement-px)",
     )
     parser.add_argument("--models", default=None, help="comma-separated rows (default all)")
     parser.add_argument(

@@ -11,19 +11,22 @@ events for the same number of steps and is scored on the evaluation motions' las
 against the pair's ground truth, beside the zero-shot model and the floors (the constant at the
 mean true disparity, SGBM on the voxel sum).
 
-The variants differ in the proxy labels of :class:`evstereo.train.adapt.AdaptConfig`: ``none``
-(the paper's losses alone, today's default), ``sgbm-voxel`` and ``edge-sgbm`` (confident
-classical matches as sparse labels beside the self-supervised loss).
+The variants (``VARIANTS``, in the rounds of ``ROUNDS``) change fields of
+:class:`evstereo.train.adapt.AdaptConfig` from ``BASE``, the settings before this script
+existed (the paper's losses alone, no proxy labels): proxy labels from ``sgbm-voxel`` or
+``edge-sgbm`` (confident classical matches as sparse labels beside the self-supervised loss),
+their weight and window agreement, the learning rate. They are spelt out against ``BASE``, not
+against ``AdaptConfig``'s defaults, which this script's choice has since moved.
 
 The rule, fixed before the first run: the variant with the lowest mean EPE over every pair and
-evaluation motion becomes the default of ``AdaptConfig.proxy`` if that mean is at most
+evaluation motion becomes the default of ``AdaptConfig`` if that mean is at most
 ``RULE_RATIO`` times the mean of ``none``; otherwise ``none`` stays.
 
 Each adaptation's figures are cached under ``--cache`` (one JSON per variant and pair), so the
 variants can run in separate processes (``--variants``, ``--threads 1``); every run rewrites
 ``docs/results/adaptation_val.{md,json}`` from what the cache holds.
 
-    uv run python scripts/tune_adaptation.py [--pairs 3] [--steps 200] [--variants none,...]
+    uv run python scripts/tune_adaptation.py --pairs 6 [--steps 200] [--variants none,...]
 """
 
 from __future__ import annotations
@@ -45,6 +48,13 @@ SOURCE_MOTION = "pan"
 EVAL_MOTIONS = ("jitter", "pan-shake", "zoom")
 PRESET = "clean"
 DURATION_MS = 300.0
+BASE: dict[str, object] = {
+    "lr": 1e-4,
+    "proxy": "none",
+    "proxy_weight": 1.0,
+    "proxy_agreement_px": None,
+}
+"""The ``AdaptConfig`` fields every variant starts from (the defaults before round 1)."""
 VARIANTS: dict[str, dict[str, object]] = {
     "none": {"proxy": "none"},
     "sgbm-voxel": {"proxy": "sgbm-voxel"},
@@ -57,7 +67,7 @@ VARIANTS: dict[str, dict[str, object]] = {
         "proxy_agreement_px": 1.0,
     },
 }
-"""Variant name -> the fields of ``AdaptConfig`` it changes (the rest are the defaults)."""
+"""Variant name -> the fields of ``AdaptConfig`` it changes from ``BASE``."""
 ROUNDS = (
     ("none", "sgbm-voxel", "edge-sgbm"),
     ("lr3e-4", "sgbm-voxel-w0.3"),
@@ -105,9 +115,9 @@ def epe(prediction: np.ndarray, truth: np.ndarray) -> float:
 def floors(index: int) -> dict:
     """Zero-shot ``default``, the constant and SGBM on the voxel sum on each evaluation motion,
     and the proxies' coverage and EPE on the source window."""
-    from evstereo.eval.edge_sgbm import EdgeSgbm
     from evstereo.eval.sgbm_stereo import SgbmStereo
     from evstereo.pipeline import StereoPipeline
+    from evstereo.train.adapt import proxy_matcher
 
     pair, cases = build_cases(index)
     truth = pair.disparity_left
@@ -123,11 +133,8 @@ def floors(index: int) -> dict:
         }
     events, t_end = cases[SOURCE_MOTION]
     out["proxies"] = {}
-    for name, matcher in (
-        ("sgbm-voxel", SgbmStereo("voxel", fill=False)),
-        ("edge-sgbm", EdgeSgbm(fill=False)),
-    ):
-        found = matcher.disparity(pair.left, events, t_end_us=t_end)
+    for name in ("sgbm-voxel", "edge-sgbm"):
+        found = proxy_matcher(name, model.max_disp_px).disparity(pair.left, events, t_end_us=t_end)
         covered = np.isfinite(found)
         out["proxies"][name] = {
             "coverage": round(float(covered.mean()), 4),
@@ -144,7 +151,8 @@ def adapted(index: int, variant: str, steps: int) -> dict:
 
     pair, cases = build_cases(index)
     events, t_end = cases[SOURCE_MOTION]
-    config = AdaptConfig(steps=steps, minutes=None, **VARIANTS[variant])  # type: ignore[arg-type]
+    fields = {**BASE, **VARIANTS[variant]}
+    config = AdaptConfig(steps=steps, minutes=None, **fields)  # type: ignore[arg-type]
     result = adapt(MODEL, [AdaptSample(pair.left, events, t_end)], config, progress=False)
     out = {
         "pair": index,
