@@ -204,6 +204,12 @@ def page(result: dict, script: str) -> str:
                     if adapt.get("proxy_agreement_px") is None
                     else f"; where its windows agree within {adapt['proxy_agreement_px']:g} px"
                 )
+                + (
+                    ""
+                    if adapt.get("proxy_net_agreement_px") is None
+                    else f"; within {adapt['proxy_net_agreement_px']:g} px of the zero-shot "
+                    "model's own prediction"
+                )
                 + ")"
             )
             + ", windows "
@@ -282,7 +288,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--adapt-all", action="store_true", help="adapt on both presets")
     parser.add_argument("--adapt-steps", type=int, default=400)
     parser.add_argument("--adapt-minutes", type=float, default=10.0)
-    parser.add_argument("--adapt-lr", type=float, default=1e-4)
+    parser.add_argument("--adapt-lr", type=float, default=AdaptConfig.lr)
     parser.add_argument(
         "--adapt-proxy",
         default=AdaptConfig.proxy,
@@ -295,6 +301,12 @@ def main(argv: list[str] | None = None) -> int:
         type=parse_agreement,
         default=AdaptConfig.proxy_agreement_px,
         help="pixels, or off (as evstereo adapt --proxy-agreement-px)",
+    )
+    parser.add_argument(
+        "--adapt-proxy-net-agreement-px",
+        type=parse_agreement,
+        default=AdaptConfig.proxy_net_agreement_px,
+        help="pixels, or off (as evstereo adapt --proxy-net-agreement-px)",
     )
     parser.add_argument("--models", default=None, help="comma-separated rows (default all)")
     parser.add_argument(
@@ -336,6 +348,7 @@ def main(argv: list[str] | None = None) -> int:
         proxy=args.adapt_proxy,
         proxy_weight=args.adapt_proxy_weight,
         proxy_agreement_px=args.adapt_proxy_agreement_px,
+        proxy_net_agreement_px=args.adapt_proxy_net_agreement_px,
     )
     models = None if args.models is None else [m.strip() for m in args.models.split(",")]
     result = run_real_benchmark(
@@ -367,6 +380,7 @@ def main(argv: list[str] | None = None) -> int:
         "proxy": config.proxy,
         "proxy_weight": config.proxy_weight,
         "proxy_agreement_px": config.proxy_agreement_px,
+        "proxy_net_agreement_px": config.proxy_net_agreement_px,
     }
     write_text_atomic(args.out / "real.json", json.dumps(result, indent=2, allow_nan=True) + "\n")
     write_text_atomic(args.out / "real.md", page(result, result["script"]))

@@ -15,7 +15,8 @@ The variants (``VARIANTS``, in the rounds of ``ROUNDS``) change fields of
 :class:`evstereo.train.adapt.AdaptConfig` from ``BASE``, the settings before this script
 existed (the paper's losses alone, no proxy labels): proxy labels from ``sgbm-voxel`` or
 ``edge-sgbm`` (confident classical matches as sparse labels beside the self-supervised loss),
-their weight and window agreement, the learning rate. They are spelt out against ``BASE``, not
+their weight, their agreement across windows and with the starting model's own prediction,
+the learning rate. They are spelt out against ``BASE``, not
 against ``AdaptConfig``'s defaults, which this script's choice has since moved.
 
 The rule, fixed before the first run: the variant with the lowest mean EPE over every pair and
@@ -53,6 +54,7 @@ BASE: dict[str, object] = {
     "proxy": "none",
     "proxy_weight": 1.0,
     "proxy_agreement_px": None,
+    "proxy_net_agreement_px": None,
 }
 """The ``AdaptConfig`` fields every variant starts from (the defaults before round 1)."""
 VARIANTS: dict[str, dict[str, object]] = {
@@ -66,12 +68,31 @@ VARIANTS: dict[str, dict[str, object]] = {
         "proxy_weight": 0.3,
         "proxy_agreement_px": 1.0,
     },
+    "sgbm-voxel-w0.3-agree1-net2": {
+        "proxy": "sgbm-voxel",
+        "proxy_weight": 0.3,
+        "proxy_agreement_px": 1.0,
+        "proxy_net_agreement_px": 2.0,
+    },
+    "sgbm-voxel-w0.3-agree1-net3": {
+        "proxy": "sgbm-voxel",
+        "proxy_weight": 0.3,
+        "proxy_agreement_px": 1.0,
+        "proxy_net_agreement_px": 3.0,
+    },
+    "sgbm-voxel-w1-agree1-net2": {
+        "proxy": "sgbm-voxel",
+        "proxy_weight": 1.0,
+        "proxy_agreement_px": 1.0,
+        "proxy_net_agreement_px": 2.0,
+    },
 }
 """Variant name -> the fields of ``AdaptConfig`` it changes from ``BASE``."""
 ROUNDS = (
     ("none", "sgbm-voxel", "edge-sgbm"),
     ("lr3e-4", "sgbm-voxel-w0.3"),
     ("sgbm-voxel-w0.3-agree1",),
+    ("sgbm-voxel-w0.3-agree1-net2", "sgbm-voxel-w0.3-agree1-net3", "sgbm-voxel-w1-agree1-net2"),
 )
 """The variants of each round; a later round was added after the earlier ones were seen
 (round 3 also after the real benchmark had been run with round 2's pick)."""
@@ -145,6 +166,33 @@ def floors(index: int) -> dict:
     return out
 
 
+def label_quality(index: int, variant: str) -> dict:
+    """The proxy labels ``variant`` trains on (the pair's source events, every window), against
+    the pair's ground truth: the share of pixels labelled, the labels' EPE and bad-1 there."""
+    from evstereo.pipeline import StereoPipeline
+    from evstereo.train.adapt import AdaptConfig, AdaptSample, training_pairs
+
+    pair, cases = build_cases(index)
+    events, t_end = cases[SOURCE_MOTION]
+    config = AdaptConfig(minutes=None, **{**BASE, **VARIANTS[variant]})  # type: ignore[arg-type]
+    pairs = training_pairs(
+        StereoPipeline.load(MODEL), [AdaptSample(pair.left, events, t_end)],
+        config.window_scales, config.proxy, config.proxy_agreement_px,
+        config.proxy_net_agreement_px,
+    )  # fmt: skip
+    labels = np.stack([p.proxy[0, 0].cpu().numpy() for p in pairs])
+    truth = np.broadcast_to(pair.disparity_left, labels.shape)
+    found = np.isfinite(labels)
+    error = np.abs(labels - truth)[found]
+    return {
+        "pair": index,
+        "variant": variant,
+        "coverage": round(float(found.mean()), 4),
+        "epe": round(float(error.mean()), 4) if error.size else None,
+        "bad1": round(float((error > 1.0).mean()), 4) if error.size else None,
+    }
+
+
 def adapted(index: int, variant: str, steps: int) -> dict:
     """Adapt ``MODEL`` on the pair's source events with ``variant``; EPE on each eval motion."""
     from evstereo.train.adapt import AdaptConfig, AdaptSample, adapt
@@ -216,7 +264,13 @@ def fmt(value) -> str:
     return "—" if value is None else f"{value:.3f}"
 
 
-def page(floor_rows: list[dict], runs: dict[str, list[dict]], steps: int, command: str) -> tuple:
+def page(
+    floor_rows: list[dict],
+    runs: dict[str, list[dict]],
+    steps: int,
+    command: str,
+    labels: dict[str, list[dict]] | None = None,
+) -> tuple:
     pairs = [f["pair"] for f in floor_rows]
     mean = lambda values: float(np.mean(values)) if values else None  # noqa: E731
     zero = mean([f["eval"][m]["zero_shot"] for f in floor_rows for m in EVAL_MOTIONS])
@@ -258,7 +312,11 @@ def page(floor_rows: list[dict], runs: dict[str, list[dict]], steps: int, comman
         "for that. Round 3 (labels kept only where the matcher's results on all five windows "
         "of the frame agree within 1 px) was also added after the real-image benchmark had "
         "been run with round 2's pick, which made the tsukuba cases worse: those real figures "
-        "are no longer untouched by the choice, though the rule reads only this page.",
+        "are no longer untouched by the choice, though the rule reads only this page. Round 4 "
+        "(labels kept only where they also lie within 2 or 3 px of the zero-shot model's own "
+        "prediction for the window: two independent estimates that agree) was added after the "
+        "real benchmark had been run with round 3's pick, which still made the clean tsukuba "
+        "cases worse.",
         "",
         f"Rule, fixed before the first run: the lowest mean wins if it is at most {RULE_RATIO}x "
         "the mean of `none`; otherwise `none` stays.",
@@ -337,6 +395,31 @@ def page(floor_rows: list[dict], runs: dict[str, list[dict]], steps: int, comman
             f"| {f['pair']} | {100 * s['coverage']:.1f} | {fmt(s['epe_covered'])} | "
             f"{100 * e['coverage']:.1f} | {fmt(e['epe_covered'])} |"
         )
+    labels = labels or {}
+    lines += [
+        "",
+        "### The labels each variant trains on",
+        "",
+        "Every window of the source events, as `evstereo adapt` builds them (after the window "
+        "and net agreement checks), against the pair's ground truth: the share of pixels "
+        "labelled, the labels' EPE and bad-1 over the labelled pixels (means over pairs), and "
+        "the labels' EPE on each pair.",
+        "",
+        "| variant | labelled % | label EPE px | label bad1 % | label EPE per pair |",
+        "|---|---|---|---|---|",
+    ]
+    for variant, rows in labels.items():
+        if len(rows) != len(pairs):
+            continue
+        epes = [r["epe"] for r in rows]
+        known = [e for e in epes if e is not None]
+        bad = [r["bad1"] for r in rows if r["bad1"] is not None]
+        lines.append(
+            f"| `{variant}` | {100 * float(np.mean([r['coverage'] for r in rows])):.1f} | "
+            f"{fmt(mean(known))} | {100 * float(np.mean(bad)) if bad else float('nan'):.1f} | "
+            + ", ".join(fmt(e) for e in epes)
+            + " |"
+        )
     lines += [
         "",
         "### Adaptation runs",
@@ -362,6 +445,7 @@ def page(floor_rows: list[dict], runs: dict[str, list[dict]], steps: int, comman
         "sgbm_voxel": sgbm,
         "chosen": chosen,
         "floors": floor_rows,
+        "labels": labels,
         "runs": runs,
     }
     return "\n".join(lines) + "\n", result
@@ -415,8 +499,15 @@ def main(argv=None) -> int:
         ]
         for v in VARIANTS
     }
+    proxied = [v for v in VARIANTS if {**BASE, **VARIANTS[v]}["proxy"] != "none"]
+    labels: dict[str, list[dict]] = {v: [] for v in proxied}
+    for v in proxied:
+        for i in range(args.pairs):
+            row = cached(cache / f"labels-{v}-pair{i}.json", lambda i=i, v=v: label_quality(i, v))
+            if row is not None:
+                labels[v].append(row)
     command = f"uv run python scripts/tune_adaptation.py --pairs {args.pairs} --steps {args.steps}"
-    markdown, result = page(floor_rows, runs, args.steps, command)
+    markdown, result = page(floor_rows, runs, args.steps, command, labels)
     print(write_result_files(args.out_dir, "adaptation_val", result, markdown))
     print(markdown)
     return 0

@@ -77,3 +77,41 @@ def test_page_applies_the_rule_only_when_complete(load_script):
     assert "| `constant` (floor) | 4.000 | |" in text
     assert "The rule picks **`sgbm-voxel`** (the lowest mean is 0.600x" in text
     assert "| 1 | 60.0 | 1.200 | 70.0 | — |" in text
+
+
+def test_page_shows_each_variants_labels_once_complete(load_script):
+    tune = load_script("tune_adaptation")
+    floors = [_floor(0), _floor(1)]
+    runs = {"none": [_run("none", 0, 2.0), _run("none", 1, 2.0)]}
+    label = lambda pair, epe: {"pair": pair, "coverage": 0.25, "epe": epe, "bad1": 0.1}  # noqa: E731
+    labels = {"sgbm-voxel": [label(0, 1.0), label(1, 3.0)], "edge-sgbm": [label(0, None)]}
+    text, result = tune.page(floors, runs, 5, "cmd", labels)
+    assert "| `sgbm-voxel` | 25.0 | 2.000 | 10.0 | 1.000, 3.000 |" in text
+    assert "| `edge-sgbm` | 25.0" not in text  # one pair of two: left out
+    assert result["labels"] == labels
+
+
+def test_label_quality_scores_the_labels_adapt_builds(load_script, monkeypatch):
+    import numpy as np
+    import torch
+
+    from evstereo.train import adapt
+
+    tune = load_script("tune_adaptation")
+    truth = np.full((2, 3), 4.0, np.float32)
+    pair = type("Pair", (), {"left": np.zeros((2, 3, 3)), "disparity_left": truth})()
+    monkeypatch.setattr(tune, "build_cases", lambda index: (pair, {"pan": (None, 10)}))
+    monkeypatch.setattr("evstereo.pipeline.StereoPipeline.load", lambda name: None)
+    seen = {}
+
+    def fake_pairs(pipe, samples, scales, proxy, agreement, net_agreement):
+        seen.update(proxy=proxy, agreement=agreement, net_agreement=net_agreement)
+        nan = float("nan")
+        window = torch.tensor([[[[4.5, 7.0, nan], [nan, nan, nan]]]])
+        return [adapt.TrainingPair(None, None, window)] * 2
+
+    monkeypatch.setattr(adapt, "training_pairs", fake_pairs)
+    row = tune.label_quality(3, "sgbm-voxel-w0.3-agree1-net2")
+    assert seen == {"proxy": "sgbm-voxel", "agreement": 1.0, "net_agreement": 2.0}
+    assert row["pair"] == 3 and row["coverage"] == pytest.approx(2 / 6, abs=1e-4)
+    assert row["epe"] == pytest.approx(1.75) and row["bad1"] == pytest.approx(0.5)

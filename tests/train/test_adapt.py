@@ -22,6 +22,7 @@ from evstereo.train.adapt import (
     AdaptSample,
     adapt,
     case_adapter,
+    labels_near,
     proxy_loss,
     proxy_matcher,
     save_adapted,
@@ -99,12 +100,14 @@ def test_adapt_cli_reads_no_ground_truth(
     assert main([*argv, "--proxy", "sgbm"]) == 2  # an unknown proxy: a clear error, no run
     assert not (tmp_path / "run").exists()
     proxy = ["--proxy", "sgbm-voxel", "--proxy-weight", "0.5", "--proxy-agreement-px", "2"]
+    proxy += ["--proxy-net-agreement-px", "3"]
     assert main([*argv, *proxy]) == 0
     assert (tmp_path / "run" / "model.safetensors").is_file()
     card = json.loads((tmp_path / "run" / "model.json").read_text())
     assert card["adaptation"]["proxy"] == "sgbm-voxel"
     assert card["adaptation"]["proxy_weight"] == 0.5
     assert card["adaptation"]["proxy_agreement_px"] == 2.0
+    assert card["adaptation"]["proxy_net_agreement_px"] == 3.0
     assert "proxy" in card["metrics"]["adapt_last_step"]
     out = tmp_path / "d.npy"
     argv = ["predict", "--left", str(tmp_path / "left.png"), "--events"]
@@ -154,6 +157,10 @@ def test_cli_defaults_are_the_configs() -> None:
     assert params["proxy"].default == defaults.proxy == "sgbm-voxel"
     assert params["proxy_weight"].default == defaults.proxy_weight
     assert parse_agreement(params["proxy_agreement_px"].default) == defaults.proxy_agreement_px
+    net_agreement = parse_agreement(params["proxy_net_agreement_px"].default)
+    assert net_agreement == defaults.proxy_net_agreement_px
+    with pytest.raises(ConfigError, match="--proxy-net-agreement-px expects"):
+        parse_agreement("-2", "--proxy-net-agreement-px")
     assert parse_agreement("off") is None and parse_agreement("0.5") == 0.5
     with pytest.raises(ConfigError, match="pixels >= 0 or off"):
         parse_agreement("wide")
@@ -233,6 +240,32 @@ def test_agreeing_labels_keep_the_median_where_all_windows_agree() -> None:
     assert np.isnan(agreeing_labels(windows, 0.5)[0, 3])
     with pytest.raises(ConfigError, match="proxy_agreement_px"):
         AdaptConfig(proxy_agreement_px=-1.0)
+    with pytest.raises(ConfigError, match="proxy_net_agreement_px must be >= 0"):
+        AdaptConfig(proxy_net_agreement_px=-0.5)
+
+
+def test_labels_near_keeps_only_labels_close_to_the_reference() -> None:
+    labels = torch.tensor([[[[1.0, 5.0, float("nan"), 2.0]]]])
+    reference = torch.tensor([[[[1.5, 2.0, 3.0, 4.0]]]])
+    out = labels_near(labels, reference, 2.0)
+    assert out.shape == labels.shape
+    assert out[0, 0, 0, 0] == 1.0 and out[0, 0, 0, 3] == 2.0  # 0.5 and exactly 2 px away
+    assert torch.isnan(out[0, 0, 0, 1]) and torch.isnan(out[0, 0, 0, 2])  # 3 px off; no label
+    assert torch.isnan(labels_near(labels, reference, 1.0)[0, 0, 0, 3])
+
+
+def test_net_agreement_keeps_a_subset_near_the_models_prediction(one_thread) -> None:
+    left, events, t_end = recording()
+    pipe = StereoPipeline.load("default")
+    sample = [AdaptSample(left, events, t_end)]
+    own = training_pairs(pipe, sample, (1.0,), "sgbm-voxel")
+    near = training_pairs(pipe, sample, (1.0,), "sgbm-voxel", net_agreement_px=1.0)
+    assert len(near) == len(own) == 1
+    kept = torch.isfinite(near[0].proxy)
+    assert 0 < int(kept.sum()) < int(torch.isfinite(own[0].proxy).sum())
+    assert torch.equal(near[0].proxy[kept], own[0].proxy[kept])  # a subset, values unchanged
+    prediction = pipe.left_disparity(near[0].left, near[0].right)
+    assert float((near[0].proxy[kept] - prediction[kept]).abs().max()) <= 1.0
 
 
 def test_agreement_gives_every_window_of_a_frame_the_same_sparser_labels(one_thread) -> None:

@@ -42,8 +42,9 @@ def parse_crop(text: str | None) -> tuple[int, int] | None:
     return int(h), int(w)
 
 
-def parse_agreement(text: str) -> float | None:
-    """``"off"`` -> None, ``"1.5"`` -> 1.5 (pixels, >= 0)."""
+def parse_agreement(text: str, option: str = "--proxy-agreement-px") -> float | None:
+    """``"off"`` -> None, ``"1.5"`` -> 1.5 (pixels, >= 0); ``option`` names the flag in
+    the error."""
     from evstereo.errors import ConfigError
 
     if text.strip().lower() == "off":
@@ -53,7 +54,7 @@ def parse_agreement(text: str) -> float | None:
     except ValueError:
         value = -1.0
     if not value >= 0:
-        raise ConfigError(f"--proxy-agreement-px expects pixels >= 0 or off, got {text!r}")
+        raise ConfigError(f"{option} expects pixels >= 0 or off, got {text!r}")
     return value
 
 
@@ -110,6 +111,14 @@ def adapt_command(
             "keeps its own.",
         ),
     ] = "1",
+    proxy_net_agreement_px: Annotated[
+        str,
+        typer.Option(
+            "--proxy-net-agreement-px",
+            help="Keep a proxy label only where it lies within this many pixels of MODEL's "
+            "own prediction for that window (off: no such check).",
+        ),
+    ] = "off",
     seed: Annotated[int, typer.Option("--seed", help="Crops' and batches' seed.")] = 0,
     assume_image_size: Annotated[
         bool,
@@ -158,6 +167,7 @@ def adapt_command(
         proxy=proxy,
         proxy_weight=proxy_weight,
         proxy_agreement_px=parse_agreement(proxy_agreement_px),
+        proxy_net_agreement_px=parse_agreement(proxy_net_agreement_px, "--proxy-net-agreement-px"),
     )
     result = adapt(model, samples, config, device=device)
     weights = save_adapted(result, out, command=command_line())

@@ -97,6 +97,10 @@ class AdaptConfig:
         proxy_agreement_px: None (each window keeps its own labels), or keep a frame's
             labels only where the matcher's results on all of its windows lie within this many
             pixels of each other (their median), for every window of the frame.
+        proxy_net_agreement_px: None, or keep a window's labels only where they lie within
+            this many pixels of the starting model's own prediction for that window (two
+            independent estimates that agree: the matcher's failures mostly disagree with the
+            net's, and the net's with the matcher's).
     """
 
     steps: int = 400
@@ -111,6 +115,7 @@ class AdaptConfig:
     proxy: Proxy = "sgbm-voxel"
     proxy_weight: float = 0.3
     proxy_agreement_px: float | None = 1.0
+    proxy_net_agreement_px: float | None = None
 
     def __post_init__(self) -> None:
         if self.steps < 1 or self.batch_size < 1:
@@ -134,6 +139,10 @@ class AdaptConfig:
         if self.proxy_agreement_px is not None and not self.proxy_agreement_px >= 0:
             raise ConfigError(
                 f"proxy_agreement_px must be >= 0 or None, got {self.proxy_agreement_px}"
+            )
+        if self.proxy_net_agreement_px is not None and not self.proxy_net_agreement_px >= 0:
+            raise ConfigError(
+                f"proxy_net_agreement_px must be >= 0 or None, got {self.proxy_net_agreement_px}"
             )
 
 
@@ -243,16 +252,32 @@ def agreeing_labels(labels: Sequence[np.ndarray], tolerance_px: float) -> np.nda
     return np.where(keep, np.median(filled, axis=0), np.nan).astype(np.float32)
 
 
+def labels_near(labels: torch.Tensor, reference: torch.Tensor, tolerance_px: float) -> torch.Tensor:
+    """``labels`` kept where they lie within ``tolerance_px`` of ``reference`` (same shape,
+    pixels), NaN elsewhere.
+
+    Examples:
+        >>> labels = torch.tensor([[1.0, 5.0, float("nan")]])
+        >>> labels_near(labels, torch.tensor([[1.5, 2.0, 3.0]]), 1.0).tolist()
+        [[1.0, nan, nan]]
+    """
+    near = (labels - reference).abs() <= tolerance_px  # False where labels are NaN
+    return torch.where(near, labels, torch.full_like(labels, float("nan")))
+
+
 def training_pairs(
     pipe: StereoPipeline,
     samples: Sequence[AdaptSample],
     window_scales: Sequence[float],
     proxy: str = "none",
     agreement_px: float | None = None,
+    net_agreement_px: float | None = None,
 ) -> list[TrainingPair]:
     """The :class:`TrainingPair` of every sample and window length (windows without events
     are skipped), with the ``proxy`` matcher's labels of the same window when asked; with
-    ``agreement_px``, every window of a frame gets the frame's :func:`agreeing_labels`.
+    ``agreement_px``, every window of a frame gets the frame's :func:`agreeing_labels`; with
+    ``net_agreement_px``, a window keeps only the labels within that many pixels of
+    ``pipe``'s own prediction for it (:func:`labels_near`).
 
     Raises:
         ConfigError: no sample gives a non-empty window; an unknown proxy.
@@ -297,6 +322,9 @@ def training_pairs(
             if found is not None:
                 labels = torch.from_numpy(np.asarray(found, np.float32))[None, None]
                 labels = labels.to(pipe.device)
+                if net_agreement_px is not None:
+                    own = pipe.left_disparity(left, right)
+                    labels = labels_near(labels, own, net_agreement_px)
             pairs.append(TrainingPair(left, right, labels))
     if not pairs:
         raise ConfigError(
@@ -407,8 +435,9 @@ def adapt(
             source=source.source,
         )
         pairs = training_pairs(
-            pipe, samples, config.window_scales, config.proxy, config.proxy_agreement_px
-        )
+            pipe, samples, config.window_scales, config.proxy, config.proxy_agreement_px,
+            config.proxy_net_agreement_px,
+        )  # fmt: skip
         loss = SelfSupervisedLoss(_loss_config(source.card, config.losses))
         caller = StereoCaller(net)
         optimizer = torch.optim.Adam(net.parameters(), lr=config.lr)
