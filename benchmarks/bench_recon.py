@@ -31,6 +31,7 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
+from evstereo.devices import cpu_bfloat16_units  # noqa: E402
 from evstereo.fileio import write_text_atomic  # noqa: E402
 from evstereo.recon import FilterConfig, build  # noqa: E402
 from evstereo.recon.filter import integrate_events, state_to_image  # noqa: E402
@@ -152,20 +153,6 @@ def _goal(frames_per_s: float) -> str:
     return "met" if frames_per_s >= 30 else "not met"
 
 
-def _bf16_hardware() -> str:
-    """Which bfloat16 units this CPU has (from /proc/cpuinfo's flags; Linux only)."""
-    try:
-        flags = Path("/proc/cpuinfo").read_text().split("flags", 2)[1].split("\n", 1)[0].split()
-    except (OSError, IndexError):
-        return "unknown"
-    units = [
-        name
-        for flag, name in (("avx512_bf16", "AVX-512 BF16"), ("amx_bf16", "AMX"))
-        if flag in flags
-    ]
-    return " + ".join(units) or "none (bfloat16 is emulated and slow)"
-
-
 def wait_for_quiet(max_load: float, timeout_s: float) -> None:
     """Poll the 1-minute load average until it falls below ``max_load`` (or time runs out)."""
     deadline = time.monotonic() + timeout_s
@@ -216,7 +203,7 @@ def run(threads: int, steps: int, repeats: int, jit: bool) -> list[str]:
         f"Goal FireNet >= 30 frames/s: {_goal(medians['firenet'])} in float32, "
         f"{_goal(medians['firenet bfloat16'])} in bfloat16 "
         f"({medians['firenet bfloat16'] / medians['firenet']:.1f}x float32; "
-        f"CPU bfloat16 support: {_bf16_hardware()}).",
+        f"CPU bfloat16 support: {cpu_bfloat16_units()}).",
         f"Load average (1 min) {load_before:.1f} before, {os.getloadavg()[0]:.1f} after "
         f"(a shared machine: other jobs compete for the cores).",
     ]

@@ -16,7 +16,11 @@ temporary folder. Rows:
   PNG and colouring; beside them, the two passes ``predict`` runs (``D^l`` and the mirrored pass
   for ``D^r``);
 - peer: ``evstereo predict`` run once per frame as a user would without recordings (a new
-  process each time: start-up, model load, one pair), on ``--peer-frames`` frames.
+  process each time: start-up, model load, one pair), on ``--peer-frames`` frames;
+- the two recording rows again with ``precision="bfloat16"`` (``--precision bfloat16``: the net
+  under bfloat16 autocast, the reconstructor in bfloat16), with the mean and largest difference
+  of their disparity maps from the float32 rows' (the CPU's bfloat16 units are printed: without
+  them bfloat16 is emulated and slower).
 
     uv run python benchmarks/bench_recording.py [--frames 24] [--threads 2] [--model default]
 """
@@ -121,6 +125,19 @@ def peer_seconds(model: str, left: Path, events: Path, t_frames, count: int, out
     return seconds
 
 
+def disparity_difference(reference: Path, other: Path) -> tuple[float, float]:
+    """Mean and largest absolute difference, px, of two runs' disparity PNGs (same names)."""
+    from evstereo.viz import read_disparity_png
+
+    diffs = [
+        np.abs(read_disparity_png(path) - read_disparity_png(other / path.name))
+        for path in sorted(reference.glob("*.png"))
+        if (other / path.name).is_file() and not path.stem.startswith("preview")
+    ]
+    both = np.concatenate([d[np.isfinite(d)] for d in diffs])
+    return float(both.mean()), float(both.max())
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=24)
@@ -132,6 +149,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import torch
 
+    from evstereo.devices import cpu_bfloat16_units
     from evstereo.pipeline import StereoPipeline
     from evstereo.recording import FolderRecording, predict_recording
 
@@ -150,6 +168,22 @@ def main(argv: list[str] | None = None) -> int:
             streamed = predict_recording(
                 pipe, recording, folder / "streamed", preview="video", stream=True
             )
+        fast = StereoPipeline.load(args.model, device="cpu", precision="bfloat16")
+        fast_rows = [("bfloat16: predict-recording", folder / "out", folder / "bf16")]
+        if pipe.reconstructor is not None:
+            fast_rows.append(
+                (
+                    "bfloat16: predict-recording --stream",
+                    folder / "streamed",
+                    folder / "bf16-streamed",
+                )
+            )
+        fast_results = []
+        for name, reference, out in fast_rows:
+            done = predict_recording(
+                fast, recording, out, preview="none", stream=out.name.endswith("streamed")
+            )
+            fast_results.append((name, done.frames_per_s, disparity_difference(reference, out)))
         (folder / "parts").mkdir()
         parts, both_views_s = time_parts(pipe, left, events, t_frames, folder / "parts")
         peer = peer_seconds(args.model, left, events, t_frames, args.peer_frames, folder)
@@ -185,6 +219,14 @@ def main(argv: list[str] | None = None) -> int:
     ]
     for name, rate, seconds in rows:
         print(f"{name:<44} {rate:>9.2f} {seconds:>9.3f} {rate / peer_fps:>7.1f}")
+    for name, rate, _ in fast_results:
+        print(f"{name:<44} {rate:>9.2f} {1 / rate:>9.3f} {rate / peer_fps:>7.1f}")
+    print(f"bfloat16 units of this CPU: {cpu_bfloat16_units()}")
+    for name, _, (mean_px, max_px) in fast_results:
+        print(
+            f"{name}: its disparity differs from float32's by {mean_px:.3f} px on "
+            f"average ({max_px:.2f} px at most)"
+        )
     print(f"first frame (start-up inside the loop): {result.seconds[0]:.2f} s; preview: {preview}")
     print("")
     print("median per frame of each stage (interleaved, same frames):")
@@ -202,6 +244,15 @@ def main(argv: list[str] | None = None) -> int:
         f"goal >= {GOAL_FPS:g} frames/s after start-up: {verdict} ({fps:.2f}); the largest stage "
         f"is '{limit}' ({100 * parts[limit] / total:.0f} % of a frame): the net's forward alone "
         f"allows at most {net_fps:.2f} frames/s here"
+    )
+    best_name, best_fps = max(
+        [(n, r) for n, r, _ in rows[:3] if n.startswith("predict")]
+        + [(n, r) for n, r, _ in fast_results],
+        key=lambda row: row[1],
+    )
+    print(
+        f"fastest recording row: '{best_name}', {best_fps:.2f} frames/s: goal "
+        f"{'met' if best_fps >= GOAL_FPS else 'NOT met'} with it"
     )
     return 0
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 from evstereo.errors import DeviceError
@@ -58,3 +59,21 @@ def resolve_device(device: Any = "cpu") -> Any:
     elif resolved.type != "cpu":
         raise DeviceError(f"device {str(device)!r} is not supported; use cpu, cuda, cuda:N or mps")
     return resolved
+
+
+def cpu_bfloat16_units() -> str:
+    """The bfloat16 units of this CPU, from ``/proc/cpuinfo``'s flags (Linux): ``"AVX-512 BF16
+    + AMX"``, ``"none (bfloat16 is emulated and slow)"``, or ``"unknown"`` elsewhere.
+
+    ``--precision bfloat16`` is fast only with one of them.
+    """
+    try:
+        flags = Path("/proc/cpuinfo").read_text().split("flags", 2)[1].split("\n", 1)[0].split()
+    except (OSError, IndexError):
+        return "unknown"
+    units = [
+        name
+        for flag, name in (("avx512_bf16", "AVX-512 BF16"), ("amx_bf16", "AMX"))
+        if flag in flags
+    ]
+    return " + ".join(units) or "none (bfloat16 is emulated and slow)"

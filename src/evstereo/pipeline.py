@@ -23,6 +23,7 @@ Examples:
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -39,6 +40,7 @@ from evstereo.inputs import (
     recon_weights_tag,
     right_input_label,
 )
+from evstereo.recon.base import PRECISIONS
 from evstereo.stereo.weights import WEIGHTS_NAME, card_path, load_stereo_weights, read_card
 
 if TYPE_CHECKING:
@@ -116,6 +118,15 @@ class StereoPipeline:
             from ``inputs`` when None).
         card: the model card, kept for reports.
         source: where the weights came from.
+        precision: ``"float32"`` (the default) or ``"bfloat16"``: the net's forward passes run
+            under bfloat16 autocast (convolutions and correlations in bfloat16, the disparity
+            returned in float32) and a reconstructor built here runs in bfloat16 too. Faster
+            on CPUs with AVX-512 BF16 or AMX, slower elsewhere; predictions differ from
+            float32 ones by a fraction of a pixel (``benchmarks/bench_recording.py`` measures
+            both).
+
+    Raises:
+        ConfigError: an unknown ``precision``.
     """
 
     def __init__(
@@ -127,30 +138,50 @@ class StereoPipeline:
         reconstructor: Reconstructor | None = None,
         card: Mapping[str, Any] | None = None,
         source: str | None = None,
+        precision: str = "float32",
     ) -> None:
+        if precision not in PRECISIONS:
+            raise ConfigError(f"unknown precision {precision!r}; known: {', '.join(PRECISIONS)}")
         self.device = torch.device(device)
         self.net = net.to(self.device).eval()
         self.inputs = inputs
         self.card = dict(card or {})
         self.source = source
-        self.front_end = RightInput(inputs, device=self.device, reconstructor=reconstructor)
+        self.precision = precision
+        self.front_end = RightInput(
+            inputs, device=self.device, reconstructor=reconstructor, precision=precision
+        )
 
     @classmethod
     def load(
-        cls, name_or_path: str | Path = DEFAULT_MODEL, *, device: str | torch.device = "cpu"
+        cls,
+        name_or_path: str | Path = DEFAULT_MODEL,
+        *,
+        device: str | torch.device = "cpu",
+        precision: str = "float32",
     ) -> StereoPipeline:
-        """Load a shipped model by name, a run folder, or a ``.safetensors`` file.
+        """Load a shipped model by name, a run folder, or a ``.safetensors`` file, to run in
+        ``precision`` (see the class).
 
         Raises:
             WeightsError: no such model (for ``"default"``: none ships yet), missing or
                 corrupt files, a card that does not fit its tensors, or missing
                 reconstruction weights.
+            ConfigError: an unknown ``precision``.
         """
         path = resolve_weights(name_or_path)
         card = read_card(path)
         inputs = ModelInputs.from_card(card, where=str(card_path(path)), folder=Path(path).parent)
         net = load_stereo_weights(path)
-        return cls(net, inputs, device=device, card=card, source=str(name_or_path))
+        return cls(
+            net, inputs, device=device, card=card, source=str(name_or_path), precision=precision
+        )
+
+    def _autocast(self) -> contextlib.AbstractContextManager:
+        """The context of a forward pass: bfloat16 autocast, or nothing for float32."""
+        if self.precision == "float32":
+            return contextlib.nullcontext()
+        return torch.autocast(self.device.type, dtype=PRECISIONS[self.precision])
 
     # -- properties ------------------------------------------------------------------------------
     @property
@@ -233,20 +264,20 @@ class StereoPipeline:
             left: ``(N, C_l, H, W)`` float32 left images in [0, 1].
             right: ``(N, C_r, H, W)`` the right modality (see :meth:`prepare_batch`).
         """
-        with torch.no_grad():
+        with torch.no_grad(), self._autocast():
             d_left, d_right = self.net.predict_both(
                 left.to(self.device, torch.float32), right.to(self.device, torch.float32)
             )
-        return d_left.clamp_min(0.0), d_right.clamp_min(0.0)
+        return d_left.float().clamp_min(0.0), d_right.float().clamp_min(0.0)
 
     def left_disparity(self, left: torch.Tensor, right: torch.Tensor) -> torch.Tensor:
         """``D^l`` ``(N, 1, H, W)`` float32 pixels >= 0 of prepared inputs (one net pass; the
         same values as :meth:`predict_batch`'s first output)."""
-        with torch.no_grad():
+        with torch.no_grad(), self._autocast():
             d_left = self.net(
                 left.to(self.device, torch.float32), right.to(self.device, torch.float32)
             ).disparity
-        return d_left.clamp_min(0.0)
+        return d_left.float().clamp_min(0.0)
 
     def disparity_batch(self, batch: Mapping[str, Any]) -> torch.Tensor:
         """The matcher's batch method: ``D^l`` ``(N, 1, H, W)`` float32 pixels of a collated

@@ -19,6 +19,17 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     context_settings={"help_option_names": ["-h", "--help"]},
 )
+StereoPrecisionOption = Annotated[
+    str,
+    typer.Option(
+        "--precision",
+        help="float32, or bfloat16 (the net and its reconstructor under bfloat16: faster on "
+        "CPUs with AVX-512 BF16 or AMX, slower elsewhere; within a fraction of a pixel of "
+        "float32).",
+    ),
+]
+"""The ``--precision`` option of ``predict`` and ``predict-recording``."""
+
 _invocation: list[str] = []
 
 

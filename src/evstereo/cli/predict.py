@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from evstereo.cli.app import app
+from evstereo.cli.app import StereoPrecisionOption, app
 
 
 def preview_path(out: Path) -> Path:
@@ -57,6 +57,7 @@ def predict(
         ),
     ] = False,
     device: Annotated[str, typer.Option("--device", help="cpu or cuda.")] = "cpu",
+    precision: StereoPrecisionOption = "float32",
 ) -> None:
     """Predict the left-view disparity; writes OUT and a colour preview <out>_color.png."""
     import numpy as np
@@ -80,7 +81,7 @@ def predict(
         image, stream = read_image_pair(left, right)
     else:
         image, stream = read_pair(left, events, assume_image_size=assume_image_size)
-    matcher = build_matcher(model, device=device)
+    matcher = build_matcher(model, device=device, precision=precision)
     card = getattr(matcher, "card", None)
     limits = (
         ModelLimits.from_card(card, matcher.max_disp_px)

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from evstereo.cli.app import app
+from evstereo.cli.app import StereoPrecisionOption, app
 
 
 @app.command("predict-recording")
@@ -71,6 +71,7 @@ def predict_recording(
         ),
     ] = False,
     device: Annotated[str, typer.Option("--device", help="cpu or cuda.")] = "cpu",
+    precision: StereoPrecisionOption = "float32",
 ) -> None:
     """Predict the left-view disparity of every frame: OUT/<frame>.png (or .npy),
     OUT/timestamps.txt and a preview (OUT/preview.mp4 or OUT/preview.png)."""
@@ -97,7 +98,7 @@ def predict_recording(
         recording = FolderRecording(left, timestamps, events, assume_image_size=assume_image_size)
     if out.exists() and not overwrite:
         raise ConfigError(f"{out} exists: pass --overwrite or another --out folder")
-    pipe = StereoPipeline.load(model, device=device)
+    pipe = StereoPipeline.load(model, device=device, precision=precision)
     note = None if stream else reconstruction_cost(pipe)
     if note is not None:
         typer.echo(note, err=True)

@@ -130,6 +130,7 @@ def build_matcher(
     recon_history: int = 0,
     recon_weights: str | Path | None = None,
     max_disp_px: float | None = None,
+    precision: str = "float32",
 ) -> Matcher:
     """The matcher ``name_or_path`` names.
 
@@ -142,9 +143,11 @@ def build_matcher(
             (``gray``, ``voxel``, ``recon:<name>``), its history windows and reconstruction
             weights; a stereo model takes them from its card.
         max_disp_px: a classical matcher's search range.
+        precision: a stereo model's (:class:`StereoPipeline`: ``float32`` or ``bfloat16``).
 
     Raises:
-        ConfigError: right-input options given for a stereo model.
+        ConfigError: right-input options given for a stereo model; a precision other than
+            float32 for a classical matcher, or an unknown one.
         WeightsError: no model of that name or path.
     """
     options = right is not None or recon_history or recon_weights is not None
@@ -157,6 +160,11 @@ def build_matcher(
         return name_or_path
     text = str(name_or_path)
     if isinstance(name_or_path, str) and text in MATCHERS:
+        if precision != "float32":
+            raise ConfigError(
+                f"--precision {precision} applies to a stereo model; {text!r} is a classical "
+                "matcher and runs in float32"
+            )
         return MATCHERS.get(text)(
             device=device,
             right=right,
@@ -169,7 +177,7 @@ def build_matcher(
             "--right, --recon-history and --recon-weights apply to sgbm only; a model's right "
             "input is in its card"
         )
-    return StereoPipeline.load(name_or_path, device=device)
+    return StereoPipeline.load(name_or_path, device=device, precision=precision)
 
 
 __all__ = [

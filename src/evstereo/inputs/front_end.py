@@ -93,6 +93,8 @@ class RightInput:
         reconstructor: the reconstructor of a ``recon`` input (built from ``inputs`` with
             :func:`evstereo.recon.build` when None).
         trainable: fine-tune the learned reconstructor (its net is :attr:`trainable`).
+        precision: the precision of a reconstructor built here (``float32`` or ``bfloat16``;
+            :class:`evstereo.recon.NetReconstructor`); a given one keeps its own.
 
     Raises:
         WeightsError: ``recon`` with ``recon_pretrained`` and no shipped weights.
@@ -105,6 +107,7 @@ class RightInput:
         device: str | torch.device = "cpu",
         reconstructor: Reconstructor | None = None,
         trainable: bool = False,
+        precision: str = "float32",
     ) -> None:
         self.inputs = inputs
         self.device = torch.device(device)
@@ -116,6 +119,7 @@ class RightInput:
                 pretrained=inputs.recon_pretrained,
                 device=self.device,
                 weights=inputs.recon_weights,
+                precision=precision,
             )
         self.trainable: nn.Module | None = None
         if trainable:

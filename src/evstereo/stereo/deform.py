@@ -64,6 +64,9 @@ def deform_conv2d(
     Returns:
         ``(N, C_out, H, W)`` (for ``padding = dilation * (k - 1) / 2``).
     """
+    if torch.float32 != x.dtype != torch.float64 or offset.dtype != x.dtype:
+        # torchvision's CPU kernels take float32/float64 only (no bfloat16, e.g. under autocast)
+        x, offset, weight, mask = (t.float() for t in (x, offset, weight, mask))
     needs_grad = torch.is_grad_enabled() and any(t.requires_grad for t in (x, offset, weight, mask))
     if needs_grad or not _forward_kernel_loaded():
         from torchvision.ops import deform_conv2d as with_autograd  # heavy: training only
