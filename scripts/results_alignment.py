@@ -104,12 +104,28 @@ def sgbm_right_disparity(left_gray: np.ndarray, right_gray: np.ndarray, max_disp
 _MATCHERS: dict = {}
 
 
+ADAPT_STEPS = 400  # evstereo adapt's default (AdaptConfig.steps)
+
+
 def predicted_disparity(source, left, right_gray, events, t_us, window_ms=WINDOW_MS):
     """``(D^r, D^l or None, label)`` of a disparity source: ``model:<name>`` (a stereo model,
-    or ``edge-sgbm``, on the events of ``[t - window, t)``) or ``sgbm`` (needs the right gray
-    frame)."""
+    or ``edge-sgbm``, on the events of ``[t - window, t)``), ``adapt:<name>`` (that model
+    first adapted by ``evstereo adapt``'s defaults, no time budget, on this frame's own left
+    image and events before ``t``, no ground truth: what a user does before aligning) or
+    ``sgbm`` (needs the right gray frame)."""
     from evstereo.apps.edi import to_gray
 
+    if source.startswith("adapt:"):
+        from evstereo.train.adapt import AdaptConfig, AdaptSample, adapt
+
+        name = source.removeprefix("adapt:")
+        config = AdaptConfig(steps=ADAPT_STEPS, minutes=None)
+        pipe = adapt(name, [AdaptSample(left, events, t_us)], config,
+                     progress=False).pipeline  # fmt: skip
+        window = events.window(t_us - round(window_ms * 1e3), t_us)
+        d_left, d_right = pipe.predict(left, window, t_end_us=t_us, window_ms=window_ms)
+        return d_right, d_left, f"{name} adapted on the frame ({ADAPT_STEPS} steps; "
+        f"{pipe.describe()})"
     if source == "sgbm":
         gray_right = np.power(np.clip(right_gray / 0.8, 0, 1), 1 / 2.2)
         return sgbm_right_disparity(to_gray(left), gray_right), None, "OpenCV StereoSGBM"
@@ -123,7 +139,9 @@ def predicted_disparity(source, left, right_gray, events, t_us, window_ms=WINDOW
         window = events.window(t_us - round(window_ms * 1e3), t_us)
         d_left, d_right = matcher.predict(left, window, t_end_us=t_us, window_ms=window_ms)
         return d_right, d_left, f"{name} ({matcher.describe()})"
-    raise ValueError(f"--disparity-source must be sgbm or model:<name>, got {source!r}")
+    raise ValueError(
+        f"--disparity-source must be sgbm, model:<name> or adapt:<name>, got {source!r}"
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -611,7 +629,8 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--disparity-source",
         default="model:default",
-        help="sgbm, or model:<name> (a stereo model, or edge-sgbm)",
+        help="sgbm, model:<name> (a stereo model, or edge-sgbm), or adapt:<name> (the model "
+        "adapted on each frame's own left image and events first, no ground truth)",
     )
     parser.add_argument("--data", type=Path, default=None,
                         help="a folder of Middlebury scenes (real pairs); none: synthetic only")  # fmt: skip

@@ -36,5 +36,28 @@ def test_edge_sgbm_is_a_disparity_source_with_both_views(script):
 
 
 def test_an_unknown_source_is_refused(script):
-    with pytest.raises(ValueError, match="must be sgbm or model:<name>"):
+    with pytest.raises(ValueError, match="must be sgbm, model:<name> or adapt:<name>"):
         script.predicted_disparity("magic", None, None, None, 0)
+
+
+def test_adapt_source_adapts_on_the_frame_and_reads_no_truth(script, monkeypatch):
+    import evstereo.train.adapt as adapt_module
+
+    calls = []
+    real_adapt = adapt_module.adapt
+
+    def spy(model, samples, config, **kw):
+        calls.append((model, len(samples), samples[0].t_end_us, config.minutes))
+        return real_adapt(model, samples, config, **kw)
+
+    monkeypatch.setattr(adapt_module, "adapt", spy)
+    monkeypatch.setattr(script, "ADAPT_STEPS", 1)
+    rng = np.random.default_rng(1)
+    events = random_events(rng, n=6000, height=48, width=64, span_us=120_000)
+    left = rng.random((48, 64, 3)).astype(np.float32)
+    d_right, d_left, label = script.predicted_disparity(
+        "adapt:default", left, None, events, 110_000
+    )
+    assert calls == [("default", 1, 110_000, None)]
+    assert d_left.shape == d_right.shape == (48, 64) and np.isfinite(d_left).all()
+    assert label.startswith("default adapted on the frame (1 steps;")
