@@ -29,6 +29,8 @@ ORDER = [
     "alignment",
     "alignment_val",
     "alignment_val_voxel",
+    "alignment_val_adapted",
+    "alignment_adapted",
     "edi_causes",
     "alignment_tuning",
     "alignment_fatten",
