@@ -124,8 +124,8 @@ def predicted_disparity(source, left, right_gray, events, t_us, window_ms=WINDOW
                      progress=False).pipeline  # fmt: skip
         window = events.window(t_us - round(window_ms * 1e3), t_us)
         d_left, d_right = pipe.predict(left, window, t_end_us=t_us, window_ms=window_ms)
-        return d_right, d_left, f"{name} adapted on the frame ({ADAPT_STEPS} steps; "
-        f"{pipe.describe()})"
+        label = f"{name} adapted on the frame ({ADAPT_STEPS} steps; {pipe.describe()})"
+        return d_right, d_left, label
     if source == "sgbm":
         gray_right = np.power(np.clip(right_gray / 0.8, 0, 1), 1 / 2.2)
         return sgbm_right_disparity(to_gray(left), gray_right), None, "OpenCV StereoSGBM"
@@ -489,7 +489,7 @@ def real_deblurring(args, scores, causes, sensitivity, contrast, progress):
         case = build_blur_case(args.data / scene, REAL_SCALES[scene], blur_px=args.blur_px)
         f = case.t_ref_us
         sharp, dl, dr = case.sharp_at(f), case.disparity_at(f), case.disparity_at(f, "right")
-        d_pred, d_pred_left, _ = predicted_disparity(
+        d_pred, d_pred_left, label = predicted_disparity(
             args.disparity_source, case.blurred, None, case.events, f
         )
         valid = np.isfinite(dl)
@@ -518,6 +518,7 @@ def real_deblurring(args, scores, causes, sensitivity, contrast, progress):
         "strip left out, for every row)",
         "motion_px": [round(m, 1) for m in motions],
         "disparity_epe_px": round(float(np.concatenate(errors).mean()), 3) if errors else None,
+        "predicted_source": label if errors else None,
     }
 
 
@@ -733,7 +734,11 @@ def write_results(out_dir: Path, result: dict, name: str = "alignment") -> None:
         "<!-- written by scripts/results_alignment.py; do not edit by hand -->",
         "",
         "## Alignment: EDI and interpolation with unaligned, predicted and true-aligned events"
-        + ("" if name == "alignment" else f" ({name}: the validation set, for choices)"),
+        + (
+            ""
+            if name == "alignment"
+            else f" ({name}" + (": the validation set, for choices" if "val" in name else "") + ")"
+        ),
         "",
         f"{result['metric']}; `PSNR Y` is the PSNR of the luminance alone (the event camera is "
         f"monochrome). Run time {result['seconds']} s on the shared 2-core machine under load.",
@@ -747,7 +752,8 @@ def write_results(out_dir: Path, result: dict, name: str = "alignment") -> None:
         lines.append(
             f"* **{d['name']}**: {d['data']}; motion during the exposure (px): "
             f"{', '.join(f'{m:g}' for m in d['motion_px'])}; the predicted D^l's EPE "
-            f"{d['disparity_epe_px']} px."
+            f"{d['disparity_epe_px']} px"
+            + (f" ({d['predicted_source']})." if d.get("predicted_source") else ".")
         )
     lines += ["", "| data | events | c | PSNR (dB) | gain (dB) | PSNR Y (dB) | gain Y (dB) | "
               "SSIM | mean c | frames |", "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip

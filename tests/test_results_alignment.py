@@ -60,4 +60,5 @@ def test_adapt_source_adapts_on_the_frame_and_reads_no_truth(script, monkeypatch
     )
     assert calls == [("default", 1, 110_000, None)]
     assert d_left.shape == d_right.shape == (48, 64) and np.isfinite(d_left).all()
-    assert label.startswith("default adapted on the frame (1 steps;")
+    assert label.startswith("default adapted on the frame (1 steps; aanet (recon:firenet")
+    assert label.endswith("))")
