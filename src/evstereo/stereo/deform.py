@@ -64,7 +64,7 @@ def deform_conv2d(
     Returns:
         ``(N, C_out, H, W)`` (for ``padding = dilation * (k - 1) / 2``).
     """
-    if torch.float32 != x.dtype != torch.float64 or offset.dtype != x.dtype:
+    if x.dtype not in (torch.float32, torch.float64) or offset.dtype != x.dtype:
         # torchvision's CPU kernels take float32/float64 only (no bfloat16, e.g. under autocast)
         x, offset, weight, mask = (t.float() for t in (x, offset, weight, mask))
     needs_grad = torch.is_grad_enabled() and any(t.requires_grad for t in (x, offset, weight, mask))

@@ -99,8 +99,9 @@ class AdaptConfig:
             pixels of each other (their median), for every window of the frame.
         proxy_net_agreement_px: None, or keep a window's labels only where they lie within
             this many pixels of the starting model's own prediction for that window (two
-            independent estimates that agree: the matcher's failures mostly disagree with the
-            net's, and the net's with the matcher's).
+            independent estimates that agree). Off by default: on the validation protocol
+            (``scripts/tune_adaptation.py``) its labels were more accurate but fewer, and the
+            adapted error rose.
     """
 
     steps: int = 400
