@@ -12,7 +12,12 @@ The rule, fixed before the first run: ``predict-recording`` streams by default w
 validation folder, the stream's EPE is at most 5 % above the per-frame EPE of the same model;
 the test folder is read after that and chooses nothing.
 
-    uv run python scripts/results_streaming.py [--models default] [--val DIR] [--test DIR]
+A model given as ``NAME@bfloat16`` runs with ``precision="bfloat16"`` (``--precision bfloat16``
+of ``predict-recording``): its rows say what bfloat16 costs in accuracy against the ground
+truth; it takes no part in the choice.
+
+    uv run python scripts/results_streaming.py [--models default,default@bfloat16] [--val DIR]
+        [--test DIR]
 """
 
 from __future__ import annotations
@@ -111,7 +116,13 @@ def page(result: dict) -> str:
         "`evstereo.inputs.RightStream`). Frames in time order, sequence by sequence; the "
         "stream restarts at each sequence's first frame. `constant` is each frame's mean true "
         "disparity everywhere (the floor). EPE in pixels, bad-k in percent; right input time "
-        "per frame on this 2-core machine.",
+        "per frame on this 2-core machine."
+        + (
+            ' A model named `NAME@bfloat16` ran with `precision="bfloat16"` '
+            "(`--precision bfloat16`); its rows choose nothing."
+            if any("@" in model for model in result["models"])
+            else ""
+        ),
         "",
         "| model | split | frames | way | EPE | bad1 | bad3 | steps / frame | right input ms / frame |",
         "|---|---|---|---|---|---|---|---|---|",
@@ -134,6 +145,12 @@ def page(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def model_spec(name: str) -> tuple[str, str]:
+    """``"default@bfloat16"`` -> ``("default", "bfloat16")``; no ``@``: float32."""
+    model, _, precision = name.partition("@")
+    return model, precision or "float32"
+
+
 def decide(val: dict) -> tuple[bool, str]:
     ratio = val["stream"]["epe"] / val["per_frame"]["epe"]
     stream = ratio <= STREAM_RULE
@@ -146,7 +163,11 @@ def decide(val: dict) -> tuple[bool, str]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--models", default="default", help="comma-separated recon models")
+    parser.add_argument(
+        "--models",
+        default="default",
+        help="comma-separated recon models, each NAME or NAME@bfloat16",
+    )
     parser.add_argument("--val", type=Path, default=ROOT / "data" / "synth-target-val")
     parser.add_argument("--test", type=Path, default=ROOT / "data" / "synth-target-test")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results")
@@ -154,11 +175,13 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     result: dict = {"models": {}, "decisions": {}, "stream_rule": STREAM_RULE}
     for name in [m.strip() for m in args.models.split(",")]:
-        pipe = StereoPipeline.load(name)
+        model, precision = model_spec(name)
+        pipe = StereoPipeline.load(model, precision=precision)
         val = run_split(pipe, args.val)
         stream, decision = decide(val)
         result["decisions"][name] = decision
-        result["stream_by_default"] = result.get("stream_by_default", True) and stream
+        if pipe.precision == "float32":  # bfloat16 rows choose nothing
+            result["stream_by_default"] = result.get("stream_by_default", True) and stream
         result["models"][name] = {"validation": val, "test": run_split(pipe, args.test)}
         print(f"{name}: {decision}")
     given = argv if argv is not None else sys.argv[1:]

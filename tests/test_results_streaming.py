@@ -34,3 +34,9 @@ def test_the_page_has_a_row_per_way_and_the_choice(load_script):
     assert "| `default` | validation | 3 | stream | 2.200 | 50.0 | 20.0 | 1.50 | 100 |" in text
     assert "| `default` | test | 3 | constant | 9.000 | 50.0 | 20.0 | - | - |" in text
     assert "- `default`: the choice" in text
+
+
+def test_a_model_may_name_its_precision(load_script):
+    streaming = load_script("results_streaming")
+    assert streaming.model_spec("default") == ("default", "float32")
+    assert streaming.model_spec("default@bfloat16") == ("default", "bfloat16")
