@@ -28,6 +28,7 @@ variants can run in separate processes (``--variants``, ``--threads 1``); every 
 ``docs/results/adaptation_val.{md,json}`` from what the cache holds.
 
     uv run python scripts/tune_adaptation.py --pairs 6 [--steps 200] [--variants none,...]
+        [--held-out 6]
 """
 
 from __future__ import annotations
@@ -451,12 +452,60 @@ def page(
     return "\n".join(lines) + "\n", result
 
 
+def held_out_section(floor_rows: list[dict], runs: dict[str, list[dict]], count: int) -> tuple:
+    """The page's section on the held-out pairs (``--held-out``) and its JSON: the zero-shot
+    model, the floors, ``none`` and the pick, with the pick's paired difference to ``none``."""
+    if len(floor_rows) < count or any(len(rows) < count for rows in runs.values()):
+        done = f"{len(floor_rows)} of {count} pairs"
+        return f"\n### Held out from the choice\n\nNot complete yet ({done}).\n", None
+    mean = lambda values: float(np.mean(values))  # noqa: E731
+    figures = {
+        "zero_shot": mean([f["eval"][m]["zero_shot"] for f in floor_rows for m in EVAL_MOTIONS]),
+        "constant": mean([f["eval"][m]["constant"] for f in floor_rows for m in EVAL_MOTIONS]),
+        "sgbm-voxel": mean([f["eval"][m]["sgbm-voxel"] for f in floor_rows for m in EVAL_MOTIONS]),
+    }
+    for variant, rows in runs.items():
+        figures[variant] = mean([r["eval"][m] for r in rows for m in EVAL_MOTIONS])
+    pick = next((v for v in runs if v != "none"), None)
+    diff = paired_difference(runs[pick], runs["none"]) if pick else None
+    lines = [
+        "",
+        "### Held out from the choice",
+        "",
+        f"Pairs {floor_rows[0]['pair']}-{floor_rows[-1]['pair']} of the same seed, which no round "
+        "has seen and the rule does not read: `none` and the rule's pick only, a check of the "
+        "pick on new scenes.",
+        "",
+        "| row | EPE px |",
+        "|---|---|",
+        f"| `{MODEL}` zero-shot | {fmt(figures['zero_shot'])} |",
+        f"| `constant` (floor) | {fmt(figures['constant'])} |",
+        f"| `sgbm-voxel` (floor) | {fmt(figures['sgbm-voxel'])} |",
+        *[f"| adapted, `{v}` | {fmt(figures[v])} |" for v in runs],
+        "",
+    ]
+    if diff is not None:
+        lines.append(
+            f"`{pick}` minus `none`, pair by pair: {diff['mean']:+.3f} ± {diff['std']:.3f} px, "
+            f"lower on {diff['lower']} of {diff['pairs']} pairs."
+        )
+    return "\n".join(lines) + "\n", {"pairs": [f["pair"] for f in floor_rows],
+                                     "means": figures, "pick_minus_none": diff}  # fmt: skip
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--pairs", type=int, default=3)
     parser.add_argument("--steps", type=int, default=200)
     parser.add_argument("--variants", default=",".join(VARIANTS))
     parser.add_argument("--threads", type=int, default=None)
+    parser.add_argument(
+        "--held-out",
+        type=int,
+        default=0,
+        help="K more pairs, after the choice's: `none` and the rule's pick only, never read by "
+        "the rule (a check of the pick on pairs no round has seen)",
+    )
     parser.add_argument(
         "--reverse", action="store_true", help="Take the pairs last to first (a second process)."
     )
@@ -508,6 +557,25 @@ def main(argv=None) -> int:
                 labels[v].append(row)
     command = f"uv run python scripts/tune_adaptation.py --pairs {args.pairs} --steps {args.steps}"
     markdown, result = page(floor_rows, runs, args.steps, command, labels)
+    if args.held_out and result["chosen"] is not None:
+        held = range(args.pairs, args.pairs + args.held_out)
+        compared = ["none"] + ([result["chosen"]] if result["chosen"] != "none" else [])
+        for i in reversed(held) if args.reverse else held:
+            cached(cache / f"floors-pair{i}.json", lambda i=i: floors(i))
+            for variant in compared:
+                cached(
+                    cache / f"{variant}-pair{i}.json",
+                    lambda i=i, variant=variant: adapted(i, variant, args.steps),
+                )
+        held_floors = [json.loads(p.read_text()) for i in held
+                       if (p := cache / f"floors-pair{i}.json").is_file()]  # fmt: skip
+        held_runs = {v: [json.loads(p.read_text()) for i in held
+                         if (p := cache / f"{v}-pair{i}.json").is_file()]
+                     for v in compared}  # fmt: skip
+        command += f" --held-out {args.held_out}"
+        markdown, result = page(floor_rows, runs, args.steps, command, labels)
+        extra, result["held_out"] = held_out_section(held_floors, held_runs, len(held))
+        markdown += extra
     print(write_result_files(args.out_dir, "adaptation_val", result, markdown))
     print(markdown)
     return 0

@@ -115,3 +115,17 @@ def test_label_quality_scores_the_labels_adapt_builds(load_script, monkeypatch):
     assert seen == {"proxy": "sgbm-voxel", "agreement": 1.0, "net_agreement": 2.0}
     assert row["pair"] == 3 and row["coverage"] == pytest.approx(2 / 6, abs=1e-4)
     assert row["epe"] == pytest.approx(1.75) and row["bad1"] == pytest.approx(0.5)
+
+
+def test_held_out_section_compares_the_pick_with_none_pair_by_pair(load_script):
+    tune = load_script("tune_adaptation")
+    floors = [_floor(6), _floor(7)]
+    runs = {"none": [_run("none", 6, 2.0), _run("none", 7, 2.0)],
+            "sgbm-voxel": [_run("sgbm-voxel", 6, 1.5), _run("sgbm-voxel", 7, 2.5)]}  # fmt: skip
+    text, figures = tune.held_out_section(floors, runs, 2)
+    assert "Pairs 6-7 of the same seed" in text
+    assert "| adapted, `sgbm-voxel` | 2.000 |" in text and "| `constant` (floor) | 4.000 |" in text
+    assert "`sgbm-voxel` minus `none`, pair by pair: +0.000 ± 0.500 px, lower on 1 of 2" in text
+    assert figures["pairs"] == [6, 7] and figures["pick_minus_none"]["lower"] == 1
+    text, figures = tune.held_out_section(floors[:1], {"none": runs["none"][:1]}, 2)
+    assert "Not complete yet (1 of 2 pairs)" in text and figures is None
