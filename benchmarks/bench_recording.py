@@ -169,20 +169,13 @@ def main(argv: list[str] | None = None) -> int:
                 pipe, recording, folder / "streamed", preview="video", stream=True
             )
         fast = StereoPipeline.load(args.model, device="cpu", precision="bfloat16")
-        fast_rows = [("bfloat16: predict-recording", folder / "out", folder / "bf16")]
-        if pipe.reconstructor is not None:
-            fast_rows.append(
-                (
-                    "bfloat16: predict-recording --stream",
-                    folder / "streamed",
-                    folder / "bf16-streamed",
-                )
-            )
+        fast_rows = [("bfloat16: predict-recording", False, folder / "out")]
+        if streamed is not None:
+            fast_rows.append(("bfloat16: predict-recording --stream", True, folder / "streamed"))
         fast_results = []
-        for name, reference, out in fast_rows:
-            done = predict_recording(
-                fast, recording, out, preview="none", stream=out.name.endswith("streamed")
-            )
+        for k, (name, stream, reference) in enumerate(fast_rows):
+            out = folder / f"bf16-{k}"
+            done = predict_recording(fast, recording, out, preview="none", stream=stream)
             fast_results.append((name, done.frames_per_s, disparity_difference(reference, out)))
         (folder / "parts").mkdir()
         parts, both_views_s = time_parts(pipe, left, events, t_frames, folder / "parts")
@@ -245,10 +238,11 @@ def main(argv: list[str] | None = None) -> int:
         f"is '{limit}' ({100 * parts[limit] / total:.0f} % of a frame): the net's forward alone "
         f"allows at most {net_fps:.2f} frames/s here"
     )
+    recording_rows = [("predict-recording", fps)]
+    if streamed is not None:
+        recording_rows.append(("predict-recording --stream", stream_fps))
     best_name, best_fps = max(
-        [(n, r) for n, r, _ in rows[:3] if n.startswith("predict")]
-        + [(n, r) for n, r, _ in fast_results],
-        key=lambda row: row[1],
+        recording_rows + [(n, r) for n, r, _ in fast_results], key=lambda row: row[1]
     )
     print(
         f"fastest recording row: '{best_name}', {best_fps:.2f} frames/s: goal "

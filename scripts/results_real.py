@@ -156,6 +156,21 @@ def goal_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
+def proxy_phrase(adapt: dict) -> str:
+    """``" plus proxy labels from ... (weight 0.3; ...)"`` for the adaptation settings of
+    real.json, or ``""`` without proxy labels."""
+    if adapt.get("proxy", "none") == "none":
+        return ""
+    checks = [f"weight {adapt['proxy_weight']:g}"]
+    if adapt.get("proxy_agreement_px") is not None:
+        checks.append(f"where its windows agree within {adapt['proxy_agreement_px']:g} px")
+    if adapt.get("proxy_net_agreement_px") is not None:
+        checks.append(
+            f"within {adapt['proxy_net_agreement_px']:g} px of the zero-shot model's own prediction"
+        )
+    return f" plus proxy labels from `{adapt['proxy']}`'s confident matches ({'; '.join(checks)})"
+
+
 def page(result: dict, script: str) -> str:
     rows = result["rows"]
     grid = result["grid"]
@@ -193,26 +208,7 @@ def page(result: dict, script: str) -> str:
             "",
             f"Adaptation (`adapted` rows): `{adapt['model']}`, at most {adapt['steps']} steps or "
             f"{adapt['minutes']:g} minutes each, batch {adapt['batch_size']}, lr "
-            f"{adapt['lr']:g}, losses {adapt['losses']}"
-            + (
-                ""
-                if adapt.get("proxy", "none") == "none"
-                else f" plus proxy labels from `{adapt['proxy']}`'s confident matches (weight "
-                f"{adapt['proxy_weight']:g}"
-                + (
-                    ""
-                    if adapt.get("proxy_agreement_px") is None
-                    else f"; where its windows agree within {adapt['proxy_agreement_px']:g} px"
-                )
-                + (
-                    ""
-                    if adapt.get("proxy_net_agreement_px") is None
-                    else f"; within {adapt['proxy_net_agreement_px']:g} px of the zero-shot "
-                    "model's own prediction"
-                )
-                + ")"
-            )
-            + ", windows "
+            f"{adapt['lr']:g}, losses {adapt['losses']}{proxy_phrase(adapt)}, windows "
             f"{', '.join(f'{s:g}' for s in adapt['window_scales'])} x 50 ms ending at the frame; "
             f"on presets {', '.join(grid['adapt_presets'])}"
             + (

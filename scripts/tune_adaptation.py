@@ -452,6 +452,26 @@ def page(
     return "\n".join(lines) + "\n", result
 
 
+def run_pairs(cache: Path, pairs, variants: list[str], steps: int, t0: float) -> None:
+    """Make (or find in ``cache``) the floors of each pair and each variant's adaptation."""
+    for i in pairs:
+        cached(cache / f"floors-pair{i}.json", lambda i=i: floors(i))
+        for variant in variants:
+            row = cached(
+                cache / f"{variant}-pair{i}.json",
+                lambda i=i, variant=variant: adapted(i, variant, steps),
+            )
+            if row is not None:
+                print(f"{variant} pair {i}: {row['eval']} ({time.perf_counter() - t0:.0f} s)")
+
+
+def read_rows(cache: Path, stem: str, pairs) -> list[dict]:
+    """The cached ``<stem>-pair<i>.json`` of ``pairs`` that exist, in pair order."""
+    return [
+        json.loads(p.read_text()) for i in pairs if (p := cache / f"{stem}-pair{i}.json").is_file()
+    ]
+
+
 def held_out_section(floor_rows: list[dict], runs: dict[str, list[dict]], count: int) -> tuple:
     """The page's section on the held-out pairs (``--held-out``) and its JSON: the zero-shot
     model, the floors, ``none`` and the pick, with the pick's paired difference to ``none``."""
@@ -525,56 +545,29 @@ def main(argv=None) -> int:
         parser.error(f"unknown variants {sorted(unknown)}; known: {list(VARIANTS)}")
     cache = args.cache / f"steps{args.steps}"
     t0 = time.perf_counter()
-    order = range(args.pairs - 1, -1, -1) if args.reverse else range(args.pairs)
-    for i in order:
-        cached(cache / f"floors-pair{i}.json", lambda i=i: floors(i))
-        for variant in variants:
-            row = cached(
-                cache / f"{variant}-pair{i}.json",
-                lambda i=i, variant=variant: adapted(i, variant, args.steps),
-            )
-            if row is not None:
-                print(f"{variant} pair {i}: {row['eval']} ({time.perf_counter() - t0:.0f} s)")
-    floor_rows = [
-        json.loads(p.read_text())
-        for i in range(args.pairs)
-        if (p := cache / f"floors-pair{i}.json").is_file()
-    ]
-    runs = {
-        v: [
-            json.loads(p.read_text())
-            for i in range(args.pairs)
-            if (p := cache / f"{v}-pair{i}.json").is_file()
-        ]
-        for v in VARIANTS
-    }
+    pairs = range(args.pairs)
+    run_pairs(cache, reversed(pairs) if args.reverse else pairs, variants, args.steps, t0)
+    floor_rows = read_rows(cache, "floors", pairs)
+    runs = {v: read_rows(cache, v, pairs) for v in VARIANTS}
     proxied = [v for v in VARIANTS if {**BASE, **VARIANTS[v]}["proxy"] != "none"]
     labels: dict[str, list[dict]] = {v: [] for v in proxied}
     for v in proxied:
-        for i in range(args.pairs):
+        for i in pairs:
             row = cached(cache / f"labels-{v}-pair{i}.json", lambda i=i, v=v: label_quality(i, v))
             if row is not None:
                 labels[v].append(row)
     command = f"uv run python scripts/tune_adaptation.py --pairs {args.pairs} --steps {args.steps}"
+    if args.held_out:
+        command += f" --held-out {args.held_out}"
     markdown, result = page(floor_rows, runs, args.steps, command, labels)
     if args.held_out and result["chosen"] is not None:
         held = range(args.pairs, args.pairs + args.held_out)
         compared = ["none"] + ([result["chosen"]] if result["chosen"] != "none" else [])
-        for i in reversed(held) if args.reverse else held:
-            cached(cache / f"floors-pair{i}.json", lambda i=i: floors(i))
-            for variant in compared:
-                cached(
-                    cache / f"{variant}-pair{i}.json",
-                    lambda i=i, variant=variant: adapted(i, variant, args.steps),
-                )
-        held_floors = [json.loads(p.read_text()) for i in held
-                       if (p := cache / f"floors-pair{i}.json").is_file()]  # fmt: skip
-        held_runs = {v: [json.loads(p.read_text()) for i in held
-                         if (p := cache / f"{v}-pair{i}.json").is_file()]
-                     for v in compared}  # fmt: skip
-        command += f" --held-out {args.held_out}"
-        markdown, result = page(floor_rows, runs, args.steps, command, labels)
-        extra, result["held_out"] = held_out_section(held_floors, held_runs, len(held))
+        run_pairs(cache, reversed(held) if args.reverse else held, compared, args.steps, t0)
+        extra, result["held_out"] = held_out_section(
+            read_rows(cache, "floors", held), {v: read_rows(cache, v, held) for v in compared},
+            len(held),
+        )  # fmt: skip
         markdown += extra
     print(write_result_files(args.out_dir, "adaptation_val", result, markdown))
     print(markdown)

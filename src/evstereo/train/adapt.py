@@ -46,7 +46,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 import numpy as np
 import torch
@@ -68,7 +68,7 @@ from evstereo.train.stereo_steps import StereoCaller, self_supervised_step
 
 Losses = Literal["all", "gd+sm"]
 Proxy = Literal["none", "sgbm-voxel", "edge-sgbm"]
-PROXIES: tuple[str, ...] = ("none", "sgbm-voxel", "edge-sgbm")
+PROXIES: tuple[str, ...] = get_args(Proxy)
 """The proxy-label sources :class:`AdaptConfig` takes (``none``: the paper's losses alone)."""
 
 
@@ -562,6 +562,7 @@ __all__ = [
     "adapt",
     "agreeing_labels",
     "case_adapter",
+    "labels_near",
     "proxy_loss",
     "proxy_matcher",
     "save_adapted",
