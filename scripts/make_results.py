@@ -37,6 +37,7 @@ ORDER = [
     "landscape",
     "rig",
     "zero_shot",
+    "guidance_val",
     "adaptation_val",
     "sweep",  # the appendix of Table 1, last
 ]

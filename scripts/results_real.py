@@ -33,6 +33,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from evstereo.cli.adapt import parse_agreement  # noqa: E402
 from evstereo.errors import EvStereoError  # noqa: E402
+from evstereo.eval.guided import GUIDED_SUFFIX, split_guided  # noqa: E402
 from evstereo.eval.real_benchmark import (  # noqa: E402
     ADAPTED,
     PRETRAIN_GRAY,
@@ -42,6 +43,7 @@ from evstereo.eval.real_benchmark import (  # noqa: E402
 )
 from evstereo.eval.real_cases import DEFAULT_SCALES  # noqa: E402
 from evstereo.fileio import write_text_atomic  # noqa: E402
+from evstereo.stereo.guidance import DEFAULT_STRENGTH, DEFAULT_WIDTH  # noqa: E402
 from evstereo.train.adapt import AdaptConfig, case_adapter  # noqa: E402
 
 ROW_NOTES = {
@@ -63,6 +65,14 @@ ROW_NOTES = {
 
 def row_note(name: str) -> str:
     """One line on what a row is: fixed for the baselines, from the card for a stereo model."""
+    guided = split_guided(name)
+    if guided is not None:
+        return (
+            f"`{guided}` guided by the confident matches of `sgbm-voxel` (holes left out) on the "
+            f"same window, strength {DEFAULT_STRENGTH:g}, width {DEFAULT_WIDTH:g} "
+            "(`evstereo.eval.guided`; chosen on the validation splits by "
+            "`scripts/tune_guidance.py`), zero-shot"
+        )
     return ROW_NOTES.get(name) or model_note(name)
 
 
@@ -94,18 +104,18 @@ def goal_lines(rows: list[dict]) -> list[str]:
     for row in rows:
         by_case[row["case"]][row["model"]] = row
     lines = []
-    with_edge = [c for c in by_case.values() if "default" in c and "edge-sgbm" in c]
-    if with_edge:
-        ratio_ok = sum(c["default"]["epe"] <= 0.6 * c["edge-sgbm"]["epe"] for c in with_edge)
-        below = sum(
-            c["default"]["epe"] < c["constant"]["epe"] for c in with_edge if "constant" in c
-        )
-        beats_edge = sum(c["default"]["epe"] < c["edge-sgbm"]["epe"] for c in with_edge)
+    for model in ("default", "default" + GUIDED_SUFFIX):
+        with_edge = [c for c in by_case.values() if model in c and "edge-sgbm" in c]
+        if not with_edge:
+            continue
+        ratio_ok = sum(c[model]["epe"] <= 0.6 * c["edge-sgbm"]["epe"] for c in with_edge)
+        below = sum(c[model]["epe"] < c["constant"]["epe"] for c in with_edge if "constant" in c)
+        beats_edge = sum(c[model]["epe"] < c["edge-sgbm"]["epe"] for c in with_edge)
         lines += [
-            f"- `default` at most 0.6x the EPE of `edge-sgbm`: {ratio_ok} of {len(with_edge)} "
+            f"- `{model}` at most 0.6x the EPE of `edge-sgbm`: {ratio_ok} of {len(with_edge)} "
             "cases (target: all).",
-            f"- `default` below `edge-sgbm` at all: {beats_edge} of {len(with_edge)} cases.",
-            f"- `default` below `constant`: {below} of {len(with_edge)} cases (target: all).",
+            f"- `{model}` below `edge-sgbm` at all: {beats_edge} of {len(with_edge)} cases.",
+            f"- `{model}` below `constant`: {below} of {len(with_edge)} cases (target: all).",
         ]
     gray = [c for c in by_case.values() if PRETRAIN_GRAY in c and "constant" in c]
     if gray:

@@ -41,6 +41,7 @@ from evstereo.inputs import (
     right_input_label,
 )
 from evstereo.recon.base import PRECISIONS
+from evstereo.stereo.guidance import Guidance
 from evstereo.stereo.weights import WEIGHTS_NAME, card_path, load_stereo_weights, read_card
 
 if TYPE_CHECKING:
@@ -256,26 +257,42 @@ class StereoPipeline:
         return self.front_end(batch)
 
     def predict_batch(
-        self, left: torch.Tensor, right: torch.Tensor
+        self,
+        left: torch.Tensor,
+        right: torch.Tensor,
+        *,
+        guidance: tuple[Guidance, Guidance] | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """``(D^l, D^r)``, each ``(N, 1, H, W)`` float32 pixels >= 0, of prepared inputs.
 
         Args:
             left: ``(N, C_l, H, W)`` float32 left images in [0, 1].
             right: ``(N, C_r, H, W)`` the right modality (see :meth:`prepare_batch`).
+            guidance: the left and right views' sparse hints (:mod:`evstereo.stereo.guidance`).
         """
+        if guidance is not None:
+            guidance = tuple(g.on(self.device) for g in guidance)
         with torch.no_grad(), self._autocast():
             d_left, d_right = self.net.predict_both(
-                left.to(self.device, torch.float32), right.to(self.device, torch.float32)
+                left.to(self.device, torch.float32),
+                right.to(self.device, torch.float32),
+                guidance=guidance,
             )
         return d_left.float().clamp_min(0.0), d_right.float().clamp_min(0.0)
 
-    def left_disparity(self, left: torch.Tensor, right: torch.Tensor) -> torch.Tensor:
+    def left_disparity(
+        self, left: torch.Tensor, right: torch.Tensor, *, guidance: Guidance | None = None
+    ) -> torch.Tensor:
         """``D^l`` ``(N, 1, H, W)`` float32 pixels >= 0 of prepared inputs (one net pass; the
-        same values as :meth:`predict_batch`'s first output)."""
+        same values as :meth:`predict_batch`'s first output), guided by ``guidance``'s hints
+        when given."""
+        if guidance is not None:
+            guidance = guidance.on(self.device)
         with torch.no_grad(), self._autocast():
             d_left = self.net(
-                left.to(self.device, torch.float32), right.to(self.device, torch.float32)
+                left.to(self.device, torch.float32),
+                right.to(self.device, torch.float32),
+                guidance=guidance,
             ).disparity
         return d_left.float().clamp_min(0.0)
 
@@ -285,13 +302,15 @@ class StereoPipeline:
         with torch.no_grad():
             return self.left_disparity(*self.prepare_batch(batch))
 
-    def _inputs_of_pair(
+    def inputs_of_pair(
         self,
         left: np.ndarray,
         events: Events | np.ndarray,
         t_end_us: int | None,
         window_ms: float | None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The net's ``(1, C_l, H, W)`` left and ``(1, C_r, H, W)`` right inputs of one pair
+        (:meth:`predict`'s arguments; the same errors)."""
         image = np.asarray(left)
         if image.ndim not in (2, 3):
             raise ShapeError(f"left must be (H, W) or (H, W, 3), got shape {image.shape}")
@@ -348,7 +367,7 @@ class StereoPipeline:
             ShapeError: the image and the event sensor differ in size (rectify first).
             EmptyWindowError: no event in the window.
         """
-        left_t, right_t = self._inputs_of_pair(left, events, t_end_us, window_ms)
+        left_t, right_t = self.inputs_of_pair(left, events, t_end_us, window_ms)
         d_left, d_right = self.predict_batch(left_t, right_t)
         return (
             d_left[0, 0].cpu().numpy().astype(np.float32),
@@ -365,7 +384,7 @@ class StereoPipeline:
     ) -> np.ndarray:
         """The matcher's one-pair method: ``D^l`` ``(H, W)`` float32 pixels of :meth:`predict`'s
         inputs, from one net pass."""
-        left_t, right_t = self._inputs_of_pair(left, events, t_end_us, window_ms)
+        left_t, right_t = self.inputs_of_pair(left, events, t_end_us, window_ms)
         return self.left_disparity(left_t, right_t)[0, 0].cpu().numpy().astype(np.float32)
 
     def __repr__(self) -> str:

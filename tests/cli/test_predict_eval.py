@@ -135,3 +135,15 @@ def test_an_intensity_model_takes_the_right_image(inputs, tmp_path, rng, capsys)
         ]
     )
     assert code == 2 and "rectify" in capsys.readouterr().err
+
+
+def test_a_guided_model_predicts_through_the_cli(inputs, tmp_path, capsys):
+    run, left, events = inputs
+    out = tmp_path / "guided.npy"
+    argv = ["predict", "--left", str(left), "--events", str(events), "--model", f"{run}+guided"]
+    assert main([*argv, "--out", str(out), "--window-ms", "30"]) == 0
+    assert "guided by sgbm-voxel matches (strength 3, width 2)" in capsys.readouterr().out
+    guided = np.load(out)
+    assert guided.shape == (H, W) and np.isfinite(guided).all() and guided.min() >= 0
+    assert main(["info", "--model", f"{run}+guided"]) == 0
+    assert "guided by sgbm-voxel" in capsys.readouterr().out

@@ -61,17 +61,20 @@ def model_summary(model: str) -> dict[str, object]:
             "limits": limits.describe() + ", not trained (a classical matcher)",
             "params": matcher.params(),
         }
+    from evstereo.eval.guided import GuidedMatcher, split_guided
     from evstereo.pipeline import StereoPipeline, resolve_weights
 
-    pipe = StereoPipeline.load(model)
+    base = split_guided(model) or model
+    pipe = StereoPipeline.load(base)
     card = pipe.card
     limits = ModelLimits.from_card(card, pipe.max_disp_px)
     val = (card.get("metrics") or {}).get("val") or {}
+    net = GuidedMatcher(pipe).describe() if base != model else pipe.describe()
     return {
         "model": model,
-        "weights": str(resolve_weights(model)),
+        "weights": str(resolve_weights(base)),
         "name": card.get("name"),
-        "net": pipe.describe(),
+        "net": net,
         "max_disp_px": limits.max_disp_px,
         "trained_size": None if limits.trained_size is None else list(limits.trained_size),
         "trained_on": limits.trained_on,
@@ -94,8 +97,8 @@ def info(
         str | None,
         typer.Option(
             "--model",
-            help="Describe a stereo model instead (a shipped name, a run folder, edge-sgbm): "
-            "its disparity range and trained size.",
+            help="Describe a stereo model instead (a shipped name, a run folder, edge-sgbm, "
+            "or one of them with +guided): its disparity range and trained size.",
         ),
     ] = None,
     format: FormatOpt = None,

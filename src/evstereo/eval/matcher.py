@@ -7,7 +7,8 @@ windows), and two predict methods (a collated batch, one pair). A learned net wi
 (:class:`~evstereo.eval.sgbm_stereo.SgbmStereo`) are matchers.
 
 :func:`build_matcher` resolves a name: a registered matcher (``"sgbm"``, ``"edge-sgbm"``; add one with
-:func:`register_matcher`), else a stereo model's name, run folder or weights path.
+:func:`register_matcher`), else a stereo model's name, run folder or weights path, which
+``+guided`` turns into the model guided by SGBM's confident matches (:mod:`evstereo.eval.guided`).
 
 Examples:
     >>> sorted(known_matchers())
@@ -25,6 +26,7 @@ import torch
 
 from evstereo.errors import ConfigError
 from evstereo.eval.edge_sgbm import EdgeSgbm
+from evstereo.eval.guided import GuidedMatcher, split_guided
 from evstereo.eval.sgbm_stereo import SgbmStereo
 from evstereo.pipeline import StereoPipeline
 from evstereo.registry import Registry
@@ -135,9 +137,10 @@ def build_matcher(
     """The matcher ``name_or_path`` names.
 
     Args:
-        name_or_path: a matcher (returned as it is), a registered name (``"sgbm"``), or a
+        name_or_path: a matcher (returned as it is), a registered name (``"sgbm"``), a
             stereo model's shipped name, run folder or ``.safetensors`` path
-            (:meth:`StereoPipeline.load`).
+            (:meth:`StereoPipeline.load`), or one of those with ``+guided`` (the model guided
+            by ``sgbm-voxel`` matches: :mod:`evstereo.eval.guided`).
         device: where a stereo model runs.
         right, recon_history, recon_weights: a classical matcher's right input
             (``gray``, ``voxel``, ``recon:<name>``), its history windows and reconstruction
@@ -177,6 +180,9 @@ def build_matcher(
             "--right, --recon-history and --recon-weights apply to sgbm only; a model's right "
             "input is in its card"
         )
+    guided = split_guided(text) if isinstance(name_or_path, str) else None
+    if guided is not None:
+        return GuidedMatcher(StereoPipeline.load(guided, device=device, precision=precision))
     return StereoPipeline.load(name_or_path, device=device, precision=precision)
 
 

@@ -40,13 +40,19 @@ import numpy as np
 
 from evstereo.data.middlebury import StereoPair, read_middlebury
 from evstereo.errors import ConfigError
+from evstereo.eval.guided import GUIDED_SUFFIX
 from evstereo.eval.matcher import Matcher, build_matcher
 from evstereo.eval.metrics import stereo_metrics
 from evstereo.eval.real_cases import DEFAULT_PRESETS, DEFAULT_SCALES, RealCase, build_case
 from evstereo.eval.sgbm import SgbmMatcher
 from evstereo.eval.sgbm_stereo import SgbmStereo
 from evstereo.images import gray_of
-from evstereo.pipeline import StereoPipeline, shipped_stereo_names, shipped_stereo_path
+from evstereo.pipeline import (
+    DEFAULT_MODEL,
+    StereoPipeline,
+    shipped_stereo_names,
+    shipped_stereo_path,
+)
 from evstereo.progress import make_progress
 from evstereo.sim.moving_image import MOTIONS
 from evstereo.stereo.weights import read_card
@@ -159,13 +165,15 @@ def _takes_events(name: str) -> bool:
 
 
 def default_models() -> list[str]:
-    """Every shipped event stereo model, then the classical rows, ``pretrain-gray`` when an
-    intensity-intensity net of that name ships, and ``adapted``."""
+    """Every shipped event stereo model, ``default+guided`` (``default`` guided by
+    ``sgbm-voxel``'s confident matches, :mod:`evstereo.eval.guided`), then the classical rows,
+    ``pretrain-gray`` when an intensity-intensity net of that name ships, and ``adapted``."""
 
     names = shipped_stereo_names()
     events = [n for n in names if _takes_events(n)]
+    guided = [DEFAULT_MODEL + GUIDED_SUFFIX] if DEFAULT_MODEL in events else []
     gray = [PRETRAIN_GRAY] if PRETRAIN_GRAY in names and not _takes_events(PRETRAIN_GRAY) else []
-    return [*events, *CLASSICAL_ROWS, *gray, ADAPTED]
+    return [*events, *guided, *CLASSICAL_ROWS, *gray, ADAPTED]
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,8 @@
 Feature pyramid at ``config.scales`` (AANet: 1/3, 1/6, 1/12) -> one correlation volume per
 scale with ``ceil(max_disp_px / s)`` candidates -> ``num_fusions`` adaptive aggregation modules
 (the last ``num_deformable`` with deformable intra-scale blocks) -> soft-argmin per scale ->
-refinement stages up to full resolution.
+refinement stages up to full resolution. Sparse hints (:mod:`evstereo.stereo.guidance`) raise
+the finest volume's scores before aggregation.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from evstereo.stereo.base import StereoNet
 from evstereo.stereo.config import StereoConfig
 from evstereo.stereo.cost import Correlation, soft_argmin
 from evstereo.stereo.features import BranchFeatures
+from evstereo.stereo.guidance import Guidance, guide_scores
 from evstereo.stereo.refinement import Refinement
 
 
@@ -62,7 +64,7 @@ class AANet(StereoNet):
         )
 
     def _predict(
-        self, left: BranchFeatures, right: BranchFeatures
+        self, left: BranchFeatures, right: BranchFeatures, guidance: Guidance | None = None
     ) -> tuple[list[torch.Tensor], list[int], dict[str, torch.Tensor]]:
         volumes = [
             corr.volume(fl, fr, d)  # (N, D_i, H_i, W_i)
@@ -70,6 +72,8 @@ class AANet(StereoNet):
                 self.correlations, left.pyramid, right.pyramid, self.num_disp, strict=True
             )
         ]
+        if guidance is not None:
+            volumes[0] = guide_scores(volumes[0], guidance, self.config.scales[0])
         for module in self.aggregation:
             volumes = module(volumes)
         per_scale = [soft_argmin(v) for v in volumes]  # finest first, (N, 1, H_i, W_i)

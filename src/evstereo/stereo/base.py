@@ -21,6 +21,7 @@ from evstereo.errors import ShapeError
 from evstereo.stereo.config import StereoConfig
 from evstereo.stereo.cost import upsample_disparity
 from evstereo.stereo.features import BranchFeatures, FeatureBranches, split_branches
+from evstereo.stereo.guidance import Guidance
 
 
 @dataclass(frozen=True)
@@ -70,11 +71,14 @@ class StereoNet(nn.Module, abc.ABC):
         self,
         left: BranchFeatures,
         right: BranchFeatures,
+        guidance: Guidance | None = None,
     ) -> tuple[list[torch.Tensor], list[int], dict[str, torch.Tensor]]:
         """Disparities at native resolution, coarse to fine, their scales, and extras.
 
         Each disparity is ``(N, 1, H / s, W / s)`` in pixels of its own scale ``s``; extras
-        are ``(N, 1, h, w)`` in pixels of their own grid.
+        are ``(N, 1, h, w)`` in pixels of their own grid. ``guidance`` (padded like the
+        inputs) raises the finest volume's scores near its hints
+        (:mod:`evstereo.stereo.guidance`); a net without a volume raises ConfigError.
         """
 
     # -- public ------------------------------------------------------------------------------
@@ -85,6 +89,7 @@ class StereoNet(nn.Module, abc.ABC):
         *,
         left_modality: str | None = None,
         right_modality: str | None = None,
+        guidance: Guidance | None = None,
     ) -> StereoOutput:
         """Left-view disparity of a rectified pair.
 
@@ -116,13 +121,17 @@ class StereoNet(nn.Module, abc.ABC):
         if not (left.is_floating_point() and right.is_floating_point()):
             raise ShapeError(f"inputs must be float tensors, got {left.dtype} and {right.dtype}")
         H, W = left.shape[-2:]
+        if guidance is not None and guidance.hints.shape[-2:] != (H, W):
+            raise ShapeError(f"hints are {tuple(guidance.hints.shape[-2:])} but the inputs {H}x{W}")
         m = self.config.size_multiple
         pad_h, pad_w = -H % m, -W % m
         if pad_h or pad_w:
             left = F.pad(left, (0, pad_w, 0, pad_h), mode="replicate")
             right = F.pad(right, (0, pad_w, 0, pad_h), mode="replicate")
+            if guidance is not None:
+                guidance = guidance.padded(pad_w, pad_h)
         left_feat, right_feat = self.features.pair(left, left_kind, right, right_kind)
-        disparities, scales, extras = self._predict(left_feat, right_feat)
+        disparities, scales, extras = self._predict(left_feat, right_feat, guidance)
         size = left.shape[-2:]
 
         def full(d: torch.Tensor) -> torch.Tensor:
@@ -143,18 +152,27 @@ class StereoNet(nn.Module, abc.ABC):
         *,
         left_modality: str | None = None,
         right_modality: str | None = None,
+        guidance: tuple[Guidance, Guidance] | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """``(D^l, D^r)``, both ``(N, 1, H, W)``, from one net.
 
         ``D^r`` comes from mirroring: the flipped right input goes through its own modality's
         branch as the new left view, the flipped left input as the new right view, and the
-        result is flipped back onto the right grid.
+        result is flipped back onto the right grid. ``guidance`` holds the left view's and the
+        right view's hints (each on its own grid).
         """
         left_kind = left_modality or self.config.left_modality.kind
         right_kind = right_modality or self.config.right_modality.kind
-        d_left = self(left, right, left_modality=left_kind, right_modality=right_kind).disparity
+        left_guide, right_guide = guidance if guidance is not None else (None, None)
+        d_left = self(
+            left, right, left_modality=left_kind, right_modality=right_kind, guidance=left_guide
+        ).disparity
         d_right = self(
-            mirror(right), mirror(left), left_modality=right_kind, right_modality=left_kind
+            mirror(right),
+            mirror(left),
+            left_modality=right_kind,
+            right_modality=left_kind,
+            guidance=None if right_guide is None else right_guide.mirrored(),
         ).disparity
         return d_left, mirror(d_right)
 

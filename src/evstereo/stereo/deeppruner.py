@@ -17,10 +17,12 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from evstereo.errors import ConfigError
 from evstereo.stereo.base import StereoNet
 from evstereo.stereo.config import StereoConfig
 from evstereo.stereo.cost import Correlation, sample_along_rows, soft_argmin
 from evstereo.stereo.features import BranchFeatures, conv_bn_relu
+from evstereo.stereo.guidance import Guidance
 from evstereo.stereo.patchmatch import PatchMatch
 from evstereo.stereo.refinement import Refinement
 
@@ -126,8 +128,13 @@ class DeepPruner(StereoNet):
         )
 
     def _predict(
-        self, left: BranchFeatures, right: BranchFeatures
+        self, left: BranchFeatures, right: BranchFeatures, guidance: Guidance | None = None
     ) -> tuple[list[torch.Tensor], list[int], dict[str, torch.Tensor]]:
+        if guidance is not None:
+            raise ConfigError(
+                "guided matching needs a correlation volume over every candidate (aanet); "
+                "deeppruner samples its candidates"
+            )
         fl, fr = left.pyramid[0], right.pyramid[0]  # (N, C, h, w)
         samples, scores = self.patchmatch(fl, fr, generator=self.generator)
         centre = soft_argmin(scores, samples)  # (N, 1, h, w)

@@ -1,0 +1,174 @@
+"""Choose the guidance of ``<model>+guided`` on the validation splits, never on the real pairs.
+
+Guided matching (:mod:`evstereo.stereo.guidance`, :mod:`evstereo.eval.guided`) raises the
+shipped ``default``'s finest matching scores near SGBM's confident matches of the same event
+window. Its two settings, ``strength`` and ``width``, are chosen here on the two validation
+splits the shipped models are chosen on (``scripts/results_transfer.py``): ``natural-val`` (64
+natural pairs with events) and ``target-val`` (the synthetic target scenes).
+
+The rule, the transfer rule's: every cell's score is the mean over the two splits of its EPE
+divided by the unguided model's; the lowest score becomes the default
+(``DEFAULT_STRENGTH``, ``DEFAULT_WIDTH``) if it is at most :data:`RULE_RATIO`, else guidance
+would ship off. Before this script, a prototype tried the same splits with the Gaussian added at
+every scale (worse than at the finest scale alone at equal strength: 3.003 / 10.516 against
+2.855 / 10.349 at strength 1-2) and a few of the cells below; the grid covers the range it
+pointed at. The synthetic test split (``target-test``) is scored for the unguided model and the
+pick only, after the choice, to check the issue's "no worse on the synthetic test".
+
+Writes ``docs/results/guidance_val.{md,json}``.
+
+    uv run python scripts/tune_guidance.py [--data-root data]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+
+STRENGTHS = (1.0, 2.0, 3.0, 4.0)
+WIDTHS = (1.0, 2.0)
+RULE_RATIO = 0.95
+MODEL = "default"
+
+
+def cells() -> list[tuple[float, float]]:
+    """``(strength, width)`` of every grid cell, the unguided model first."""
+    return [(0.0, 1.0)] + [(s, w) for s in STRENGTHS for w in WIDTHS]
+
+
+class ConstantFloor:
+    """``on_frame`` of :func:`evstereo.eval.evaluate_stereo`: a constant at each frame's mean
+    true disparity, scored as the matcher is (:class:`evstereo.eval.metrics.MetricsAccumulator`)."""
+
+    def __init__(self) -> None:
+        from evstereo.eval.metrics import MetricsAccumulator
+
+        self.accumulator = MetricsAccumulator()
+
+    def __call__(self, frame) -> None:
+        import numpy as np
+
+        truth = frame.ground_truth
+        valid = np.isfinite(truth) & (truth > 0)
+        if valid.any():
+            constant = np.full_like(truth, truth[valid].mean())
+            self.accumulator.update(constant, truth, sequence=frame.sequence)
+
+    def epe(self) -> float:
+        return float(self.accumulator.result()["overall"]["epe"])
+
+
+def score(row: dict, base: dict) -> float:
+    """The transfer rule's score: mean over both splits of EPE relative to the unguided row."""
+    return 0.5 * (row["natural_val"] / base["natural_val"] + row["target_val"] / base["target_val"])
+
+
+def page(result: dict) -> str:
+    """The Markdown page of a result."""
+    rows, base = result["rows"], result["rows"][0]
+    lines = [
+        "<!-- written by scripts/tune_guidance.py; do not edit by hand -->",
+        "",
+        "## Guided matching: strength and width, chosen on the validation splits",
+        "",
+        f"`uv run python scripts/tune_guidance.py` ({result['seconds']:.0f} s on "
+        f"{result['machine']}). `{MODEL}+guided`: `{MODEL}`'s finest correlation volume raised "
+        "near the confident matches of SGBM on the signed voxel sum of the same window "
+        "(holes left out), no training. EPE in pixels; `score` is the mean over both splits "
+        "of the EPE relative to the unguided row (the transfer rule). Floors beside them: a "
+        "constant at each frame's mean true disparity, and `sgbm-voxel` with its holes filled.",
+        "",
+        "| strength | width | natural-val | target-val | score |",
+        "|---|---|---|---|---|",
+    ]
+    for r in rows:
+        label = "0 (unguided)" if r["strength"] == 0 else f"{r['strength']:g}"
+        lines.append(
+            f"| {label} | {r['width']:g} | {r['natural_val']:.3f} | {r['target_val']:.3f} | "
+            f"{score(r, base):.3f} |"
+        )
+    for name, floor in result["floors"].items():
+        lines.append(f"| `{name}` | | {floor['natural_val']:.3f} | {floor['target_val']:.3f} | |")
+    pick = result["pick"]
+    lines += [
+        "",
+        f"Rule: the lowest score becomes the default if it is at most {RULE_RATIO}. Lowest: "
+        f"strength {pick['strength']:g}, width {pick['width']:g}, score {pick['score']:.3f}: "
+        + ("**adopted**." if pick["adopted"] else "not adopted (guidance ships off)."),
+        "",
+        "After the choice, the synthetic test split (`synth-target-test`; the issue asks for "
+        f"no worse than today): unguided {result['test']['unguided']:.3f}, the pick "
+        f"{result['test']['pick']:.3f}.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--data-root", type=Path, default=ROOT / "data")
+    parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results")
+    args = parser.parse_args(argv)
+
+    from results_transfer import natural_val
+    from tqdm import tqdm
+
+    from evstereo.eval import evaluate_stereo
+    from evstereo.eval.guided import GuidedMatcher
+    from evstereo.eval.sgbm_stereo import SgbmStereo
+    from evstereo.fileio import write_text_atomic
+    from evstereo.pipeline import StereoPipeline
+
+    start = time.time()
+    natural = natural_val()
+    target_val = args.data_root / "synth-target-val"
+    pipe = StereoPipeline.load(MODEL)
+    splits = {"natural_val": natural, "target_val": target_val}
+    rows, constant = [], {}
+    for strength, width in tqdm(cells(), desc="guidance cells"):
+        matcher = pipe if strength == 0 else GuidedMatcher(pipe, strength=strength, width=width)
+        row = {"strength": strength, "width": width}
+        for split, data in splits.items():
+            floor = ConstantFloor() if strength == 0 else None
+            row[split] = evaluate_stereo(matcher, data, on_frame=floor)["epe"]
+            if floor is not None:
+                constant[split] = floor.epe()
+        rows.append(row)
+    sgbm = SgbmStereo("voxel", fill=True, max_disp_px=pipe.max_disp_px)
+    floors = {
+        "constant": constant,
+        "sgbm-voxel": {split: evaluate_stereo(sgbm, data)["epe"] for split, data in splits.items()},
+    }
+    best = min(rows[1:], key=lambda r: score(r, rows[0]))
+    pick = {**best, "score": score(best, rows[0])}
+    pick["adopted"] = pick["score"] <= RULE_RATIO
+    test = args.data_root / "synth-target-test"
+    chosen = GuidedMatcher(pipe, strength=best["strength"], width=best["width"])
+    result = {
+        "model": MODEL,
+        "rows": rows,
+        "floors": floors,
+        "pick": pick,
+        "test": {
+            "unguided": evaluate_stereo(pipe, test)["epe"],
+            "pick": evaluate_stereo(chosen, test)["epe"],
+        },
+        "seconds": time.time() - start,
+        "machine": f"Python {platform.python_version()}, {platform.machine()}",
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(args.out / "guidance_val.json", json.dumps(result, indent=2) + "\n")
+    write_text_atomic(args.out / "guidance_val.md", page(result))
+    print(page(result))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

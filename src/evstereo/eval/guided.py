@@ -1,0 +1,169 @@
+"""A stereo model guided by a classical matcher's confident matches: ``<model>+guided``.
+
+SGBM on the left luminance against the signed voxel sum of the same event window
+(``sgbm-voxel``, :class:`~evstereo.eval.sgbm_stereo.SgbmStereo` with holes left NaN) keeps a
+match only where its uniqueness, left-right and speckle checks pass. Those matches are the hints
+of guided matching (:mod:`evstereo.stereo.guidance`): they raise the net's finest matching
+scores near them, and the net's aggregation and refinement do the rest. No training, no ground
+truth; the model's weights are unchanged. ``build_matcher("default+guided")`` builds one, so
+``predict``, ``eval stereo``, ``eval real`` and ``align`` take ``--model default+guided``.
+
+Glossary: ``N`` batch, ``H``, ``W`` rows and columns.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import torch
+
+from evstereo.errors import ConfigError
+from evstereo.eval.sgbm_stereo import SgbmStereo
+from evstereo.pipeline import StereoPipeline
+from evstereo.stereo.guidance import DEFAULT_STRENGTH, DEFAULT_WIDTH, Guidance
+
+if TYPE_CHECKING:
+    from evstereo.events import Events
+
+GUIDED_SUFFIX = "+guided"
+"""A model name with this suffix is that model guided by ``sgbm-voxel`` hints."""
+
+
+def split_guided(name: str) -> str | None:
+    """The model of a ``<model>+guided`` name, or None for any other name.
+
+    Examples:
+        >>> split_guided("default+guided"), split_guided("default")
+        ('default', None)
+    """
+    if name.endswith(GUIDED_SUFFIX) and len(name) > len(GUIDED_SUFFIX):
+        return name[: -len(GUIDED_SUFFIX)]
+    return None
+
+
+class GuidedMatcher:
+    """A :class:`StereoPipeline` whose passes are guided by ``sgbm-voxel`` hints.
+
+    Args:
+        pipeline: the stereo model (its card gives the window and bins the hints use too).
+        strength, width: the guidance (:class:`~evstereo.stereo.guidance.Guidance`).
+
+    Raises:
+        ConfigError: a model whose right input is the gray frame (there are no events to
+            match), or guidance outside its range.
+    """
+
+    def __init__(
+        self,
+        pipeline: StereoPipeline,
+        *,
+        strength: float = DEFAULT_STRENGTH,
+        width: float = DEFAULT_WIDTH,
+    ) -> None:
+        if pipeline.inputs.right == "gray":
+            raise ConfigError(
+                f"{pipeline.name} is an intensity-intensity model; guidance by sgbm-voxel "
+                "needs an event model"
+            )
+        Guidance(torch.zeros(1, 1, 1, 1), strength, width)  # checks the range
+        self.pipeline = pipeline
+        self.strength = float(strength)
+        self.width = float(width)
+        self.hint_matcher = SgbmStereo("voxel", fill=False, max_disp_px=pipeline.max_disp_px)
+        self.name = f"{pipeline.name}{GUIDED_SUFFIX}"
+
+    @property
+    def inputs(self):
+        """The model's inputs (:class:`~evstereo.inputs.ModelInputs`)."""
+        return self.pipeline.inputs
+
+    @property
+    def card(self) -> dict[str, Any]:
+        """The model's card."""
+        return self.pipeline.card
+
+    @property
+    def max_disp_px(self) -> int:
+        """The model's disparity range, pixels."""
+        return self.pipeline.max_disp_px
+
+    def describe(self) -> str:
+        """The model's label with the guidance."""
+        return (
+            f"{self.pipeline.describe()} guided by sgbm-voxel matches (strength "
+            f"{self.strength:g}, width {self.width:g})"
+        )
+
+    def _guidance(self, hints: np.ndarray | torch.Tensor) -> Guidance:
+        tensor = torch.as_tensor(np.asarray(hints, np.float32))
+        while tensor.ndim < 4:
+            tensor = tensor[None]
+        return Guidance(tensor, self.strength, self.width)
+
+    def hints(
+        self,
+        left: np.ndarray,
+        events: Events,
+        *,
+        t_end_us: int | None = None,
+        window_ms: float | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(hints on the left grid, hints on the right grid)``, each ``(H, W)`` float32
+        pixels, NaN where SGBM kept no match, of the model's window."""
+        window_ms = self.pipeline.inputs.window_ms if window_ms is None else window_ms
+        d_left, d_right = self.hint_matcher.predict(
+            left, events, t_end_us=t_end_us, window_ms=window_ms
+        )
+        return d_left, d_right
+
+    def predict(
+        self,
+        left: np.ndarray,
+        events: Events,
+        *,
+        t_end_us: int | None = None,
+        window_ms: float | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(D^l, D^r)``, each ``(H, W)`` float32 pixels >= 0, as
+        :meth:`StereoPipeline.predict`, each view guided by its own hints."""
+        hint_left, hint_right = self.hints(left, events, t_end_us=t_end_us, window_ms=window_ms)
+        left_t, right_t = self.pipeline.inputs_of_pair(left, events, t_end_us, window_ms)
+        guidance = (self._guidance(hint_left), self._guidance(hint_right))
+        d_left, d_right = self.pipeline.predict_batch(left_t, right_t, guidance=guidance)
+        return (
+            d_left[0, 0].cpu().numpy().astype(np.float32),
+            d_right[0, 0].cpu().numpy().astype(np.float32),
+        )
+
+    def disparity(
+        self,
+        left: np.ndarray,
+        events: Events,
+        *,
+        t_end_us: int | None = None,
+        window_ms: float | None = None,
+    ) -> np.ndarray:
+        """``D^l`` ``(H, W)`` float32 pixels of one pair, from one guided pass."""
+        window_ms = self.pipeline.inputs.window_ms if window_ms is None else window_ms
+        hint_left = self.hint_matcher.disparity(
+            left, events, t_end_us=t_end_us, window_ms=window_ms
+        )
+        left_t, right_t = self.pipeline.inputs_of_pair(left, events, t_end_us, window_ms)
+        d_left = self.pipeline.left_disparity(left_t, right_t, guidance=self._guidance(hint_left))
+        return d_left[0, 0].cpu().numpy().astype(np.float32)
+
+    def disparity_batch(self, batch: Mapping[str, Any]) -> torch.Tensor:
+        """``D^l`` ``(N, 1, H, W)`` float32 pixels of a collated batch, on the model's device;
+        the hints come from the batch's own voxel window."""
+        hints = self.hint_matcher.disparity_batch(batch)
+        with torch.no_grad():
+            left, right = self.pipeline.prepare_batch(batch)
+        return self.pipeline.left_disparity(left, right, guidance=self._guidance(hints))
+
+    def __repr__(self) -> str:
+        return f"GuidedMatcher({self.describe()})"
+
+
+__all__ = ["GUIDED_SUFFIX", "GuidedMatcher", "split_guided"]
