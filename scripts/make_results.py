@@ -29,6 +29,7 @@ ORDER = [
     "alignment",
     "alignment_val",
     "alignment_val_voxel",
+    "alignment_val_guided",
     "alignment_val_adapted",
     "alignment_adapted",
     "edi_causes",

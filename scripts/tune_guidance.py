@@ -2,17 +2,19 @@
 
 Guided matching (:mod:`evstereo.stereo.guidance`, :mod:`evstereo.eval.guided`) raises the
 shipped ``default``'s finest matching scores near SGBM's confident matches of the same event
-window. Its two settings, ``strength`` and ``width``, are chosen here on the two validation
+window. Its settings, ``strength`` and ``width`` (round 1) and whether the hints must agree
+over several windows (round 2), are chosen here on the two validation
 splits the shipped models are chosen on (``scripts/results_transfer.py``): ``natural-val`` (64
 natural pairs with events) and ``target-val`` (the synthetic target scenes).
 
 The rule, the transfer rule's: every cell's score is the mean over the two splits of its EPE
 divided by the unguided model's; the lowest score becomes the default
 (``DEFAULT_STRENGTH``, ``DEFAULT_WIDTH``) if it is at most :data:`RULE_RATIO`, else guidance
-would ship off. Before this script, a prototype tried the same splits with the Gaussian added at
-every scale (worse than at the finest scale alone at equal strength: 3.003 / 10.516 against
-2.855 / 10.349 at strength 1-2) and a few of the cells below; the grid covers the range it
-pointed at. The synthetic test split (``target-test``) is scored for the unguided model and the
+would ship off. Before this script, a prototype tried the same splits (target-val /
+natural-val) with the Gaussian added at every scale of the pyramid: 3.003 / 10.516 at strength
+1, 5.309 / 10.116 at 3 and 9.179 / 9.519 at 10 (width 1), against 2.855 / 10.349 at the
+finest scale alone with strength 2; it also tried a few of the cells below. The grid covers the
+range it pointed at. The synthetic test split (``target-test``) is scored for the unguided model and the
 pick only, after the choice, to check the issue's "no worse on the synthetic test".
 
 Writes ``docs/results/guidance_val.{md,json}``.
@@ -34,13 +36,25 @@ sys.path.insert(0, str(ROOT / "scripts"))
 
 STRENGTHS = (1.0, 2.0, 3.0, 4.0)
 WIDTHS = (1.0, 2.0)
+AGREEMENTS = ((2, 1.0), (2, 2.0), (3, 1.0), (3, 2.0))
+"""Round 2: ``(agreement_windows, agreement_px)`` at round 1's best strength and width."""
 RULE_RATIO = 0.95
 MODEL = "default"
 
 
 def cells() -> list[tuple[float, float]]:
-    """``(strength, width)`` of every grid cell, the unguided model first."""
+    """``(strength, width)`` of every round-1 cell, the unguided model first."""
     return [(0.0, 1.0)] + [(s, w) for s in STRENGTHS for w in WIDTHS]
+
+
+def evaluate(matcher, splits: dict, row: dict, floor_of=None) -> dict:
+    """``row`` with the matcher's EPE on every split (``floor_of`` collects the constant)."""
+    from evstereo.eval import evaluate_stereo
+
+    for split, data in splits.items():
+        floor = None if floor_of is None else floor_of.setdefault(split, ConstantFloor())
+        row[split] = evaluate_stereo(matcher, data, on_frame=floor)["epe"]
+    return row
 
 
 class ConstantFloor:
@@ -85,23 +99,37 @@ def page(result: dict) -> str:
         "of the EPE relative to the unguided row (the transfer rule). Floors beside them: a "
         "constant at each frame's mean true disparity, and `sgbm-voxel` with its holes filled.",
         "",
-        "| strength | width | natural-val | target-val | score |",
-        "|---|---|---|---|---|",
+        "| round | strength | width | hints agree over | natural-val | target-val | score |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         label = "0 (unguided)" if r["strength"] == 0 else f"{r['strength']:g}"
+        agree = (
+            "1 window (no check)"
+            if r["agreement_windows"] == 1
+            else f"{r['agreement_windows']} windows, {r['agreement_px']:g} px"
+        )
         lines.append(
-            f"| {label} | {r['width']:g} | {r['natural_val']:.3f} | {r['target_val']:.3f} | "
-            f"{score(r, base):.3f} |"
+            f"| {r['round']} | {label} | {r['width']:g} | {agree} | {r['natural_val']:.3f} | "
+            f"{r['target_val']:.3f} | {score(r, base):.3f} |"
         )
     for name, floor in result["floors"].items():
-        lines.append(f"| `{name}` | | {floor['natural_val']:.3f} | {floor['target_val']:.3f} | |")
+        lines.append(
+            f"| | `{name}` | | | {floor['natural_val']:.3f} | {floor['target_val']:.3f} | |"
+        )
     pick = result["pick"]
     lines += [
         "",
         f"Rule: the lowest score becomes the default if it is at most {RULE_RATIO}. Lowest: "
-        f"strength {pick['strength']:g}, width {pick['width']:g}, score {pick['score']:.3f}: "
+        f"strength {pick['strength']:g}, width {pick['width']:g}, hints of "
+        f"{pick['agreement_windows']} window(s), score {pick['score']:.3f}: "
         + ("**adopted**." if pick["adopted"] else "not adopted (guidance ships off)."),
+        "",
+        "Round 2 (hints kept only where SGBM's matches on the model's window and the windows of "
+        "the same length before it agree, at round 1's best strength and width) was added "
+        "after the real-image benchmark had been read with round 1's pick, where the guided "
+        "row lost on the tsukuba cases; it is on the page either way, and the rule reads only "
+        "these validation columns.",
         "",
         "After the choice, the synthetic test split (`synth-target-test`; the issue asks for "
         f"no worse than today): unguided {result['test']['unguided']:.3f}, the pick "
@@ -132,25 +160,29 @@ def main(argv: list[str] | None = None) -> int:
     pipe = StereoPipeline.load(MODEL)
     splits = {"natural_val": natural, "target_val": target_val}
     rows, constant = [], {}
-    for strength, width in tqdm(cells(), desc="guidance cells"):
+    for strength, width in tqdm(cells(), desc="guidance, round 1"):
         matcher = pipe if strength == 0 else GuidedMatcher(pipe, strength=strength, width=width)
-        row = {"strength": strength, "width": width}
-        for split, data in splits.items():
-            floor = ConstantFloor() if strength == 0 else None
-            row[split] = evaluate_stereo(matcher, data, on_frame=floor)["epe"]
-            if floor is not None:
-                constant[split] = floor.epe()
-        rows.append(row)
+        row = {"round": 1, "strength": strength, "width": width, "agreement_windows": 1}
+        rows.append(evaluate(matcher, splits, row, constant if strength == 0 else None))
+    first = min(rows[1:], key=lambda r: score(r, rows[0]))
+    for windows, px in tqdm(AGREEMENTS, desc="guidance, round 2"):
+        matcher = GuidedMatcher(pipe, strength=first["strength"], width=first["width"],
+                                agreement_windows=windows, agreement_px=px)  # fmt: skip
+        row = {"round": 2, "strength": first["strength"], "width": first["width"],
+               "agreement_windows": windows, "agreement_px": px}  # fmt: skip
+        rows.append(evaluate(matcher, splits, row))
     sgbm = SgbmStereo("voxel", fill=True, max_disp_px=pipe.max_disp_px)
     floors = {
-        "constant": constant,
+        "constant": {split: floor.epe() for split, floor in constant.items()},
         "sgbm-voxel": {split: evaluate_stereo(sgbm, data)["epe"] for split, data in splits.items()},
     }
     best = min(rows[1:], key=lambda r: score(r, rows[0]))
     pick = {**best, "score": score(best, rows[0])}
     pick["adopted"] = pick["score"] <= RULE_RATIO
     test = args.data_root / "synth-target-test"
-    chosen = GuidedMatcher(pipe, strength=best["strength"], width=best["width"])
+    chosen = GuidedMatcher(pipe, strength=best["strength"], width=best["width"],
+                           agreement_windows=best["agreement_windows"],
+                           agreement_px=best.get("agreement_px", 1.0))  # fmt: skip
     result = {
         "model": MODEL,
         "rows": rows,

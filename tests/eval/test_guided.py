@@ -61,3 +61,28 @@ def test_guidance_needs_an_event_model() -> None:
         build_matcher("pretrain-gray+guided")
     with pytest.raises(ConfigError, match="width > 0"):
         GuidedMatcher(StereoPipeline.load("default"), width=-1.0)
+
+
+@needs_default
+def test_hints_that_must_agree_over_windows_are_a_subset() -> None:
+    left, events, t_end = textured_pair(disparity=6, height=48, width=96)
+    pipe = StereoPipeline.load("default")
+    one = GuidedMatcher(pipe)
+    three = GuidedMatcher(pipe, agreement_windows=3, agreement_px=1.0)
+    assert "agreeing over 3 windows within 1 px" in three.describe()
+    single, _ = one.hints(left, events, t_end_us=t_end, window_ms=20.0, both=False)
+    agreed, agreed_right = three.hints(left, events, t_end_us=t_end, window_ms=20.0)
+    assert agreed.shape == agreed_right.shape == left.shape
+    assert 0 < np.isfinite(agreed).sum() < np.isfinite(single).sum()
+    windows, _ = pipe.windows_of(events, t_end_us=t_end, window_ms=20.0, history=2)
+    each = [three.hint_matcher.match_voxel(left, w, both=False)[0] for w in windows.numpy()]
+    kept = np.isfinite(agreed)
+    assert all(np.isfinite(e[kept]).all() for e in each)
+    spread = np.max(each, axis=0)[kept] - np.min(each, axis=0)[kept]
+    assert spread.max() <= 1.0
+    with pytest.raises(ConfigError, match="hints agree over 3 windows, but only 1 were given"):
+        three.hints_of_windows(left, windows.numpy()[-1:])
+    with pytest.raises(ConfigError, match="agreement_windows must be a whole number >= 1"):
+        GuidedMatcher(pipe, agreement_windows=0)
+    with pytest.raises(ConfigError, match="agreement_px must be > 0"):
+        GuidedMatcher(pipe, agreement_px=0.0)

@@ -19,13 +19,19 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import torch
 
+from evstereo.data.synthetic import HISTORY_KEY
 from evstereo.errors import ConfigError
+from evstereo.eval.agreement import agreeing_labels
 from evstereo.eval.sgbm_stereo import SgbmStereo
 from evstereo.pipeline import StereoPipeline
 from evstereo.stereo.guidance import DEFAULT_STRENGTH, DEFAULT_WIDTH, Guidance
 
 if TYPE_CHECKING:
     from evstereo.events import Events
+
+DEFAULT_AGREEMENT_WINDOWS = 1
+DEFAULT_AGREEMENT_PX = 1.0
+"""Chosen with the guidance on the validation splits (``scripts/tune_guidance.py``)."""
 
 GUIDED_SUFFIX = "+guided"
 """A model name with this suffix is that model guided by ``sgbm-voxel`` hints."""
@@ -49,6 +55,11 @@ class GuidedMatcher:
     Args:
         pipeline: the stereo model (its card gives the window and bins the hints use too).
         strength, width: the guidance (:class:`~evstereo.stereo.guidance.Guidance`).
+        agreement_windows: a hint is kept only where SGBM's matches on this many windows
+            (the model's window and the ones of the same length before it) all exist and lie
+            within ``agreement_px`` of each other (their median); 1 keeps every match of the
+            model's window.
+        agreement_px: that tolerance, pixels.
 
     Raises:
         ConfigError: a model whose right input is the gray frame (there are no events to
@@ -61,16 +72,27 @@ class GuidedMatcher:
         *,
         strength: float = DEFAULT_STRENGTH,
         width: float = DEFAULT_WIDTH,
+        agreement_windows: int = DEFAULT_AGREEMENT_WINDOWS,
+        agreement_px: float = DEFAULT_AGREEMENT_PX,
     ) -> None:
+        if int(agreement_windows) != agreement_windows or agreement_windows < 1:
+            raise ConfigError(
+                f"agreement_windows must be a whole number >= 1, got {agreement_windows}"
+            )
+        if not agreement_px > 0:
+            raise ConfigError(f"agreement_px must be > 0, got {agreement_px}")
         if pipeline.inputs.right == "gray":
             raise ConfigError(
                 f"{pipeline.name} is an intensity-intensity model; guidance by sgbm-voxel "
                 "needs an event model"
             )
+        # the windows' signed sums SGBM matches; fill=False keeps its holes NaN
         Guidance(torch.zeros(1, 1, 1, 1), strength, width)  # checks the range
         self.pipeline = pipeline
         self.strength = float(strength)
         self.width = float(width)
+        self.agreement_windows = int(agreement_windows)
+        self.agreement_px = float(agreement_px)
         self.hint_matcher = SgbmStereo("voxel", fill=False, max_disp_px=pipeline.max_disp_px)
         self.name = f"{pipeline.name}{GUIDED_SUFFIX}"
 
@@ -91,9 +113,14 @@ class GuidedMatcher:
 
     def describe(self) -> str:
         """The model's label with the guidance."""
+        agreement = (
+            f", agreeing over {self.agreement_windows} windows within {self.agreement_px:g} px"
+            if self.agreement_windows > 1
+            else ""
+        )
         return (
             f"{self.pipeline.describe()} guided by sgbm-voxel matches (strength "
-            f"{self.strength:g}, width {self.width:g})"
+            f"{self.strength:g}, width {self.width:g}{agreement})"
         )
 
     def _guidance(self, hints: np.ndarray | torch.Tensor) -> Guidance:
@@ -102,6 +129,29 @@ class GuidedMatcher:
             tensor = tensor[None]
         return Guidance(tensor, self.strength, self.width)
 
+    def hints_of_windows(
+        self, left: np.ndarray, voxels: np.ndarray | torch.Tensor, *, both: bool = True
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(left-view hints, right-view hints or None)``, each ``(H, W)`` float32 pixels,
+        NaN where there is none, of ``voxels`` ``(K, B, H, W)`` (the model's window last).
+
+        Raises:
+            ConfigError: fewer windows than ``agreement_windows``.
+        """
+        windows = np.asarray(voxels, dtype=np.float32)
+        if windows.shape[0] < self.agreement_windows:
+            raise ConfigError(
+                f"hints agree over {self.agreement_windows} windows, but only "
+                f"{windows.shape[0]} were given"
+            )
+        found = [
+            self.hint_matcher.match_voxel(left, v, both=both)
+            for v in windows[-self.agreement_windows :]
+        ]
+        views = [[f[0] for f in found]] + ([[f[1] for f in found]] if both else [])
+        hints = [v[0] if len(v) == 1 else agreeing_labels(v, self.agreement_px) for v in views]
+        return hints[0], hints[1] if both else None
+
     def hints(
         self,
         left: np.ndarray,
@@ -109,14 +159,18 @@ class GuidedMatcher:
         *,
         t_end_us: int | None = None,
         window_ms: float | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """``(hints on the left grid, hints on the right grid)``, each ``(H, W)`` float32
-        pixels, NaN where SGBM kept no match, of the model's window."""
-        window_ms = self.pipeline.inputs.window_ms if window_ms is None else window_ms
-        d_left, d_right = self.hint_matcher.predict(
-            left, events, t_end_us=t_end_us, window_ms=window_ms
+        both: bool = True,
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """:meth:`hints_of_windows` of one pair's events: the model's window ending at
+        ``t_end_us`` and those before it.
+
+        Raises:
+            EmptyWindowError: no event in the model's window.
+        """
+        windows, _ = self.pipeline.windows_of(
+            events, t_end_us=t_end_us, window_ms=window_ms, history=self.agreement_windows - 1
         )
-        return d_left, d_right
+        return self.hints_of_windows(left, windows, both=both)
 
     def predict(
         self,
@@ -146,10 +200,7 @@ class GuidedMatcher:
         window_ms: float | None = None,
     ) -> np.ndarray:
         """``D^l`` ``(H, W)`` float32 pixels of one pair, from one guided pass."""
-        window_ms = self.pipeline.inputs.window_ms if window_ms is None else window_ms
-        hint_left = self.hint_matcher.disparity(
-            left, events, t_end_us=t_end_us, window_ms=window_ms
-        )
+        hint_left, _ = self.hints(left, events, t_end_us=t_end_us, window_ms=window_ms, both=False)
         left_t, right_t = self.pipeline.inputs_of_pair(left, events, t_end_us, window_ms)
         d_left = self.pipeline.left_disparity(left_t, right_t, guidance=self._guidance(hint_left))
         return d_left[0, 0].cpu().numpy().astype(np.float32)
@@ -157,7 +208,16 @@ class GuidedMatcher:
     def disparity_batch(self, batch: Mapping[str, Any]) -> torch.Tensor:
         """``D^l`` ``(N, 1, H, W)`` float32 pixels of a collated batch, on the model's device;
         the hints come from the batch's own voxel window."""
-        hints = self.hint_matcher.disparity_batch(batch)
+        current = batch["right_voxel"]  # (N, B, H, W)
+        earlier = batch.get(HISTORY_KEY)  # (N, K, B, H, W) or absent
+        hints = []
+        for i in range(current.shape[0]):
+            windows = (
+                current[i][None] if earlier is None else torch.cat((earlier[i], current[i][None]))
+            )
+            image = batch["left"][i].permute(1, 2, 0).numpy()
+            hints.append(self.hints_of_windows(image, windows.numpy(), both=False)[0])
+        hints = np.stack(hints)[:, None]
         with torch.no_grad():
             left, right = self.pipeline.prepare_batch(batch)
         return self.pipeline.left_disparity(left, right, guidance=self._guidance(hints))

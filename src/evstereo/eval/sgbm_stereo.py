@@ -179,6 +179,22 @@ class SgbmStereo:
             return signed_sum_uint8(right[0].cpu().numpy())
         return right[0, 0].cpu().numpy()
 
+    def match_voxel(
+        self, left: np.ndarray, voxel: np.ndarray | torch.Tensor, *, both: bool = True
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(D^l, D^r)`` of a left image against one ``(B, H, W)`` voxel grid's signed sum
+        (``D^r`` of the mirrored pair; None unless ``both``), each ``(H, W)`` float32, NaN
+        invalid unless ``fill``; whatever the matcher's own right input."""
+        left8 = to_gray_uint8(np.asarray(left))
+        right8 = signed_sum_uint8(np.asarray(voxel, dtype=np.float32))
+        d_left = self._match(left8, right8)
+        if not both:
+            return d_left, None
+        d_right = self._match(
+            np.ascontiguousarray(right8[:, ::-1]), np.ascontiguousarray(left8[:, ::-1])
+        )[:, ::-1]
+        return d_left, np.ascontiguousarray(d_right)
+
     def disparity_batch(self, batch: Mapping[str, Any]) -> torch.Tensor:
         """``D^l`` ``(N, 1, H, W)`` float32, NaN invalid, of a collated batch (one frame at a
         time: SGBM, and its reconstructor, see one pair)."""

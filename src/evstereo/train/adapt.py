@@ -54,6 +54,7 @@ from torch import nn
 
 from evstereo.config import from_dict, to_dict
 from evstereo.errors import ConfigError, EmptyWindowError, ShapeError, TrainingError
+from evstereo.eval.agreement import agreeing_labels
 from evstereo.events.container import Events
 from evstereo.fileio import write_bytes_atomic, write_text_atomic
 from evstereo.inputs import image_tensor
@@ -227,30 +228,6 @@ def proxy_matcher(proxy: str, max_disp_px: float = 48) -> Any:
     if proxy == "edge-sgbm":
         return EdgeSgbm(fill=False, max_disp_px=max_disp_px)
     raise ConfigError(f"proxy must be one of {list(PROXIES)}, got {proxy!r}")
-
-
-def agreeing_labels(labels: Sequence[np.ndarray], tolerance_px: float) -> np.ndarray:
-    """One frame's proxy labels kept where every window's label exists and all lie within
-    ``tolerance_px`` of each other: their median there, NaN elsewhere.
-
-    Args:
-        labels: ``(H, W)`` float labels of one frame's windows, NaN where a matcher found none.
-        tolerance_px: the largest spread (max - min) kept, pixels.
-
-    Returns:
-        ``(H, W)`` float32.
-
-    Examples:
-        >>> a = np.array([[1.0, 2.0, np.nan]])
-        >>> agreeing_labels([a, np.array([[1.5, 4.0, 3.0]])], 1.0).tolist()
-        [[1.25, nan, nan]]
-    """
-    stack = np.stack([np.asarray(x, np.float32) for x in labels])
-    complete = np.isfinite(stack).all(axis=0)
-    filled = np.where(np.isfinite(stack), stack, 0.0)
-    spread = filled.max(axis=0) - filled.min(axis=0)
-    keep = complete & (spread <= tolerance_px)
-    return np.where(keep, np.median(filled, axis=0), np.nan).astype(np.float32)
 
 
 def labels_near(labels: torch.Tensor, reference: torch.Tensor, tolerance_px: float) -> torch.Tensor:
