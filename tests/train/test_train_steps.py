@@ -142,3 +142,30 @@ def test_recon_without_shipped_weights_says_so(tiny_data, monkeypatch, tmp_path)
     data = DataConfig(train_dir=tiny_data, right_input="recon", recon="e2vid")
     with pytest.raises(WeightsError, match="e2vid"):
         RightInput.from_config(data, left_channels=1)
+
+
+def test_guided_training_guides_the_steps_own_pair_only(tiny_data, tmp_path, monkeypatch):
+    from evstereo.errors import ConfigError
+    from evstereo.train.config import GuidanceConfig
+
+    from evstereo.stereo import StereoNet
+
+    guided: list[bool] = []
+    forward = StereoNet.forward
+
+    def spy_forward(self, left, right, **kw):
+        guided.append(kw.get("guidance") is not None)
+        return forward(self, left, right, **kw)
+
+    monkeypatch.setattr(StereoNet, "forward", spy_forward)
+    loss = {"ramp_start_step": 0, "weight_cc": 0.025, "weight_itn": 0.005}
+    result = train(_self_supervised(tiny_data, tmp_path, loss, steps=1,
+                                    guidance={"strength": 3.0, "width": 2.0}))  # fmt: skip
+    # predict_both on the step's pair: two guided passes; L_cc's two and L_itn's two: unguided
+    assert guided == [True, True, False, False, False, False]
+    (terms,) = _terms(result.run_dir)
+    assert math.isfinite(terms["total"])
+    with pytest.raises(ConfigError, match=r"guidance.strength must be >= 0"):
+        GuidanceConfig(strength=-1.0)
+    with pytest.raises(ConfigError, match="guidance needs event windows"):
+        tiny_config(tiny_data, tmp_path / "gray", guidance={"strength": 1.0})

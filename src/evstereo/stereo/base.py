@@ -131,7 +131,12 @@ class StereoNet(nn.Module, abc.ABC):
             if guidance is not None:
                 guidance = guidance.padded(pad_w, pad_h)
         left_feat, right_feat = self.features.pair(left, left_kind, right, right_kind)
-        disparities, scales, extras = self._predict(left_feat, right_feat, guidance)
+        # a net without guidance support keeps the two-argument _predict
+        disparities, scales, extras = (
+            self._predict(left_feat, right_feat)
+            if guidance is None
+            else self._predict(left_feat, right_feat, guidance)
+        )
         size = left.shape[-2:]
 
         def full(d: torch.Tensor) -> torch.Tensor:

@@ -184,6 +184,28 @@ class InitConfig:
 
 
 @dataclass(frozen=True)
+class GuidanceConfig:
+    """Guided training: every step's own pair runs with ``sgbm-voxel``'s confident matches of
+    its right window as hints (:mod:`evstereo.stereo.guidance`), so that the net learns to use
+    them; the losses' other passes (swapped and same-view pairs) run unguided. A run trained so
+    is meant to be run as ``<run>+guided``.
+
+    Attributes:
+        strength, width: the guidance (:class:`evstereo.stereo.guidance.Guidance`).
+    """
+
+    strength: float = 3.0
+    width: float = 2.0
+
+    def __post_init__(self) -> None:
+        if not self.strength >= 0 or not self.width > 0:
+            raise ConfigError(
+                f"guidance.strength must be >= 0 and guidance.width > 0, got {self.strength} "
+                f"and {self.width}"
+            )
+
+
+@dataclass(frozen=True)
 class SupervisedConfig:
     """The supervised loss of pre-training (:func:`evstereo.losses.supervised_loss`).
 
@@ -291,6 +313,7 @@ class TrainConfig:
             config: label, front end, net, losses, parent, seeds; checked by
             :func:`evstereo.eval.table1.read_table1_config`). Training ignores it; it is kept
             in the saved config and the model card so that a run names its row.
+        guidance: :class:`GuidanceConfig` to train with ``sgbm-voxel`` hints, or ``None``.
     """
 
     data: DataConfig
@@ -314,9 +337,14 @@ class TrainConfig:
     progress: bool = True
     find_unused_parameters: bool = True
     row: dict[str, Any] | None = None
+    guidance: GuidanceConfig | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "model", _resolve_model(self.model))
+        if self.guidance is not None and self.data.right_input == "gray":
+            raise ConfigError(
+                "guidance needs event windows to match (sgbm-voxel); data.right_input is gray"
+            )
         if self.mode not in ("supervised", "self_supervised"):
             raise ConfigError(f"mode must be 'supervised' or 'self_supervised', got {self.mode!r}")
         if self.device not in ("auto", "cpu", "cuda"):

@@ -322,7 +322,13 @@ def _run(
         states = checkpoint["rng"]
         restore_rng_state(states[ctx.rank] if ctx.rank < len(states) else states[0])
         metrics = dict(checkpoint.get("metrics") or {})
-    model: nn.Module = stereo_steps.StereoCaller(net)
+    caller = stereo_steps.StereoCaller(net)
+    model: nn.Module = caller
+    hinter = None
+    if config.guidance is not None:
+        from evstereo.eval.sgbm_stereo import SgbmStereo
+
+        hinter = SgbmStereo("voxel", fill=False, max_disp_px=model_cfg.max_disp_px)
     if ctx.distributed:
         model = wrap_ddp(model, device, config.find_unused_parameters)
     loss_fn = SelfSupervisedLoss(config.loss)
@@ -374,6 +380,9 @@ def _run(
         for step in range(start + 1, config.steps + 1):
             batch = next(batches)
             left, right = right_input(batch)
+            if hinter is not None:
+                caller.guide(left, right, stereo_steps.step_hints(
+                    batch, hinter, config.guidance, left.device))  # fmt: skip
             if supervised:
                 terms = stereo_steps.supervised_step(
                     model, left, right, batch, config.supervised, max_disp_px=model_cfg.max_disp_px

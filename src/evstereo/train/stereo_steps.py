@@ -22,7 +22,8 @@ from torch import nn
 from evstereo.errors import TrainingError
 from evstereo.losses import SelfSupervisedLoss, supervised_loss
 from evstereo.stereo import StereoNet
-from evstereo.train.config import SupervisedConfig
+from evstereo.stereo.guidance import Guidance
+from evstereo.train.config import GuidanceConfig, SupervisedConfig
 from evstereo.train.data import check_no_ground_truth
 
 
@@ -32,11 +33,30 @@ class StereoCaller(nn.Module):
     ``forward("pyramid", left, right)`` returns the net's ``StereoOutput.pyramid`` (a tuple of
     ``(N, 1, H, W)``, coarse to fine); ``forward("both", left, right)`` returns
     ``predict_both``'s ``(D^l, D^r)``. Modality keywords pass through.
+
+    Guided training (:meth:`guide`): the hints belong to one pair of input tensors, the step's
+    own; a pass on any other pair (the losses' swapped and same-view pairs) runs unguided.
     """
 
     def __init__(self, net: StereoNet) -> None:
         super().__init__()
         self.net = net
+        self._guided: tuple[torch.Tensor, torch.Tensor, tuple[Guidance, Guidance]] | None = None
+
+    def guide(
+        self, left: torch.Tensor, right: torch.Tensor, guidance: tuple[Guidance, Guidance] | None
+    ) -> None:
+        """Guide the passes on exactly these ``left`` and ``right`` tensors by the left and
+        right views' hints (None: stop guiding)."""
+        self._guided = None if guidance is None else (left, right, guidance)
+
+    def _guidance_of(
+        self, left: torch.Tensor, right: torch.Tensor
+    ) -> tuple[Guidance, Guidance] | None:
+        if self._guided is None:
+            return None
+        own_left, own_right, guidance = self._guided
+        return guidance if left is own_left and right is own_right else None
 
     def forward(
         self,
@@ -47,11 +67,32 @@ class StereoCaller(nn.Module):
         right_modality: str | None = None,
     ) -> tuple[torch.Tensor, ...]:
         kinds = {"left_modality": left_modality, "right_modality": right_modality}
+        guidance = self._guidance_of(left, right)
         if what == "pyramid":
-            return tuple(self.net(left, right, **kinds).pyramid)
+            guide_left = None if guidance is None else guidance[0]
+            return tuple(self.net(left, right, **kinds, guidance=guide_left).pyramid)
         if what == "both":
-            return self.net.predict_both(left, right, **kinds)
+            return self.net.predict_both(left, right, **kinds, guidance=guidance)
         raise ValueError(f"StereoCaller.forward: what must be 'pyramid' or 'both', got {what!r}")
+
+
+def step_hints(
+    batch: dict[str, Any], matcher: Any, config: GuidanceConfig, device: torch.device
+) -> tuple[Guidance, Guidance]:
+    """The left and right views' :class:`Guidance` of a batch: ``matcher``'s
+    (:class:`evstereo.eval.sgbm_stereo.SgbmStereo`, holes NaN) matches of each sample's left
+    image against its right voxel window (``batch["left"]`` ``(N, 3 or 1, H, W)``,
+    ``batch["right_voxel"]`` ``(N, B, H, W)``)."""
+    lefts, rights = [], []
+    for image, voxel in zip(batch["left"], batch["right_voxel"], strict=True):
+        left = image.permute(1, 2, 0).cpu().numpy()  # (H, W, 3), or (H, W, 1) for gray
+        d_left, d_right = matcher.match_voxel(left[..., 0] if left.shape[2] == 1 else left, voxel)
+        lefts.append(torch.from_numpy(d_left))
+        rights.append(torch.from_numpy(d_right))
+    return tuple(
+        Guidance(torch.stack(h)[:, None].to(device), config.strength, config.width)
+        for h in (lefts, rights)
+    )
 
 
 def supervised_step(

@@ -1,0 +1,51 @@
+# Guided training (Poggi et al., "Guided Stereo Matching", CVPR 2019) of the shipped `default`:
+# its own recipe's last stage again (all four losses, FireNet fine-tuned with the net) from the
+# shipped weights, with each step's own pair guided by sgbm-voxel's confident matches of its
+# right window (`guidance`), so that the net learns to use the hints it gets as
+# `<run>+guided`. Never reads ground truth.
+#   uv run evstereo train --config configs/train/default-guided.yaml --out runs/default-guided
+name: default-guided
+mode: self_supervised
+data:
+  train_dir: data/synth-target-train-small
+  val_dir: data/synth-target-val
+  val_max_samples: 16
+  right_input: recon
+  recon: firenet
+  recon_pretrained: true
+  num_bins: 5
+  window_ms: 50.0
+  recon_history: 5
+  recon_weights: src/evstereo/weights/stereo-default.recon.safetensors
+  recon_trainable: true
+  crop: [96, 128]
+  batch_size: 4
+  workers: 0
+init_from:
+  path: src/evstereo/weights/stereo-default.safetensors
+  split_features: false
+guidance:
+  strength: 3.0
+  width: 2.0
+loss:
+  weight_gd: 1.0
+  weight_sm: 0.1
+  weight_cc: 0.025
+  weight_itn: 0.005
+  rho: 1.0
+  scales: [1, 2, 4]
+  ramp_start_step: 0
+  ramp_steps: 100
+optimizer:
+  lr: 0.0001
+  grad_clip: 10.0
+  recon_lr: 0.0001
+steps: 250
+checkpoint_every: 50
+eval_every: 50
+log_every: 10
+seed: 0
+device: cpu
+threads: 2
+tensorboard: false
+progress: false
