@@ -146,9 +146,8 @@ def test_recon_without_shipped_weights_says_so(tiny_data, monkeypatch, tmp_path)
 
 def test_guided_training_guides_the_steps_own_pair_only(tiny_data, tmp_path, monkeypatch):
     from evstereo.errors import ConfigError
-    from evstereo.train.config import GuidanceConfig
-
     from evstereo.stereo import StereoNet
+    from evstereo.train.config import GuidanceConfig
 
     guided: list[bool] = []
     forward = StereoNet.forward
