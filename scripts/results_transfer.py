@@ -42,6 +42,7 @@ import torch  # noqa: E402
 from evstereo.config import from_dict  # noqa: E402
 from evstereo.data.middlebury import read_middlebury, rescale_pair  # noqa: E402
 from evstereo.eval import evaluate_stereo  # noqa: E402
+from evstereo.eval.guided import split_guided  # noqa: E402
 from evstereo.eval.real_benchmark import (  # noqa: E402
     BenchmarkGrid,
     build_matchers,
@@ -337,11 +338,11 @@ def main(argv: list[str] | None = None) -> int:
     earlier = previous_rows(args.out / "transfer.json") if args.reuse else {}
     rows = []
     for name in [*shipped_stereo_names(), *args.runs]:
-        weights = resolve_weights(name)
+        weights = resolve_weights(split_guided(name) or name)  # <model>+guided: its model's
         sha = sha256_of(weights)
         if earlier.get(name, {}).get("weights_sha256") == sha:
             rows.append({**earlier[name], "reused": True})
-        elif StereoPipeline.load(name).inputs.right == "gray":
+        elif StereoPipeline.load(split_guided(name) or name).inputs.right == "gray":
             rows.append(gray_row(name, args.data_root, args.data))
         else:
             rows.append(event_row(name, args.data_root, args.data, natural))
