@@ -28,6 +28,7 @@ from evstereo.stereo.guidance import DEFAULT_STRENGTH, DEFAULT_WIDTH, Guidance
 
 if TYPE_CHECKING:
     from evstereo.events import Events
+    from evstereo.inputs import ModelInputs
 
 DEFAULT_AGREEMENT_WINDOWS = 1
 DEFAULT_AGREEMENT_PX = 1.0
@@ -86,18 +87,18 @@ class GuidedMatcher:
                 f"{pipeline.name} is an intensity-intensity model; guidance by sgbm-voxel "
                 "needs an event model"
             )
-        # the windows' signed sums SGBM matches; fill=False keeps its holes NaN
         Guidance(torch.zeros(1, 1, 1, 1), strength, width)  # checks the range
         self.pipeline = pipeline
         self.strength = float(strength)
         self.width = float(width)
         self.agreement_windows = int(agreement_windows)
         self.agreement_px = float(agreement_px)
+        # SGBM of the windows' signed sums; fill=False keeps the holes of its checks NaN
         self.hint_matcher = SgbmStereo("voxel", fill=False, max_disp_px=pipeline.max_disp_px)
         self.name = f"{pipeline.name}{GUIDED_SUFFIX}"
 
     @property
-    def inputs(self):
+    def inputs(self) -> ModelInputs:
         """The model's inputs (:class:`~evstereo.inputs.ModelInputs`)."""
         return self.pipeline.inputs
 

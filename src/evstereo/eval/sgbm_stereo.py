@@ -184,8 +184,10 @@ class SgbmStereo:
     ) -> tuple[np.ndarray, np.ndarray | None]:
         """``(D^l, D^r)`` of a left image against one ``(B, H, W)`` voxel grid's signed sum
         (``D^r`` of the mirrored pair; None unless ``both``), each ``(H, W)`` float32, NaN
-        invalid unless ``fill``; whatever the matcher's own right input."""
-        left8 = to_gray_uint8(np.asarray(left))
+        invalid unless ``fill``; whatever the matcher's own right input. ``left`` is
+        ``(H, W)``, ``(H, W, 1)`` or ``(H, W, 3)``."""
+        image = np.asarray(left)
+        left8 = to_gray_uint8(image[..., 0] if image.ndim == 3 and image.shape[2] == 1 else image)
         right8 = signed_sum_uint8(np.asarray(voxel, dtype=np.float32))
         d_left = self._match(left8, right8)
         if not both:

@@ -85,8 +85,7 @@ def step_hints(
     ``batch["right_voxel"]`` ``(N, B, H, W)``)."""
     lefts, rights = [], []
     for image, voxel in zip(batch["left"], batch["right_voxel"], strict=True):
-        left = image.permute(1, 2, 0).cpu().numpy()  # (H, W, 3), or (H, W, 1) for gray
-        d_left, d_right = matcher.match_voxel(left[..., 0] if left.shape[2] == 1 else left, voxel)
+        d_left, d_right = matcher.match_voxel(image.permute(1, 2, 0).cpu().numpy(), voxel)
         lefts.append(torch.from_numpy(d_left))
         rights.append(torch.from_numpy(d_right))
     return tuple(
