@@ -239,3 +239,12 @@ def test_align_help_names_the_default_fattening(capsys):
     assert main(["align", "--help"]) == 0
     text = " ".join(capsys.readouterr().out.replace("│", " ").split())
     assert f"(default: {DEFAULT_FATTEN_PX}, chosen on" in text
+
+
+def test_align_with_a_guided_model(files):
+    out = files / "g" / "aligned.h5"
+    base = ["align", "--left", str(files / "blurred.png"), "--events", str(files / "events.h5")]
+    assert main([*base, "--model", "default+guided", "--out", str(out)]) == 0
+    guided = json.loads(out.with_suffix(".json").read_text())
+    assert guided["events_aligned"] == len(read(out)) > 0
+    assert guided["model"] == "default+guided"

@@ -228,6 +228,7 @@ def align(
         "window_us": window_us,  # half open [start, end): what evstereo deblur checks
         "events_in": len(raw),
         "events_aligned": len(aligned),
+        "model": model,  # the matcher that predicted the disparity (None: --disparity)
         "disparity_view": disparity_view,
         "lr_check_px": lr_check,
         "refined": refine,

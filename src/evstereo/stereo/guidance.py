@@ -13,9 +13,10 @@ with ``d`` the candidate index at the volume's scale ``s`` (full-resolution pixe
 candidate), ``h / s`` the hint in candidates, ``v(x) = 1`` where more than half of the
 full-resolution pixels under the volume's pixel carry a hint (their mean is ``h``) and 0
 elsewhere. ``strength`` 0 leaves the net as it is. The nets apply it at the finest scale of
-their pyramid only (:meth:`evstereo.stereo.base.StereoNet.forward`). Zero-shot: nothing is
-trained with it; the defaults were chosen on the validation splits by
-``scripts/tune_guidance.py`` (``docs/results/guidance_val.md``).
+their pyramid only (:meth:`evstereo.stereo.base.StereoNet.forward`). A net trained without
+hints takes them zero-shot (``<model>+guided``, :mod:`evstereo.eval.guided`); one can also be
+trained with them (``TrainConfig.guidance``). The defaults were chosen on the validation splits
+by ``scripts/tune_guidance.py`` (``docs/results/guidance_val.md``).
 
 Glossary: ``N`` batch, ``D`` candidates, ``h``, ``w`` the volume's rows and columns, ``H``,
 ``W`` the input's.
