@@ -348,6 +348,7 @@ class StereoPipeline:
         *,
         t_end_us: int | None = None,
         window_ms: float | None = None,
+        guidance: tuple[Guidance, Guidance] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Disparity of one rectified pair.
 
@@ -359,6 +360,8 @@ class StereoPipeline:
             t_end_us: the window's end (exclusive), microseconds; default just after the last
                 event.
             window_ms: the window's length; default the model card's.
+            guidance: the left and right views' sparse hints, each ``(1, 1, H, W)``
+                (:mod:`evstereo.stereo.guidance`; :mod:`evstereo.eval.guided` makes them).
 
         Returns:
             ``(disparity_left, disparity_right)``, each ``(H, W)`` float32 pixels >= 0.
@@ -368,7 +371,7 @@ class StereoPipeline:
             EmptyWindowError: no event in the window.
         """
         left_t, right_t = self.inputs_of_pair(left, events, t_end_us, window_ms)
-        d_left, d_right = self.predict_batch(left_t, right_t)
+        d_left, d_right = self.predict_batch(left_t, right_t, guidance=guidance)
         return (
             d_left[0, 0].cpu().numpy().astype(np.float32),
             d_right[0, 0].cpu().numpy().astype(np.float32),
@@ -381,11 +384,13 @@ class StereoPipeline:
         *,
         t_end_us: int | None = None,
         window_ms: float | None = None,
+        guidance: Guidance | None = None,
     ) -> np.ndarray:
         """The matcher's one-pair method: ``D^l`` ``(H, W)`` float32 pixels of :meth:`predict`'s
-        inputs, from one net pass."""
+        inputs (``guidance``: the left view's hints), from one net pass."""
         left_t, right_t = self.inputs_of_pair(left, events, t_end_us, window_ms)
-        return self.left_disparity(left_t, right_t)[0, 0].cpu().numpy().astype(np.float32)
+        d_left = self.left_disparity(left_t, right_t, guidance=guidance)
+        return d_left[0, 0].cpu().numpy().astype(np.float32)
 
     def __repr__(self) -> str:
         return f"StereoPipeline({self.describe()}, source={self.source!r})"

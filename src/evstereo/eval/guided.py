@@ -184,12 +184,9 @@ class GuidedMatcher:
         """``(D^l, D^r)``, each ``(H, W)`` float32 pixels >= 0, as
         :meth:`StereoPipeline.predict`, each view guided by its own hints."""
         hint_left, hint_right = self.hints(left, events, t_end_us=t_end_us, window_ms=window_ms)
-        left_t, right_t = self.pipeline.inputs_of_pair(left, events, t_end_us, window_ms)
         guidance = (self._guidance(hint_left), self._guidance(hint_right))
-        d_left, d_right = self.pipeline.predict_batch(left_t, right_t, guidance=guidance)
-        return (
-            d_left[0, 0].cpu().numpy().astype(np.float32),
-            d_right[0, 0].cpu().numpy().astype(np.float32),
+        return self.pipeline.predict(
+            left, events, t_end_us=t_end_us, window_ms=window_ms, guidance=guidance
         )
 
     def disparity(
@@ -202,9 +199,9 @@ class GuidedMatcher:
     ) -> np.ndarray:
         """``D^l`` ``(H, W)`` float32 pixels of one pair, from one guided pass."""
         hint_left, _ = self.hints(left, events, t_end_us=t_end_us, window_ms=window_ms, both=False)
-        left_t, right_t = self.pipeline.inputs_of_pair(left, events, t_end_us, window_ms)
-        d_left = self.pipeline.left_disparity(left_t, right_t, guidance=self._guidance(hint_left))
-        return d_left[0, 0].cpu().numpy().astype(np.float32)
+        return self.pipeline.disparity(
+            left, events, t_end_us=t_end_us, window_ms=window_ms, guidance=self._guidance(hint_left)
+        )
 
     def disparity_batch(self, batch: Mapping[str, Any]) -> torch.Tensor:
         """``D^l`` ``(N, 1, H, W)`` float32 pixels of a collated batch, on the model's device;
