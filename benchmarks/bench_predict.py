@@ -1,12 +1,13 @@
 """Wall time of `evstereo predict` on a 250x370 pair, beside `python -c "import torch"`.
 
-The goal is at most 10 s per prediction on a warm machine (files cached, one warm-up run). Both
+The goal is at most 10 s per prediction on a warm machine (files cached, one warm-up run). The
 commands run as fresh processes, interleaved, ``--repeats`` times each; the script prints each
-one's median and their ratio (predict / import torch), which is what to compare across machines.
-The pair is a random-texture left image and 200 000 random events of a 250x370 sensor (the
-timing does not depend on what they show).
+one's median and its ratio to ``import torch``, which is what to compare across machines. The
+second model by default is the first guided by SGBM's matches (``default+guided``: two SGBM
+passes more). The pair is a random-texture left image and 200 000 random events of a 250x370
+sensor (the timing does not depend on what they show).
 
-    uv run python benchmarks/bench_predict.py [--model default] [--repeats 3]
+    uv run python benchmarks/bench_predict.py [--models default,default+guided] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -51,10 +52,11 @@ def timed(command: list[str]) -> float:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", default="default")
+    parser.add_argument("--models", default="default,default+guided")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
+    models = [m.strip() for m in args.models.split(",") if m.strip()]
     env = {**os.environ, "EVSTEREO_NO_PROGRESS": "1"}
     os.environ.update(env)
     evstereo = str(Path(sys.executable).with_name("evstereo"))
@@ -62,20 +64,25 @@ def main() -> int:
         left, events = write_pair(Path(tmp), args.seed)
         out = Path(tmp) / "disparity.npy"
         predict = [evstereo, "predict", "--left", str(left), "--events", str(events)]
-        predict += ["--out", str(out), "--model", args.model]
-        torch_only = [sys.executable, "-c", "import torch"]
-        timed(predict)  # warm-up: file caches, numba's on-disk cache
-        timed(torch_only)
-        predict_s, torch_s = [], []
+        commands = {m: [*predict, "--out", str(out), "--model", m] for m in models}
+        commands["import torch"] = [sys.executable, "-c", "import torch"]
+        for command in commands.values():  # warm-up: file caches, numba's on-disk cache
+            timed(command)
+        times: dict[str, list[float]] = {name: [] for name in commands}
         for _ in range(max(1, args.repeats)):
-            predict_s.append(timed(predict))
-            torch_s.append(timed(torch_only))
+            for name, command in commands.items():
+                times[name].append(timed(command))
         shape = np.load(out).shape
-    p, t = statistics.median(predict_s), statistics.median(torch_s)
-    print(f"evstereo predict --model {args.model} on a {HEIGHT}x{WIDTH} pair (output {shape}):")
-    print(f"  predict        median {p:6.2f} s  runs {', '.join(f'{s:.2f}' for s in predict_s)}")
-    print(f"  import torch   median {t:6.2f} s  runs {', '.join(f'{s:.2f}' for s in torch_s)}")
-    print(f"  ratio predict / import torch: {p / t:.2f} (goal: predict <= 10 s warm)")
+    medians = {name: statistics.median(t) for name, t in times.items()}
+    torch_s = medians["import torch"]
+    print(f"evstereo predict on a {HEIGHT}x{WIDTH} pair (output {shape}):")
+    for name, runs in times.items():
+        label = name if name == "import torch" else f"--model {name}"
+        print(f"  {label:26s} median {medians[name]:6.2f} s  runs "
+              f"{', '.join(f'{s:.2f}' for s in runs)}")  # fmt: skip
+    for name in models:
+        print(f"  ratio {name} / import torch: {medians[name] / torch_s:.2f} "
+              "(goal: predict <= 10 s warm)")  # fmt: skip
     print(f"  load average at the end: {os.getloadavg()[0]:.2f}")
     return 0
 
