@@ -51,6 +51,10 @@ def test_bad_inputs_print_one_line(tmp_path, rng, capsys):
         assert main(["predict-recording", *args, *out]) == 2, args
         err = capsys.readouterr().err
         assert message in err and err.count("\n") == 1, err
+    (left / "timestamps.txt").unlink()
+    guided = ["--left", str(left), "--events", str(events), *out[:2], "--model", f"{run}+guided"]
+    assert main(["predict-recording", *guided]) == 2
+    assert "does not run guided models" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
 
 

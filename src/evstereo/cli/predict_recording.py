@@ -77,10 +77,16 @@ def predict_recording(
     OUT/timestamps.txt and a preview (OUT/preview.mp4 or OUT/preview.png)."""
     from evstereo.cli.rectify import parse_size
     from evstereo.errors import ConfigError
+    from evstereo.eval.guided import split_guided
     from evstereo.pipeline import StereoPipeline
     from evstereo.recording import DsecRecording, FolderRecording
     from evstereo.recording import predict_recording as run
 
+    if split_guided(model) is not None:
+        raise ConfigError(
+            f"predict-recording does not run guided models ({model}) yet: drop +guided, or run "
+            "`evstereo predict` on each frame"
+        )
     if dsec is not None:
         if left is not None or events is not None or timestamps is not None:
             raise ConfigError(
