@@ -39,6 +39,7 @@ import numpy as np
 
 from evstereo.data.dsec import DSEC
 from evstereo.errors import ConfigError, EmptyWindowError, FormatError, ShapeError
+from evstereo.eval.guided import GuidedMatcher
 from evstereo.events import detect_format, read
 from evstereo.events.io import DsecEventsFile
 from evstereo.fileio import write_text_atomic
@@ -413,7 +414,8 @@ def predict_recording(
     ``preview="strip"``). A frame whose window holds no event gets an all-invalid map.
 
     Args:
-        pipeline: the predictor (loaded once).
+        pipeline: the predictor (loaded once): a :class:`StereoPipeline`, or one guided by
+            SGBM's matches (:class:`evstereo.eval.guided.GuidedMatcher`).
         recording: a :class:`FolderRecording` or :class:`DsecRecording`.
         out_dir: the output folder (written as a staging folder beside it, renamed at the end).
         window_ms: the event window; default the model card's.
@@ -472,7 +474,13 @@ def predict_recording(
                 else:
                     right = right_stream.right_at(sample.events, t_end_us=sample.t_us)
                     left_t = image_tensor(sample.left, pipeline.inputs.left_channels)
-                    d_left = pipeline.left_disparity(left_t, right)[0, 0].cpu().numpy()
+                    guidance = None
+                    if isinstance(pipeline, GuidedMatcher):  # its hints of this frame's window
+                        guidance = pipeline.left_guidance(
+                            sample.left, sample.events, t_end_us=sample.t_us, window_ms=window
+                        )
+                    d_left = pipeline.left_disparity(left_t, right, guidance=guidance)
+                    d_left = d_left[0, 0].cpu().numpy()
             except EmptyWindowError:
                 d_left = np.full(sample.left.shape[:2], np.nan, np.float32)
                 result.empty.append(sample.name)

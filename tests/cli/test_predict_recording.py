@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
 from evstereo.cli import main
+from evstereo.eval.guided import GuidedMatcher
 from evstereo.pipeline import StereoPipeline
+from evstereo.stereo.guidance import Guidance
 from evstereo.viz import read_disparity_png
 from tests.test_recording import FRAME_T, H, W, tiny_run, write_recording
 
@@ -51,10 +54,6 @@ def test_bad_inputs_print_one_line(tmp_path, rng, capsys):
         assert main(["predict-recording", *args, *out]) == 2, args
         err = capsys.readouterr().err
         assert message in err and err.count("\n") == 1, err
-    (left / "timestamps.txt").unlink()
-    guided = ["--left", str(left), "--events", str(events), *out[:2], "--model", f"{run}+guided"]
-    assert main(["predict-recording", *guided]) == 2
-    assert "does not run guided models" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
 
 
@@ -68,12 +67,32 @@ def test_a_model_with_a_reconstructor_says_what_a_frame_costs(tmp_path, rng, cap
     assert "--model voxel" in err and "--stream" in err
 
 
-def test_stream_keeps_the_reconstructor_state_and_needs_a_reconstructor(tmp_path, rng, capsys):
+def test_stream_keeps_the_reconstructor_state_and_needs_a_reconstructor(
+    tmp_path, rng, capsys, monkeypatch
+):
     left, events = write_recording(tmp_path, rng)
     argv = ["predict-recording", "--left", str(left), "--events", str(events), "--preview", "none"]
     assert main([*argv, "--out", str(tmp_path / "out"), "--model", "firenet", "--stream"]) == 0
     said = capsys.readouterr()
     assert "4 disparity maps" in said.out and "reconstructs" not in said.err
+    # guided: each frame's hints of its own window (random events give SGBM no confident
+    # match, so the test hands every frame a strong hint of 6 px and checks it reaches the net)
+    calls = []
+
+    def left_guidance(self, left, events, *, t_end_us=None, window_ms=None):
+        calls.append(t_end_us)
+        return Guidance(torch.full((1, 1, H, W), 6.0), 30.0, 1.0)
+
+    monkeypatch.setattr(GuidedMatcher, "left_guidance", left_guidance)
+    for name, model in (("g", "firenet+guided"), ("p", "firenet")):
+        out = ["--out", str(tmp_path / name), "--model", model, "--format", "npy", "--stream"]
+        assert main([*argv, *out]) == 0
+    assert "guided by sgbm-voxel matches" in capsys.readouterr().out
+    assert calls == list(FRAME_T)
+    for i in range(4):
+        g, p = np.load(tmp_path / "g" / f"{i:06d}.npy"), np.load(tmp_path / "p" / f"{i:06d}.npy")
+        assert g.shape == p.shape == (H, W)
+        assert not np.allclose(g, p)  # the hints reached the net
     run = tmp_path / "run"
     tiny_run(run)
     assert main([*argv, "--out", str(tmp_path / "o2"), "--model", str(run), "--stream"]) == 2

@@ -77,16 +77,11 @@ def predict_recording(
     OUT/timestamps.txt and a preview (OUT/preview.mp4 or OUT/preview.png)."""
     from evstereo.cli.rectify import parse_size
     from evstereo.errors import ConfigError
-    from evstereo.eval.guided import split_guided
+    from evstereo.eval.guided import GuidedMatcher, split_guided
     from evstereo.pipeline import StereoPipeline
     from evstereo.recording import DsecRecording, FolderRecording
     from evstereo.recording import predict_recording as run
 
-    if split_guided(model) is not None:
-        raise ConfigError(
-            f"predict-recording does not run guided models ({model}) yet: drop +guided, or run "
-            "`evstereo predict` on each frame"
-        )
     if dsec is not None:
         if left is not None or events is not None or timestamps is not None:
             raise ConfigError(
@@ -104,7 +99,10 @@ def predict_recording(
         recording = FolderRecording(left, timestamps, events, assume_image_size=assume_image_size)
     if out.exists() and not overwrite:
         raise ConfigError(f"{out} exists: pass --overwrite or another --out folder")
-    pipe = StereoPipeline.load(model, device=device, precision=precision)
+    guided = split_guided(model)
+    pipe = StereoPipeline.load(guided or model, device=device, precision=precision)
+    if guided is not None:
+        pipe = GuidedMatcher(pipe)
     note = None if stream else reconstruction_cost(pipe)
     if note is not None:
         typer.echo(note, err=True)

@@ -112,6 +112,16 @@ class GuidedMatcher:
         """The model's disparity range, pixels."""
         return self.pipeline.max_disp_px
 
+    @property
+    def reconstructor(self):
+        """The model's reconstructor (None unless its right input is ``recon``)."""
+        return self.pipeline.reconstructor
+
+    @property
+    def front_end(self):
+        """The model's right-input front end (:class:`~evstereo.inputs.RightInput`)."""
+        return self.pipeline.front_end
+
     def describe(self) -> str:
         """The model's label with the guidance."""
         agreement = (
@@ -198,10 +208,30 @@ class GuidedMatcher:
         window_ms: float | None = None,
     ) -> np.ndarray:
         """``D^l`` ``(H, W)`` float32 pixels of one pair, from one guided pass."""
-        hint_left, _ = self.hints(left, events, t_end_us=t_end_us, window_ms=window_ms, both=False)
+        guidance = self.left_guidance(left, events, t_end_us=t_end_us, window_ms=window_ms)
         return self.pipeline.disparity(
-            left, events, t_end_us=t_end_us, window_ms=window_ms, guidance=self._guidance(hint_left)
+            left, events, t_end_us=t_end_us, window_ms=window_ms, guidance=guidance
         )
+
+    def left_guidance(
+        self,
+        left: np.ndarray,
+        events: Events,
+        *,
+        t_end_us: int | None = None,
+        window_ms: float | None = None,
+    ) -> Guidance:
+        """The left view's :class:`Guidance` of one pair (:meth:`hints`), for
+        :meth:`left_disparity`."""
+        hint_left, _ = self.hints(left, events, t_end_us=t_end_us, window_ms=window_ms, both=False)
+        return self._guidance(hint_left)
+
+    def left_disparity(
+        self, left: torch.Tensor, right: torch.Tensor, *, guidance: Guidance | None = None
+    ) -> torch.Tensor:
+        """:meth:`StereoPipeline.left_disparity` of prepared inputs, guided by ``guidance``
+        (:meth:`left_guidance`; None: unguided)."""
+        return self.pipeline.left_disparity(left, right, guidance=guidance)
 
     def disparity_batch(self, batch: Mapping[str, Any]) -> torch.Tensor:
         """``D^l`` ``(N, 1, H, W)`` float32 pixels of a collated batch, on the model's device;
