@@ -76,7 +76,8 @@ def align(
         typer.Option(
             "--model",
             help="Predict D^r with this matcher: a shipped model name, a run folder or a "
-            ".safetensors file (its voxel window should be --window-ms), or 'sgbm'.",
+            ".safetensors file (its voxel window should be --window-ms), any of them with "
+            "+guided, or 'sgbm'.",
         ),
     ] = None,
     t_end_us: Annotated[

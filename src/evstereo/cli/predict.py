@@ -37,8 +37,9 @@ def predict(
         str,
         typer.Option(
             "--model",
-            help="'default', a shipped model name, a run folder or a path, 'sgbm', or "
-            "'edge-sgbm' (the classical cross-modal matcher).",
+            help="'default', a shipped model name, a run folder or a path, 'sgbm', "
+            "'edge-sgbm' (the classical cross-modal matcher), or a model name with +guided "
+            "(guided by SGBM's confident matches, e.g. default+guided).",
         ),
     ] = "default",
     t_end_us: Annotated[

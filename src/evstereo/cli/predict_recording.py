@@ -39,7 +39,11 @@ def predict_recording(
     ] = None,
     model: Annotated[
         str,
-        typer.Option("--model", help="'default', a shipped model name, a run folder or a path."),
+        typer.Option(
+            "--model",
+            help="'default', a shipped model name, a run folder or a path, any of them with "
+            "+guided (guided by SGBM's confident matches).",
+        ),
     ] = "default",
     disparity_format: Annotated[
         str, typer.Option("--format", help="png (16-bit, DSEC) or npy (float32, NaN invalid).")
