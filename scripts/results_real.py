@@ -22,6 +22,7 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import platform
 import shlex
 import sys
@@ -42,6 +43,7 @@ from evstereo.eval.real_benchmark import (  # noqa: E402
     summary,
 )
 from evstereo.eval.real_cases import DEFAULT_SCALES  # noqa: E402
+from evstereo.eval.real_plots import plot_cases  # noqa: E402
 from evstereo.fileio import write_text_atomic  # noqa: E402
 from evstereo.stereo.guidance import DEFAULT_STRENGTH, DEFAULT_WIDTH  # noqa: E402
 from evstereo.train.adapt import AdaptConfig, case_adapter  # noqa: E402
@@ -181,7 +183,8 @@ def proxy_phrase(adapt: dict) -> str:
     return f" plus proxy labels from `{adapt['proxy']}`'s confident matches ({'; '.join(checks)})"
 
 
-def page(result: dict, script: str) -> str:
+def page(result: dict, script: str, figure: str | None = None) -> str:
+    """The Markdown page; ``figure`` is the per-case figure's path relative to the page."""
     rows = result["rows"]
     grid = result["grid"]
     lines = [
@@ -262,6 +265,15 @@ def page(result: dict, script: str) -> str:
                 f"| `{row['model']}` | {row['cases']} | {fmt(row['epe'])} "
                 f"| {fmt(100 * row['bad1'], 1)} | {fmt(100 * row['bad3'], 1)} |"
             )
+    if figure is not None:
+        lines += [
+            "",
+            f"![EPE of each case: default, default+guided, adapted and the floors]({figure})",
+            "",
+            "*Each case's EPE (px), one panel per scene and size, bars per row "
+            "(`evstereo.eval.real_plots`; an `adapted` bar is missing where the case is the "
+            "adaptation's own motion or preset).*",
+        ]
     lines += ["", "### Targets of the issue, case by case", "", *goal_lines(rows)]
     lines += ["", "### Per case (EPE px; `sgbm-intensity` with its coverage)", ""]
     models = list(dict.fromkeys(r["model"] for r in rows))
@@ -284,6 +296,15 @@ def page(result: dict, script: str) -> str:
                 values.append(fmt(r["epe"]))
         lines.append(f"| {case} | " + " | ".join(values) + " |")
     return "\n".join(lines) + "\n"
+
+
+def figure(args: argparse.Namespace, result: dict | None = None) -> str:
+    """Draw the per-case figure of ``result`` (default: ``--out``'s real.json) into
+    ``--images`` and return its path relative to the page."""
+    if result is None:
+        result = json.loads((args.out / "real.json").read_text())
+    path = plot_cases(result["rows"], args.images / "epe_by_case.png")
+    return Path(os.path.relpath(path, args.out)).as_posix()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -322,6 +343,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "results")
     parser.add_argument(
+        "--images",
+        type=Path,
+        default=ROOT / "docs" / "images" / "real",
+        help="where the per-case figure goes (epe_by_case.png)",
+    )
+    parser.add_argument(
         "--page-only",
         action="store_true",
         help="rewrite real.md from the real.json of --out, running nothing (rows without a "
@@ -330,7 +357,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.page_only:
         result = json.loads((args.out / "real.json").read_text())
-        write_text_atomic(args.out / "real.md", page(result, result["script"]))
+        write_text_atomic(args.out / "real.md", page(result, result["script"], figure(args)))
         print(f"wrote {args.out / 'real.md'} from {args.out / 'real.json'}")
         return 0
     if args.data is None:
@@ -389,7 +416,7 @@ def main(argv: list[str] | None = None) -> int:
         "proxy_net_agreement_px": config.proxy_net_agreement_px,
     }
     write_text_atomic(args.out / "real.json", json.dumps(result, indent=2, allow_nan=True) + "\n")
-    write_text_atomic(args.out / "real.md", page(result, result["script"]))
+    write_text_atomic(args.out / "real.md", page(result, result["script"], figure(args, result)))
     for row in summary(result["rows"]):
         print(f"{row['model']:<16} EPE {row['epe']:.3f} ({row['cases']} cases)")
     print(f"wrote {args.out / 'real.json'} and {args.out / 'real.md'}")
