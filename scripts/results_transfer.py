@@ -330,7 +330,7 @@ def main(argv: list[str] | None = None) -> int:
         "--reuse",
         action="store_true",
         help="keep the rows of the last transfer.json whose weights are unchanged (same "
-        "sha256); the evaluation itself is assumed unchanged since",
+        "sha256; never a +guided row); the evaluation itself is assumed unchanged since",
     )
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
@@ -340,7 +340,8 @@ def main(argv: list[str] | None = None) -> int:
     for name in [*shipped_stereo_names(), *args.runs]:
         weights = resolve_weights(split_guided(name) or name)  # <model>+guided: its model's
         sha = sha256_of(weights)
-        if earlier.get(name, {}).get("weights_sha256") == sha:
+        # a guided row also depends on the guidance's defaults, not on the weights alone
+        if earlier.get(name, {}).get("weights_sha256") == sha and split_guided(name) is None:
             rows.append({**earlier[name], "reused": True})
         elif StereoPipeline.load(split_guided(name) or name).inputs.right == "gray":
             rows.append(gray_row(name, args.data_root, args.data))

@@ -2,14 +2,15 @@
 
 Guided matching (:mod:`evstereo.stereo.guidance`, :mod:`evstereo.eval.guided`) raises the
 shipped ``default``'s finest matching scores near SGBM's confident matches of the same event
-window. Its settings, ``strength`` and ``width`` (round 1) and whether the hints must agree
-over several windows (round 2), are chosen here on the two validation
+window. Its settings, ``strength`` and ``width`` (round 1), whether the hints must agree
+over several windows (round 2) and the hint matcher's block and uniqueness ratio (round 3),
+are chosen here on the two validation
 splits the shipped models are chosen on (``scripts/results_transfer.py``): ``natural-val`` (64
 natural pairs with events) and ``target-val`` (the synthetic target scenes).
 
 The rule, the transfer rule's: every cell's score is the mean over the two splits of its EPE
 divided by the unguided model's; the lowest score becomes the default
-(``DEFAULT_STRENGTH``, ``DEFAULT_WIDTH``) if it is at most :data:`RULE_RATIO`, else guidance
+(``DEFAULT_STRENGTH``, ``DEFAULT_WIDTH`` and the ``DEFAULT_*`` of ``evstereo.eval.guided``) if it is at most :data:`RULE_RATIO`, else guidance
 would ship off. Before this script, a prototype tried the same splits (target-val /
 natural-val) with the Gaussian added at every scale of the pyramid: 3.003 / 10.516 at strength
 1, 5.309 / 10.116 at 3 and 9.179 / 9.519 at 10 (width 1), against 2.855 / 10.349 at the
@@ -38,6 +39,9 @@ STRENGTHS = (1.0, 2.0, 3.0, 4.0)
 WIDTHS = (1.0, 2.0)
 AGREEMENTS = ((2, 1.0), (2, 2.0), (3, 1.0), (3, 2.0))
 """Round 2: ``(agreement_windows, agreement_px)`` at round 1's best strength and width."""
+HINT_SGBM = ((7, 10), (11, 10), (15, 10), (21, 10), (7, 5), (11, 5), (15, 5), (21, 5))
+"""Round 3: the hint matcher's ``(block_px, uniqueness)`` at round 1's best (round 1 and 2 ran
+SGBM's defaults, 5 and 10)."""
 RULE_RATIO = 0.95
 MODEL = "default"
 
@@ -99,8 +103,9 @@ def page(result: dict) -> str:
         "of the EPE relative to the unguided row (the transfer rule). Floors beside them: a "
         "constant at each frame's mean true disparity, and `sgbm-voxel` with its holes filled.",
         "",
-        "| round | strength | width | hints agree over | natural-val | target-val | score |",
-        "|---|---|---|---|---|---|---|",
+        "| round | strength | width | hints agree over | hint SGBM block, uniqueness | "
+        "natural-val | target-val | score |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         label = "0 (unguided)" if r["strength"] == 0 else f"{r['strength']:g}"
@@ -109,27 +114,32 @@ def page(result: dict) -> str:
             if r["agreement_windows"] == 1
             else f"{r['agreement_windows']} windows, {r['agreement_px']:g} px"
         )
+        hint = f"{r.get('hint_block_px', 5)}, {r.get('hint_uniqueness', 10)}"
         lines.append(
-            f"| {r['round']} | {label} | {r['width']:g} | {agree} | {r['natural_val']:.3f} | "
-            f"{r['target_val']:.3f} | {score(r, base):.3f} |"
+            f"| {r['round']} | {label} | {r['width']:g} | {agree} | {hint} | "
+            f"{r['natural_val']:.3f} | {r['target_val']:.3f} | {score(r, base):.3f} |"
         )
     for name, floor in result["floors"].items():
         lines.append(
-            f"| | `{name}` | | | {floor['natural_val']:.3f} | {floor['target_val']:.3f} | |"
+            f"| | `{name}` | | | | {floor['natural_val']:.3f} | {floor['target_val']:.3f} | |"
         )
     pick = result["pick"]
     lines += [
         "",
         f"Rule: the lowest score becomes the default if it is at most {RULE_RATIO}. Lowest: "
         f"strength {pick['strength']:g}, width {pick['width']:g}, hints of "
-        f"{pick['agreement_windows']} window(s), score {pick['score']:.3f}: "
+        f"{pick['agreement_windows']} window(s), hint SGBM block {pick.get('hint_block_px', 5)} "
+        f"and uniqueness {pick.get('hint_uniqueness', 10)}, score {pick['score']:.3f}: "
         + ("**adopted**." if pick["adopted"] else "not adopted (guidance ships off)."),
         "",
         "Round 2 (hints kept only where SGBM's matches on the model's window and the windows of "
         "the same length before it agree, at round 1's best strength and width) was added "
         "after the real-image benchmark had been read with round 1's pick, where the guided "
         "row lost on the tsukuba cases; it is on the page either way, and the rule reads only "
-        "these validation columns.",
+        "these validation columns. Round 3 (the hint matcher's block and uniqueness ratio, at "
+        "round 1's best) was added later in the same session, after a prototype on these "
+        "splits had shown larger blocks scoring better; the real figures had been read by then "
+        "too.",
         "",
         "After the choice, the synthetic test split (`synth-target-test`; the issue asks for "
         f"no worse than today): unguided {result['test']['unguided']:.3f}, the pick "
@@ -171,6 +181,13 @@ def main(argv: list[str] | None = None) -> int:
         row = {"round": 2, "strength": first["strength"], "width": first["width"],
                "agreement_windows": windows, "agreement_px": px}  # fmt: skip
         rows.append(evaluate(matcher, splits, row))
+    for block, uniqueness in tqdm(HINT_SGBM, desc="guidance, round 3"):
+        matcher = GuidedMatcher(pipe, strength=first["strength"], width=first["width"],
+                                hint_block_px=block, hint_uniqueness=uniqueness)  # fmt: skip
+        row = {"round": 3, "strength": first["strength"], "width": first["width"],
+               "agreement_windows": 1, "hint_block_px": block,
+               "hint_uniqueness": uniqueness}  # fmt: skip
+        rows.append(evaluate(matcher, splits, row))
     sgbm = SgbmStereo("voxel", fill=True, max_disp_px=pipe.max_disp_px)
     floors = {
         "constant": {split: floor.epe() for split, floor in constant.items()},
@@ -182,7 +199,9 @@ def main(argv: list[str] | None = None) -> int:
     test = args.data_root / "synth-target-test"
     chosen = GuidedMatcher(pipe, strength=best["strength"], width=best["width"],
                            agreement_windows=best["agreement_windows"],
-                           agreement_px=best.get("agreement_px", 1.0))  # fmt: skip
+                           agreement_px=best.get("agreement_px", 1.0),
+                           hint_block_px=best.get("hint_block_px", 5),
+                           hint_uniqueness=best.get("hint_uniqueness", 10))  # fmt: skip
     result = {
         "model": MODEL,
         "rows": rows,

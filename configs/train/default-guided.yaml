@@ -24,9 +24,11 @@ data:
 init_from:
   path: src/evstereo/weights/stereo-default.safetensors
   split_features: false
-guidance:
+guidance:  # the hints of the run kept in checkpoints/ (SGBM's defaults then)
   strength: 3.0
   width: 2.0
+  hint_block_px: 5
+  hint_uniqueness: 10
 loss:
   weight_gd: 1.0
   weight_sm: 0.1

@@ -142,7 +142,8 @@ def test_a_guided_model_predicts_through_the_cli(inputs, tmp_path, capsys):
     out = tmp_path / "guided.npy"
     argv = ["predict", "--left", str(left), "--events", str(events), "--model", f"{run}+guided"]
     assert main([*argv, "--out", str(out), "--window-ms", "30"]) == 0
-    assert "guided by sgbm-voxel matches (strength 3, width 2)" in capsys.readouterr().out
+    said = capsys.readouterr().out
+    assert "guided by sgbm-voxel matches (block " in said and "; strength 3, width 2)" in said
     guided = np.load(out)
     assert guided.shape == (H, W) and np.isfinite(guided).all() and guided.min() >= 0
     assert main(["info", "--model", f"{run}+guided"]) == 0

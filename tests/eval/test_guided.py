@@ -61,6 +61,11 @@ def test_guidance_needs_an_event_model() -> None:
         build_matcher("pretrain-gray+guided")
     with pytest.raises(ConfigError, match="width > 0"):
         GuidedMatcher(StereoPipeline.load("default"), width=-1.0)
+    with pytest.raises(ConfigError, match="block_size must be odd"):
+        GuidedMatcher(StereoPipeline.load("default"), hint_block_px=8)
+    small = GuidedMatcher(StereoPipeline.load("default"), hint_block_px=5, hint_uniqueness=10)
+    assert (small.hint_matcher.sgbm.block_size, small.hint_matcher.sgbm.uniqueness_ratio) == (5, 10)
+    assert "block 5, uniqueness 10" in small.describe()
 
 
 @needs_default

@@ -166,5 +166,7 @@ def test_guided_training_guides_the_steps_own_pair_only(tiny_data, tmp_path, mon
     assert math.isfinite(terms["total"])
     with pytest.raises(ConfigError, match=r"guidance.strength must be >= 0"):
         GuidanceConfig(strength=-1.0)
+    with pytest.raises(ConfigError, match=r"guidance.hint_block_px must be odd"):
+        GuidanceConfig(hint_block_px=4)
     with pytest.raises(ConfigError, match="guidance needs event windows"):
         tiny_config(tiny_data, tmp_path / "gray", guidance={"strength": 1.0})

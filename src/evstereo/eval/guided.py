@@ -13,6 +13,7 @@ Glossary: ``N`` batch, ``H``, ``W`` rows and columns.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
@@ -32,6 +33,8 @@ if TYPE_CHECKING:
 
 DEFAULT_AGREEMENT_WINDOWS = 1
 DEFAULT_AGREEMENT_PX = 1.0
+DEFAULT_HINT_BLOCK_PX = 11
+DEFAULT_HINT_UNIQUENESS = 5
 """Chosen with the guidance on the validation splits (``scripts/tune_guidance.py``)."""
 
 GUIDED_SUFFIX = "+guided"
@@ -61,10 +64,12 @@ class GuidedMatcher:
             within ``agreement_px`` of each other (their median); 1 keeps every match of the
             model's window.
         agreement_px: that tolerance, pixels.
+        hint_block_px, hint_uniqueness: SGBM's block side (odd, pixels; ``P1``, ``P2`` scale
+            with it) and uniqueness ratio (percent) for the hints.
 
     Raises:
         ConfigError: a model whose right input is the gray frame (there are no events to
-            match), or guidance outside its range.
+            match), guidance outside its range, or an even block.
     """
 
     def __init__(
@@ -75,6 +80,8 @@ class GuidedMatcher:
         width: float = DEFAULT_WIDTH,
         agreement_windows: int = DEFAULT_AGREEMENT_WINDOWS,
         agreement_px: float = DEFAULT_AGREEMENT_PX,
+        hint_block_px: int = DEFAULT_HINT_BLOCK_PX,
+        hint_uniqueness: int = DEFAULT_HINT_UNIQUENESS,
     ) -> None:
         if int(agreement_windows) != agreement_windows or agreement_windows < 1:
             raise ConfigError(
@@ -95,6 +102,10 @@ class GuidedMatcher:
         self.agreement_px = float(agreement_px)
         # SGBM of the windows' signed sums; fill=False keeps the holes of its checks NaN
         self.hint_matcher = SgbmStereo("voxel", fill=False, max_disp_px=pipeline.max_disp_px)
+        self.hint_matcher.sgbm = dataclasses.replace(
+            self.hint_matcher.sgbm, block_size=int(hint_block_px),
+            uniqueness_ratio=int(hint_uniqueness),
+        )  # fmt: skip
         self.name = f"{pipeline.name}{GUIDED_SUFFIX}"
 
     @property
@@ -129,8 +140,10 @@ class GuidedMatcher:
             if self.agreement_windows > 1
             else ""
         )
+        sgbm = self.hint_matcher.sgbm
         return (
-            f"{self.pipeline.describe()} guided by sgbm-voxel matches (strength "
+            f"{self.pipeline.describe()} guided by sgbm-voxel matches (block "
+            f"{sgbm.block_size}, uniqueness {sgbm.uniqueness_ratio}; strength "
             f"{self.strength:g}, width {self.width:g}{agreement})"
         )
 

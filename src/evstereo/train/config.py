@@ -192,16 +192,25 @@ class GuidanceConfig:
 
     Attributes:
         strength, width: the guidance (:class:`evstereo.stereo.guidance.Guidance`).
+        hint_block_px, hint_uniqueness: the hint matcher's SGBM block side (odd) and
+            uniqueness ratio, as :class:`evstereo.eval.guided.GuidedMatcher`'s.
     """
 
     strength: float = 3.0
     width: float = 2.0
+    hint_block_px: int = 11
+    hint_uniqueness: int = 5
 
     def __post_init__(self) -> None:
         if not self.strength >= 0 or not self.width > 0:
             raise ConfigError(
                 f"guidance.strength must be >= 0 and guidance.width > 0, got {self.strength} "
                 f"and {self.width}"
+            )
+        if self.hint_block_px < 1 or self.hint_block_px % 2 == 0 or self.hint_uniqueness < 0:
+            raise ConfigError(
+                "guidance.hint_block_px must be odd and >= 1 and guidance.hint_uniqueness >= 0, "
+                f"got {self.hint_block_px} and {self.hint_uniqueness}"
             )
 
 

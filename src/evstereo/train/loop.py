@@ -329,6 +329,10 @@ def _run(
         from evstereo.eval.sgbm_stereo import SgbmStereo
 
         hinter = SgbmStereo("voxel", fill=False, max_disp_px=model_cfg.max_disp_px)
+        hinter.sgbm = dataclasses.replace(
+            hinter.sgbm, block_size=config.guidance.hint_block_px,
+            uniqueness_ratio=config.guidance.hint_uniqueness,
+        )  # fmt: skip
     if ctx.distributed:
         model = wrap_ddp(model, device, config.find_unused_parameters)
     loss_fn = SelfSupervisedLoss(config.loss)
