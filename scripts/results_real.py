@@ -137,32 +137,25 @@ def goal_lines(rows: list[dict]) -> list[str]:
             f"- `{PRETRAIN_GRAY}` at most 2x the EPE of `sgbm-intensity` (dense against SGBM on "
             f"its covered pixels): {within} of {len(pairs)} real pairs (target: all).",
         ]
-    adapted = [c for c in by_case.values() if ADAPTED in c and "default" in c]
-    if adapted:
-        ratios = [c[ADAPTED]["epe"] / c["default"]["epe"] for c in adapted]
+    for row in (ADAPTED, ADAPTED + GUIDED_SUFFIX):
+        adapted = [c for c in by_case.values() if row in c and "default" in c]
+        if not adapted:
+            continue
+        ratios = [c[row]["epe"] / c["default"]["epe"] for c in adapted]
         ok = sum(r <= 0.8 for r in ratios)
         small = [
             c
             for c in adapted
-            if c[ADAPTED]["scene"] != "middlebury-tsukuba" and c[ADAPTED]["case"].endswith("x160")
+            if c[row]["scene"] != "middlebury-tsukuba" and c[row]["case"].endswith("x160")
         ]
-        small_ok = sum(c[ADAPTED]["epe"] <= 1.2 for c in small)
+        small_ok = sum(c[row]["epe"] <= 1.2 for c in small)
+        worse = [c[row]["case"] for c, r in zip(adapted, ratios, strict=True) if r >= 1]
         lines += [
-            f"- `adapted` at most 0.8x the zero-shot `default` EPE: {ok} of {len(adapted)} cases "
+            f"- `{row}` at most 0.8x the zero-shot `default` EPE: {ok} of {len(adapted)} cases "
             f"(ratios {min(ratios):.2f}-{max(ratios):.2f}, mean {sum(ratios) / len(ratios):.2f}).",
-            f"- `adapted` below the zero-shot `default` at all: {sum(r < 1 for r in ratios)} of "
-            f"{len(adapted)} cases"
-            + (
-                ""
-                if all(r < 1 for r in ratios)
-                else " (worse on "
-                + ", ".join(
-                    c[ADAPTED]["case"] for c, r in zip(adapted, ratios, strict=True) if r >= 1
-                )
-                + ")"
-            )
-            + ".",
-            f"- `adapted` at most 1.2 px on cones and teddy at 133x160: {small_ok} of "
+            f"- `{row}` below the zero-shot `default` at all: {sum(r < 1 for r in ratios)} of "
+            f"{len(adapted)} cases" + (f" (worse on {', '.join(worse)})" if worse else "") + ".",
+            f"- `{row}` at most 1.2 px on cones and teddy at 133x160: {small_ok} of "
             f"{len(small)} cases.",
         ]
     return lines

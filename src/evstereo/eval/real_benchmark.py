@@ -16,7 +16,9 @@ Rows (``model``), one per matcher and case:
 * ``adapted``: a model adapted (self-supervised, no ground truth) to the events of one motion
   of the scene, evaluated on the other motions of the same scene, scale and preset. The
   adaptation itself lives in training (:mod:`evstereo.train.adapt`), so the caller passes an
-  ``adapter``: a function from the source case to a matcher.
+  ``adapter``: a function from the source case to a matcher;
+* ``adapted+guided``: the same adapted model guided by SGBM's matches of each case's window
+  (:mod:`evstereo.eval.guided`).
 
 Every figure is over the valid ground-truth pixels of the case where the matcher gave a finite
 value: ``epe`` (pixels), ``bad1``, ``bad3`` (fractions) and ``coverage``, the fraction of valid
@@ -40,7 +42,7 @@ import numpy as np
 
 from evstereo.data.middlebury import StereoPair, read_middlebury
 from evstereo.errors import ConfigError
-from evstereo.eval.guided import GUIDED_SUFFIX
+from evstereo.eval.guided import GUIDED_SUFFIX, GuidedMatcher
 from evstereo.eval.matcher import Matcher, build_matcher
 from evstereo.eval.metrics import stereo_metrics
 from evstereo.eval.real_cases import DEFAULT_PRESETS, DEFAULT_SCALES, RealCase, build_case
@@ -75,6 +77,8 @@ CLASSICAL_ROWS = ("sgbm-voxel", "sgbm-recon", "edge-sgbm", "constant", "sgbm-int
 """The rows that need no learned stereo weights."""
 
 ADAPTED = "adapted"
+ADAPTED_GUIDED = ADAPTED + GUIDED_SUFFIX
+"""The adapted model guided by SGBM's matches (:mod:`evstereo.eval.guided`)."""
 PRETRAIN_GRAY = "pretrain-gray"
 """The row of the intensity-intensity net on the real intensity pair."""
 ADAPT_SOURCE_MOTION = "pan"
@@ -130,7 +134,8 @@ def build_matchers(
     models: Sequence[str], *, device: str = "cpu", pretrain_model: str | Path | None = None
 ) -> dict[str, Matcher]:
     """The matchers of ``models`` (row names; a shipped model's name or a run folder), except
-    ``constant``, ``sgbm-intensity`` and ``adapted``, which depend on the case.
+    ``constant``, ``sgbm-intensity``, ``adapted`` and ``adapted+guided``, which depend on the
+    case.
     ``pretrain-gray`` loads ``pretrain_model`` (default: the shipped ``pretrain-gray``).
 
     Raises:
@@ -140,7 +145,7 @@ def build_matchers(
 
     out: dict[str, Matcher] = {}
     for name in models:
-        if name in ("constant", "sgbm-intensity", ADAPTED):
+        if name in ("constant", "sgbm-intensity", ADAPTED, ADAPTED_GUIDED):
             continue
         if name == "sgbm-voxel":
             out[name] = SgbmStereo("voxel", fill=True)
@@ -167,13 +172,14 @@ def _takes_events(name: str) -> bool:
 def default_models() -> list[str]:
     """Every shipped event stereo model, ``default+guided`` (``default`` guided by
     ``sgbm-voxel``'s confident matches, :mod:`evstereo.eval.guided`), then the classical rows,
-    ``pretrain-gray`` when an intensity-intensity net of that name ships, and ``adapted``."""
+    ``pretrain-gray`` when an intensity-intensity net of that name ships, ``adapted`` and
+    ``adapted+guided`` (the adapted model guided by SGBM's matches)."""
 
     names = shipped_stereo_names()
     events = [n for n in names if _takes_events(n)]
     guided = [DEFAULT_MODEL + GUIDED_SUFFIX] if DEFAULT_MODEL in events else []
     gray = [PRETRAIN_GRAY] if PRETRAIN_GRAY in names and not _takes_events(PRETRAIN_GRAY) else []
-    return [*events, *guided, *CLASSICAL_ROWS, *gray, ADAPTED]
+    return [*events, *guided, *CLASSICAL_ROWS, *gray, ADAPTED, ADAPTED_GUIDED]
 
 
 @dataclass(frozen=True)
@@ -301,7 +307,8 @@ def run_real_benchmark(
             "--data DIR, a folder holding them"
         )
     matchers = build_matchers(models, device=device, pretrain_model=pretrain_model)
-    use_adapter = ADAPTED in models and adapter is not None
+    adapted_rows = [m for m in (ADAPTED, ADAPTED_GUIDED) if m in models]
+    use_adapter = bool(adapted_rows) and adapter is not None
     total = sum(len(grid.scales[s]) for s in scenes) * len(grid.motions) * len(grid.presets)
     rows: list[dict[str, Any]] = []
     cases: list[str] = []
@@ -336,7 +343,10 @@ def run_real_benchmark(
                         cases.append(case.name)
                         rows.extend(evaluate_case(case, matchers, models, seconds))
                         if adapted is not None and motion != grid.adapt_motion:
-                            rows.extend(evaluate_case(case, {ADAPTED: adapted}, [ADAPTED], seconds))
+                            runs = {ADAPTED: adapted}
+                            if ADAPTED_GUIDED in adapted_rows:
+                                runs[ADAPTED_GUIDED] = GuidedMatcher(adapted)
+                            rows.extend(evaluate_case(case, runs, adapted_rows, seconds))
                         bar.advance(task)
     return {
         "rows": rows,
@@ -380,6 +390,7 @@ def summary(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
 
 __all__ = [
     "ADAPTED",
+    "ADAPTED_GUIDED",
     "CLASSICAL_ROWS",
     "ROW_KEYS",
     "BenchmarkGrid",

@@ -21,6 +21,7 @@ DEFAULT_ROWS = (
     "default",
     "default+guided",
     "adapted",
+    "adapted+guided",
     "sgbm-voxel",
     "edge-sgbm",
     "constant",
