@@ -40,6 +40,7 @@ ORDER = [
     "zero_shot",
     "guidance_val",
     "adaptation_val",
+    "adaptation_val_guided",
     "sweep",  # the appendix of Table 1, last
 ]
 
