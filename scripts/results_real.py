@@ -34,7 +34,12 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from evstereo.cli.adapt import parse_agreement  # noqa: E402
 from evstereo.errors import EvStereoError  # noqa: E402
-from evstereo.eval.guided import GUIDED_SUFFIX, split_guided  # noqa: E402
+from evstereo.eval.guided import (  # noqa: E402
+    DEFAULT_HINT_BLOCK_PX,
+    DEFAULT_HINT_UNIQUENESS,
+    GUIDED_SUFFIX,
+    split_guided,
+)
 from evstereo.eval.real_benchmark import (  # noqa: E402
     ADAPTED,
     PRETRAIN_GRAY,
@@ -70,10 +75,16 @@ def row_note(name: str) -> str:
     guided = split_guided(name)
     if guided is not None:
         return (
-            f"`{guided}` guided by the confident matches of `sgbm-voxel` (holes left out) on the "
-            f"same window, strength {DEFAULT_STRENGTH:g}, width {DEFAULT_WIDTH:g} "
+            f"`{guided}` guided by the confident matches of `sgbm-voxel` (holes left out; SGBM "
+            f"block {DEFAULT_HINT_BLOCK_PX}, uniqueness {DEFAULT_HINT_UNIQUENESS}) on the same "
+            f"window, strength {DEFAULT_STRENGTH:g}, width {DEFAULT_WIDTH:g} "
             "(`evstereo.eval.guided`; chosen on the validation splits by "
-            "`scripts/tune_guidance.py`), zero-shot"
+            "`scripts/tune_guidance.py`)"
+            + (
+                ", after the adaptation of the `adapted` row"
+                if guided == "adapted"
+                else ", zero-shot"
+            )
         )
     return ROW_NOTES.get(name) or model_note(name)
 
