@@ -18,8 +18,8 @@ def eval_stereo(
         str,
         typer.Option(
             "--model",
-            help="'default', a shipped model name, a run folder or .safetensors path, 'sgbm' "
-            "or 'edge-sgbm'.",
+            help="'default', a shipped model name, a run folder or .safetensors path (any of "
+            "them with +guided: guided by SGBM's confident matches), 'sgbm' or 'edge-sgbm'.",
         ),
     ] = "default",
     right: Annotated[
@@ -104,9 +104,9 @@ def eval_real(
         str | None,
         typer.Option(
             "--models",
-            help="Comma-separated rows: shipped model names or run folders, sgbm-voxel, "
-            "sgbm-recon, edge-sgbm, constant, sgbm-intensity, pretrain-gray, adapted "
-            "(default: all).",
+            help="Comma-separated rows: shipped model names or run folders (with +guided: "
+            "guided by SGBM's matches), sgbm-voxel, sgbm-recon, edge-sgbm, constant, "
+            "sgbm-intensity, pretrain-gray, adapted, adapted+guided (default: all).",
         ),
     ] = None,
     pretrain: Annotated[
