@@ -148,7 +148,7 @@ def eval_real(
 
     names = None if models is None else [m.strip() for m in models.split(",") if m.strip()]
     adapter = None
-    if names is None or "adapted" in names:
+    if names is None or "adapted" in names or "adapted+guided" in names:
         from evstereo.train.adapt import AdaptConfig, case_adapter
 
         config = AdaptConfig(steps=adapt_steps, minutes=adapt_minutes, lr=1e-4)
