@@ -296,6 +296,19 @@ class StereoPipeline:
             ).disparity
         return d_left.float().clamp_min(0.0)
 
+    def left_guidance(
+        self,
+        left: np.ndarray,
+        events: Events | np.ndarray,
+        *,
+        t_end_us: int | None = None,
+        window_ms: float | None = None,
+    ) -> Guidance | None:
+        """The left view's hints of one pair for :meth:`left_disparity`: None, a plain model
+        takes none (:class:`evstereo.eval.guided.GuidedMatcher` gives its own)."""
+        del left, events, t_end_us, window_ms
+        return None
+
     def disparity_batch(self, batch: Mapping[str, Any]) -> torch.Tensor:
         """The matcher's batch method: ``D^l`` ``(N, 1, H, W)`` float32 pixels of a collated
         batch (:meth:`prepare_batch`), on the pipeline's device."""

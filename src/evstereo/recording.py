@@ -39,7 +39,6 @@ import numpy as np
 
 from evstereo.data.dsec import DSEC
 from evstereo.errors import ConfigError, EmptyWindowError, FormatError, ShapeError
-from evstereo.eval.guided import GuidedMatcher
 from evstereo.events import detect_format, read
 from evstereo.events.io import DsecEventsFile
 from evstereo.fileio import write_text_atomic
@@ -474,11 +473,9 @@ def predict_recording(
                 else:
                     right = right_stream.right_at(sample.events, t_end_us=sample.t_us)
                     left_t = image_tensor(sample.left, pipeline.inputs.left_channels)
-                    guidance = None
-                    if isinstance(pipeline, GuidedMatcher):  # its hints of this frame's window
-                        guidance = pipeline.left_guidance(
-                            sample.left, sample.events, t_end_us=sample.t_us, window_ms=window
-                        )
+                    guidance = pipeline.left_guidance(  # a guided model's hints of this window
+                        sample.left, sample.events, t_end_us=sample.t_us, window_ms=window
+                    )
                     d_left = pipeline.left_disparity(left_t, right, guidance=guidance)
                     d_left = d_left[0, 0].cpu().numpy()
             except EmptyWindowError:

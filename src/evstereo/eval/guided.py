@@ -53,6 +53,25 @@ def split_guided(name: str) -> str | None:
     return None
 
 
+def hint_matcher(
+    max_disp_px: float,
+    block_px: int = DEFAULT_HINT_BLOCK_PX,
+    uniqueness: int = DEFAULT_HINT_UNIQUENESS,
+) -> SgbmStereo:
+    """The matcher of the hints: SGBM of the left luminance against a window's signed voxel
+    sum over ``[0, max_disp_px]``, with ``block_px`` and ``uniqueness``, holes of its checks
+    left NaN (guided prediction and guided training build it here).
+
+    Raises:
+        ConfigError: an even or non-positive block.
+    """
+    matcher = SgbmStereo("voxel", fill=False, max_disp_px=max_disp_px)
+    matcher.sgbm = dataclasses.replace(
+        matcher.sgbm, block_size=int(block_px), uniqueness_ratio=int(uniqueness)
+    )
+    return matcher
+
+
 class GuidedMatcher:
     """A :class:`StereoPipeline` whose passes are guided by ``sgbm-voxel`` hints.
 
@@ -100,12 +119,7 @@ class GuidedMatcher:
         self.width = float(width)
         self.agreement_windows = int(agreement_windows)
         self.agreement_px = float(agreement_px)
-        # SGBM of the windows' signed sums; fill=False keeps the holes of its checks NaN
-        self.hint_matcher = SgbmStereo("voxel", fill=False, max_disp_px=pipeline.max_disp_px)
-        self.hint_matcher.sgbm = dataclasses.replace(
-            self.hint_matcher.sgbm, block_size=int(hint_block_px),
-            uniqueness_ratio=int(hint_uniqueness),
-        )  # fmt: skip
+        self.hint_matcher = hint_matcher(pipeline.max_disp_px, hint_block_px, hint_uniqueness)
         self.name = f"{pipeline.name}{GUIDED_SUFFIX}"
 
     @property
@@ -267,4 +281,4 @@ class GuidedMatcher:
         return f"GuidedMatcher({self.describe()})"
 
 
-__all__ = ["GUIDED_SUFFIX", "GuidedMatcher", "split_guided"]
+__all__ = ["GUIDED_SUFFIX", "GuidedMatcher", "hint_matcher", "split_guided"]

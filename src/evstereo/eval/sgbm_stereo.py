@@ -188,13 +188,19 @@ class SgbmStereo:
         ``(H, W)``, ``(H, W, 1)`` or ``(H, W, 3)``."""
         image = np.asarray(left)
         left8 = to_gray_uint8(image[..., 0] if image.ndim == 3 and image.shape[2] == 1 else image)
-        right8 = signed_sum_uint8(np.asarray(voxel, dtype=np.float32))
+        return self._match_views(left8, signed_sum_uint8(np.asarray(voxel, np.float32)), both)
+
+    def _match_views(
+        self, left8: np.ndarray, right8: np.ndarray, both: bool
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(D^l, D^r or None)`` of two ``(H, W)`` uint8 images; ``D^r`` from the mirrored
+        pair."""
         d_left = self._match(left8, right8)
         if not both:
             return d_left, None
-        d_right = self._match(
-            np.ascontiguousarray(right8[:, ::-1]), np.ascontiguousarray(left8[:, ::-1])
-        )[:, ::-1]
+        mirrored_left = np.ascontiguousarray(right8[:, ::-1])
+        mirrored_right = np.ascontiguousarray(left8[:, ::-1])
+        d_right = self._match(mirrored_left, mirrored_right)[:, ::-1]
         return d_left, np.ascontiguousarray(d_right)
 
     def disparity_batch(self, batch: Mapping[str, Any]) -> torch.Tensor:
@@ -262,13 +268,9 @@ class SgbmStereo:
                 windows[-1][None], window_us=window_us, history=history
             )
             right = self._right_image(image)
-        d_left = self._match(left8, right)
         if not both:
-            return d_left, None
-        mirrored_left = np.ascontiguousarray(to_gray_uint8(right)[:, ::-1])
-        mirrored_right = np.ascontiguousarray(left8[:, ::-1])
-        d_right = self._match(mirrored_left, mirrored_right)[:, ::-1]
-        return d_left, np.ascontiguousarray(d_right)
+            return self._match(left8, right), None
+        return self._match_views(left8, to_gray_uint8(right), both)
 
     def __repr__(self) -> str:
         return f"SgbmStereo({self.inputs.describe()}, max_disp_px={self.max_disp_px})"

@@ -326,13 +326,10 @@ def _run(
     model: nn.Module = caller
     hinter = None
     if config.guidance is not None:
-        from evstereo.eval.sgbm_stereo import SgbmStereo
+        from evstereo.eval.guided import hint_matcher
 
-        hinter = SgbmStereo("voxel", fill=False, max_disp_px=model_cfg.max_disp_px)
-        hinter.sgbm = dataclasses.replace(
-            hinter.sgbm, block_size=config.guidance.hint_block_px,
-            uniqueness_ratio=config.guidance.hint_uniqueness,
-        )  # fmt: skip
+        hints = config.guidance
+        hinter = hint_matcher(model_cfg.max_disp_px, hints.hint_block_px, hints.hint_uniqueness)
     if ctx.distributed:
         model = wrap_ddp(model, device, config.find_unused_parameters)
     loss_fn = SelfSupervisedLoss(config.loss)
